@@ -1,0 +1,148 @@
+//! `gearbounce run`: one design at one operating point, with its outputs.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+
+use gearbounce::config::Design;
+use gearbounce::model::ContactModel;
+use gearbounce::record::csv::CsvRecorder;
+use gearbounce::sim::{
+    Fanout, Observer, ObserverError, RunSummary, Sample, Simulation, Termination,
+};
+
+use super::DesignArgs;
+
+/// Arguments of `gearbounce run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The design and operating point.
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// Write the per-step trace to this CSV file.
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
+    /// Print the equivalent interference (µm, rounded) of every line and
+    /// slice used by integration step STEP (1-based, as the book counts).
+    #[arg(long, value_name = "STEP")]
+    pub print_pattern: Option<u64>,
+}
+
+/// Captures the book's contact-pattern check at one step.
+struct PatternCapture {
+    /// Integration step (1-based) whose pattern is wanted.
+    step: u64,
+    contact: ContactModel,
+    /// Equivalent interference, µm rounded, line-major.
+    captured: Option<Vec<i64>>,
+}
+
+impl Observer for PatternCapture {
+    fn wants_interference(&self) -> bool {
+        true
+    }
+    fn sample(&mut self, s: &Sample<'_>) -> Result<(), ObserverError> {
+        // Step n's force comes from instant n − 1.
+        if s.index + 1 == self.step {
+            if let Some(delta) = s.interference_m {
+                self.captured = Some(
+                    delta
+                        .iter()
+                        .map(|&d| {
+                            (self.contact.equivalent_interference_m(d, s.relative_velocity_m_per_s)
+                                * 1e6)
+                                .round() as i64
+                        })
+                        .collect(),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Prints the summary figures of a run.
+pub fn print_summary(design: &Design, summary: &RunSummary, termination: Termination) {
+    println!(
+        "{} at {} N, {} Hz ({} phase{}): {} steps of {} s, {}",
+        design.name,
+        design.run.mean_load_n,
+        design.run.mesh_frequency_hz,
+        design.run.phase.as_str(),
+        if (summary.simulated_frequency_hz - design.run.mesh_frequency_hz).abs() > 1e-9 {
+            format!(", simulated {:.3} Hz", summary.simulated_frequency_hz)
+        } else {
+            String::new()
+        },
+        summary.steps,
+        design.run.time_step_s,
+        termination.as_str()
+    );
+    println!(
+        "  peak contact force after {:.4} s: {:.1} N",
+        (summary.settle_steps as f64 - 1.0) * summary.time_step_s,
+        summary.max_contact_force_n
+    );
+    println!("  dynamic factor (peak / mean load): {:.3}", summary.dynamic_factor);
+    println!(
+        "  time out of contact: {:.1} %",
+        100.0 * summary.loss_of_contact_fraction
+    );
+    println!("  loss-of-contact events: {}", summary.loss_of_contact_events);
+    println!(
+        "  pinion bearing force, peak to peak: {:.2} N",
+        summary.pinion_bearing_force_pp_n
+    );
+}
+
+/// Runs the command.
+pub fn run(args: &RunArgs) -> Result<()> {
+    let (design, _file) = args.design.load()?;
+    let sim = Simulation::new(&design);
+    let mut csv = match &args.csv {
+        Some(p) => Some(CsvRecorder::new(p)?),
+        None => None,
+    };
+    let mut pattern = args.print_pattern.map(|step| PatternCapture {
+        step,
+        contact: sim.contact.clone(),
+        captured: None,
+    });
+    if let Some(step) = args.print_pattern {
+        if step == 0 || step > sim.total_steps {
+            anyhow::bail!(
+                "--print-pattern {step}: the run has steps 1 to {}",
+                sim.total_steps
+            );
+        }
+    }
+    let mut fan = Fanout::default();
+    if let Some(c) = csv.as_mut() {
+        fan.observers.push(c);
+    }
+    if let Some(p) = pattern.as_mut() {
+        fan.observers.push(p);
+    }
+    let stop = super::interrupt_flag();
+    let outcome = sim.run(&mut fan, Some(&stop));
+    drop(fan);
+    let outcome = outcome?;
+    print_summary(&design, &outcome.summary, outcome.termination);
+    if let Some(path) = csv.as_ref().and_then(|c| c.written_path()) {
+        println!("trace: {}", path.display());
+    }
+    if let Some(p) = pattern {
+        if let Some(values) = p.captured {
+            println!(
+                "# equivalent interference (µm) used by step {}: one row per contact line, one column per slice",
+                p.step
+            );
+            for line in values.chunks(sim.contact.slices) {
+                let row: Vec<String> = line.iter().map(|v| v.to_string()).collect();
+                println!("{}", row.join(","));
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,28 @@
+//! Linear analysis of the pair with the mesh replaced by a constant
+//! stiffness and damping: mass, stiffness and damping matrices, natural
+//! frequencies and mode shapes, and the stability limit of the book's
+//! semi-implicit Euler scheme.
+
+pub mod modes;
+pub mod receptance;
+
+pub use modes::{
+    mesh_stiffness_over_cycle, semi_implicit_euler_limit_s, LinearSystem, Mode, ModeAnalysis,
+};
+
+use crate::config::Design;
+use crate::model::ContactModel;
+
+/// Largest stable time step (s) of the semi-implicit Euler scheme for the
+/// design with every modelled slice in contact (the stiffest the mesh can
+/// be, so a step below this is stable whatever the contact).
+pub fn stable_step_limit_s(design: &Design) -> f64 {
+    let contact = ContactModel::new(&design.mesh);
+    let slices = (contact.slices * contact.lines) as f64;
+    let system = LinearSystem::new(
+        design,
+        contact.full_contact_stiffness_n_per_m(),
+        contact.tooth_damping_n_s_per_m2 * contact.slice_width_m * slices,
+    );
+    semi_implicit_euler_limit_s(&system)
+}

@@ -1,0 +1,212 @@
+//! The sliced tooth-contact model: slices across the face width on several
+//! contact lines one base pitch apart, base helix, linear tip relief,
+//! misalignment, and contact-only damping folded in as an equivalent
+//! interference. Pure arithmetic on the mesh state; the operations and their
+//! order are the book's, so book-mode results match its program bit for bit.
+//!
+//! Geometry, for slice `i = 1..S` and line `j = 1..L`:
+//! - slice offset from the face centre `x_i = i − (S+1)/2` (book: `i − 11`),
+//!   slice width `w = face/S`;
+//! - line offset `o_j = (j − 1 − ⌊L/2⌋)` base pitches (book, L = 4: −2, −1, 0, 1),
+//!   so the modelled lines cover the path of contact symmetrically about the
+//!   pitch point for even L;
+//! - position along the path of contact from the pitch point
+//!   `y_ij = x_i·w·tanβb + (p/P)·pb + o_j·pb`, `p/P` the mesh progress;
+//! - relief `r_ij = max(0, rlf·(|y_ij| − s·pb)/((0.5 − s)·pb))`;
+//! - misalignment `m_i = mis·x_i/S`;
+//! - local interference `δ_ij = ccp + m_i − r_ij` (negative: a gap);
+//! - equivalent interference `e_ij = δ_ij + c·ccpv/k` where `δ_ij > 0`, else 0;
+//! - contact force `F = k·w·Σ_i Σ_j e_ij` (summed over lines first, as the book).
+
+use crate::config::Mesh;
+
+/// Precomputed per-slice and per-line terms of the contact model.
+#[derive(Debug, Clone)]
+pub struct ContactModel {
+    /// Number of slices across the face.
+    pub slices: usize,
+    /// Number of contact lines.
+    pub lines: usize,
+    /// Slice width (m).
+    pub slice_width_m: f64,
+    /// Base pitch (m).
+    pub base_pitch_m: f64,
+    /// Slice offsets from the face centre in slice widths (–).
+    pub slice_offset: Vec<f64>,
+    /// Helix term `x_i·w·tanβb` per slice (m along the path of contact).
+    pub helix_shift_m: Vec<f64>,
+    /// Misalignment term `mis·x_i/S` per slice (m of interference).
+    pub misalignment_shift_m: Vec<f64>,
+    /// Line offset `o_j·pb` per line (m along the path of contact).
+    pub line_shift_m: Vec<f64>,
+    /// Distance from the pitch point where relief starts (m).
+    pub relief_start_m: f64,
+    /// Relief at half a base pitch (m).
+    pub tip_relief_m: f64,
+    /// Length over which the relief grows to `tip_relief_m`: `(0.5 − s)·pb` (m).
+    pub relief_span_m: f64,
+    /// Contact stiffness per metre of line (N/m²).
+    pub tooth_stiffness_n_per_m2: f64,
+    /// Contact damping per metre of line (N·s/m²).
+    pub tooth_damping_n_s_per_m2: f64,
+}
+
+/// What one evaluation of the contact gives.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactForce {
+    /// Total contact force, stiffness and damping (N).
+    pub force_n: f64,
+    /// Number of slices with positive local interference.
+    pub slices_in_contact: u32,
+    /// Largest local interference over all slices (m; negative: every slice
+    /// is apart, and its negative is the smallest gap).
+    pub max_interference_m: f64,
+}
+
+impl ContactModel {
+    /// Builds the per-slice terms from checked mesh parameters.
+    pub fn new(mesh: &Mesh) -> ContactModel {
+        let s = mesh.slices;
+        let l = mesh.contact_lines;
+        let slice_width_m = mesh.face_width_m / s as f64;
+        let centre = (s as f64 + 1.0) / 2.0;
+        let slice_offset: Vec<f64> = (1..=s).map(|i| i as f64 - centre).collect();
+        let helix_shift_m = slice_offset
+            .iter()
+            .map(|&x| x * slice_width_m * mesh.tan_base_helix)
+            .collect();
+        let misalignment_shift_m = slice_offset
+            .iter()
+            .map(|&x| mesh.misalignment_m * x / s as f64)
+            .collect();
+        let first = (l / 2) as f64;
+        let line_shift_m = (0..l)
+            .map(|j| (j as f64 - first) * mesh.base_pitch_m)
+            .collect();
+        ContactModel {
+            slices: s,
+            lines: l,
+            slice_width_m,
+            base_pitch_m: mesh.base_pitch_m,
+            slice_offset,
+            helix_shift_m,
+            misalignment_shift_m,
+            line_shift_m,
+            relief_start_m: mesh.relief_start_fraction * mesh.base_pitch_m,
+            tip_relief_m: mesh.tip_relief_m,
+            relief_span_m: (0.5 - mesh.relief_start_fraction) * mesh.base_pitch_m,
+            tooth_stiffness_n_per_m2: mesh.tooth_stiffness_n_per_m2,
+            tooth_damping_n_s_per_m2: mesh.tooth_damping_n_s_per_m2,
+        }
+    }
+
+    /// Shift of every contact line along the path of contact for mesh
+    /// progress `position` of `steps_per_mesh` (m): `(p·pb)/P`.
+    #[inline]
+    pub fn mesh_shift_m(&self, position: f64, steps_per_mesh: f64) -> f64 {
+        position * self.base_pitch_m / steps_per_mesh
+    }
+
+    /// Position along the path of contact of slice `i` on line `j` (m from the
+    /// pitch point).
+    #[inline]
+    pub fn position_m(&self, line: usize, slice: usize, mesh_shift_m: f64) -> f64 {
+        self.helix_shift_m[slice] + mesh_shift_m + self.line_shift_m[line]
+    }
+
+    /// Tip relief at a position along the path of contact (m).
+    #[inline]
+    pub fn relief_m(&self, position_m: f64) -> f64 {
+        let r = self.tip_relief_m * (position_m.abs() - self.relief_start_m) / self.relief_span_m;
+        if r > 0.0 {
+            r
+        } else {
+            0.0
+        }
+    }
+
+    /// Contact force from the pitch-point interference `ccp_m` (m), the
+    /// relative velocity `ccpv_m_per_s` (m/s) and the mesh shift (m).
+    /// When `interference_m` is given (length lines × slices, line-major), the
+    /// signed local interference of every slice is written to it.
+    #[inline]
+    pub fn evaluate(
+        &self,
+        ccp_m: f64,
+        ccpv_m_per_s: f64,
+        mesh_shift_m: f64,
+        interference_m: Option<&mut [f64]>,
+    ) -> ContactForce {
+        match interference_m {
+            None => self.evaluate_inner::<false>(ccp_m, ccpv_m_per_s, mesh_shift_m, &mut []),
+            Some(out) => self.evaluate_inner::<true>(ccp_m, ccpv_m_per_s, mesh_shift_m, out),
+        }
+    }
+
+    #[inline(always)]
+    fn evaluate_inner<const STORE: bool>(
+        &self,
+        ccp_m: f64,
+        ccpv_m_per_s: f64,
+        mesh_shift_m: f64,
+        out: &mut [f64],
+    ) -> ContactForce {
+        const CHUNK: usize = 32;
+        let damping_m = self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2;
+        let mut total = 0.0;
+        let mut count = 0u32;
+        let mut max_i = f64::NEG_INFINITY;
+        let s = self.slices;
+        let mut start = 0;
+        while start < s {
+            let end = (start + CHUNK).min(s);
+            let n = end - start;
+            let helix = &self.helix_shift_m[start..end];
+            let mis = &self.misalignment_shift_m[start..end];
+            let mut column = [0.0f64; CHUNK];
+            let mut in_contact = [0u32; CHUNK];
+            let mut max_c = [f64::NEG_INFINITY; CHUNK];
+            for (j, &line_shift) in self.line_shift_m.iter().enumerate() {
+                for i in 0..n {
+                    let y = helix[i] + mesh_shift_m + line_shift;
+                    let r = self.tip_relief_m * (y.abs() - self.relief_start_m) / self.relief_span_m;
+                    let relief = if r > 0.0 { r } else { 0.0 };
+                    let delta = ccp_m + mis[i] - relief;
+                    let touching = delta > 0.0;
+                    column[i] += if touching { delta + damping_m } else { 0.0 };
+                    in_contact[i] += touching as u32;
+                    max_c[i] = if delta > max_c[i] { delta } else { max_c[i] };
+                    if STORE {
+                        out[j * s + start + i] = delta;
+                    }
+                }
+            }
+            for i in 0..n {
+                total += column[i];
+                count += in_contact[i];
+                max_i = if max_c[i] > max_i { max_c[i] } else { max_i };
+            }
+            start = end;
+        }
+        ContactForce {
+            force_n: total * self.tooth_stiffness_n_per_m2 * self.slice_width_m,
+            slices_in_contact: count,
+            max_interference_m: max_i,
+        }
+    }
+
+    /// Equivalent interference (m) of one slice given its signed local
+    /// interference: `δ + c·ccpv/k` where `δ > 0`, else 0.
+    pub fn equivalent_interference_m(&self, delta_m: f64, ccpv_m_per_s: f64) -> f64 {
+        if delta_m > 0.0 {
+            delta_m + self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2
+        } else {
+            0.0
+        }
+    }
+
+    /// Mesh stiffness when every modelled slice is in contact (N/m).
+    pub fn full_contact_stiffness_n_per_m(&self) -> f64 {
+        self.tooth_stiffness_n_per_m2 * self.slice_width_m * (self.slices * self.lines) as f64
+    }
+}

@@ -1,0 +1,8 @@
+//! The physical model: the four-degree-of-freedom pair and the sliced tooth
+//! contact. No time stepping and no files here.
+
+pub mod contact;
+pub mod pair;
+
+pub use contact::{ContactForce, ContactModel};
+pub use pair::{Pair, State};

@@ -1,0 +1,68 @@
+//! Files that appear under their final name only when complete: written as
+//! `NAME.partial` beside the target and renamed by [`PartialFile::commit`].
+//! A file never committed (a failed run) is removed when dropped.
+
+use std::path::{Path, PathBuf};
+
+use super::RecordError;
+
+/// A file being written under a temporary name.
+#[derive(Debug)]
+pub struct PartialFile {
+    final_path: PathBuf,
+    temp_path: PathBuf,
+    committed: bool,
+}
+
+impl PartialFile {
+    /// Reserves `final_path`; creates its folder if needed. Nothing is
+    /// written yet; write to [`PartialFile::temp_path`].
+    pub fn new(final_path: &Path) -> Result<PartialFile, RecordError> {
+        if let Some(dir) = final_path.parent() {
+            if !dir.as_os_str().is_empty() {
+                std::fs::create_dir_all(dir).map_err(|source| RecordError::Io {
+                    path: dir.to_path_buf(),
+                    source,
+                })?;
+            }
+        }
+        let mut name = final_path
+            .file_name()
+            .map(|n| n.to_os_string())
+            .unwrap_or_else(|| "recording".into());
+        name.push(".partial");
+        Ok(PartialFile {
+            final_path: final_path.to_path_buf(),
+            temp_path: final_path.with_file_name(name),
+            committed: false,
+        })
+    }
+
+    /// Where to write while the file is incomplete.
+    pub fn temp_path(&self) -> &Path {
+        &self.temp_path
+    }
+
+    /// The name the file gets when complete.
+    pub fn final_path(&self) -> &Path {
+        &self.final_path
+    }
+
+    /// Renames the finished file into place.
+    pub fn commit(mut self) -> Result<PathBuf, RecordError> {
+        std::fs::rename(&self.temp_path, &self.final_path).map_err(|source| RecordError::Io {
+            path: self.final_path.clone(),
+            source,
+        })?;
+        self.committed = true;
+        Ok(self.final_path.clone())
+    }
+}
+
+impl Drop for PartialFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.temp_path);
+        }
+    }
+}

@@ -1,0 +1,227 @@
+//! Time stepping: the book's semi-implicit Euler march of the gear pair
+//! through the sliced contact model, with the mesh position advanced in
+//! book or exact phase. Outputs watch through [`Observer`]; the stepping
+//! code itself writes nothing anywhere.
+
+pub mod observer;
+pub mod spectrum;
+pub mod summary;
+
+pub use observer::{Fanout, NoObserver, Observer, ObserverError, RunInfo, Sample, Termination};
+pub use summary::{ContactEvent, RunSummary, Summarizer};
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::config::Design;
+use crate::model::{ContactModel, Pair, State};
+
+/// Largest displacement (m) before a state counts as diverged.
+pub const DIVERGED_DISPLACEMENT_M: f64 = 1.0;
+/// Largest velocity (m/s) before a state counts as diverged.
+pub const DIVERGED_VELOCITY_M_PER_S: f64 = 1.0e3;
+
+/// Why a run could not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The state became non-finite or absurd.
+    #[error(
+        "the run diverged at step {step} (t = {time_s:.6} s): the state became non-finite or absurd (displacement over {DIVERGED_DISPLACEMENT_M} m or velocity over {DIVERGED_VELOCITY_M_PER_S} m/s); the semi-implicit Euler scheme is stable in full contact only for time steps below {stable_step_limit_s:.3e} s (this run used {time_step_s:.3e} s)"
+    )]
+    Diverged {
+        /// Step at which the state became unusable.
+        step: u64,
+        /// Time of that step (s).
+        time_s: f64,
+        /// Time step used (s).
+        time_step_s: f64,
+        /// Largest stable time step in full contact (s).
+        stable_step_limit_s: f64,
+        /// Figures gathered up to the failure.
+        summary: Box<RunSummary>,
+    },
+    /// An observer failed (a file could not be written, for example).
+    #[error("recording failed at step {step}: {source}")]
+    Observer {
+        /// Step being recorded.
+        step: u64,
+        /// The observer's error.
+        source: ObserverError,
+    },
+}
+
+/// What a run gives back.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    /// How it ended.
+    pub termination: Termination,
+    /// State after the last step.
+    pub final_state: State,
+    /// Summary figures.
+    pub summary: RunSummary,
+}
+
+/// A design made ready to step.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    /// The design.
+    pub design: Design,
+    /// Dynamics of the pair.
+    pub pair: Pair,
+    /// Contact model.
+    pub contact: ContactModel,
+    /// Steps per mesh cycle.
+    pub steps_per_mesh: f64,
+    /// Steps in a full run.
+    pub total_steps: u64,
+    /// Time step (s).
+    pub time_step_s: f64,
+}
+
+impl Simulation {
+    /// Prepares a checked design.
+    pub fn new(design: &Design) -> Simulation {
+        Simulation {
+            pair: Pair::new(design),
+            contact: ContactModel::new(&design.mesh),
+            steps_per_mesh: design.steps_per_mesh(),
+            total_steps: design.total_steps(),
+            time_step_s: design.run.time_step_s,
+            design: design.clone(),
+        }
+    }
+
+    /// Progress through the mesh cycle used by integration step `step`
+    /// (1-based), in steps: a value in `(0, P]`. In book mode this is the
+    /// program's `k = 1..kk`.
+    #[inline]
+    pub fn mesh_position(&self, step: u64) -> f64 {
+        let s = step as f64;
+        let p = self.steps_per_mesh;
+        let m = (s / p).ceil() - 1.0;
+        s - m * p
+    }
+
+    /// Shift of the contact lines along the path of contact at the start of
+    /// step `step` (1-based) (m).
+    #[inline]
+    pub fn mesh_shift_m(&self, step: u64) -> f64 {
+        self.contact
+            .mesh_shift_m(self.mesh_position(step), self.steps_per_mesh)
+    }
+
+    /// What observers are told before the run.
+    pub fn info(&self) -> RunInfo {
+        RunInfo {
+            time_step_s: self.time_step_s,
+            total_steps: self.total_steps,
+            steps_per_mesh: self.steps_per_mesh,
+            simulated_frequency_hz: self.design.simulated_frequency_hz(),
+            slices: self.contact.slices,
+            contact_lines: self.contact.lines,
+        }
+    }
+
+    /// Runs from the book's static start.
+    pub fn run<O: Observer + ?Sized>(
+        &self,
+        observer: &mut O,
+        stop: Option<&AtomicBool>,
+    ) -> Result<RunOutcome, SimError> {
+        self.run_from(self.pair.static_start(), observer, stop)
+    }
+
+    /// Runs from a given state (the settled state of an earlier run, for
+    /// continuation sweeps). `stop`, when set, ends the run early; the
+    /// observers are still finished.
+    pub fn run_from<O: Observer + ?Sized>(
+        &self,
+        start: State,
+        observer: &mut O,
+        stop: Option<&AtomicBool>,
+    ) -> Result<RunOutcome, SimError> {
+        let dt = self.time_step_s;
+        let n_steps = self.total_steps;
+        let info = self.info();
+        let want_pattern = observer.wants_interference();
+        let mut pattern = vec![0.0; if want_pattern { info.slices * info.contact_lines } else { 0 }];
+        let mut summarizer = Summarizer::new(
+            dt,
+            self.design.settle_steps(),
+            self.pair.sp,
+            self.pair.mean_load_n,
+            info.simulated_frequency_hz,
+            n_steps,
+        );
+        observer
+            .begin(&info)
+            .map_err(|source| SimError::Observer { step: 0, source })?;
+        let mut state = start;
+        let mut termination = Termination::Completed;
+        let mut k: u64 = 0;
+        loop {
+            // Instant k: the state after k steps; its force drives step k+1.
+            let ccp = state.pitch_interference_m();
+            let ccpv = state.relative_velocity_m_per_s();
+            let shift = self.mesh_shift_m(k + 1);
+            let contact = if want_pattern {
+                self.contact.evaluate(ccp, ccpv, shift, Some(&mut pattern))
+            } else {
+                self.contact.evaluate(ccp, ccpv, shift, None)
+            };
+            let is_last = k == n_steps || termination != Termination::Completed;
+            summarizer.sample(
+                k,
+                contact.force_n,
+                contact.slices_in_contact,
+                contact.max_interference_m,
+                ccpv,
+                state.pinion_lateral_m,
+                is_last,
+            );
+            let sample = Sample {
+                index: k,
+                time_s: k as f64 * dt,
+                state: &state,
+                contact,
+                pitch_interference_m: ccp,
+                relative_velocity_m_per_s: ccpv,
+                pinion_bearing_force_n: self.pair.pinion_bearing_force_n(&state),
+                mesh_shift_m: shift,
+                interference_m: if want_pattern { Some(&pattern) } else { None },
+            };
+            if let Err(source) = observer.sample(&sample) {
+                let summary = summarizer.finish(k);
+                let _ = observer.finish(Termination::Interrupted { steps_taken: k }, &summary);
+                return Err(SimError::Observer { step: k, source });
+            }
+            if is_last {
+                break;
+            }
+            self.pair.step(&mut state, contact.force_n, dt);
+            k += 1;
+            if !state.is_sane(DIVERGED_DISPLACEMENT_M, DIVERGED_VELOCITY_M_PER_S) {
+                let summary = summarizer.finish(k - 1);
+                let _ = observer.finish(Termination::Diverged { step: k }, &summary);
+                return Err(SimError::Diverged {
+                    step: k,
+                    time_s: k as f64 * dt,
+                    time_step_s: dt,
+                    stable_step_limit_s: crate::linear::stable_step_limit_s(&self.design),
+                    summary: Box::new(summary),
+                });
+            }
+            if k % 1024 == 0 && stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                termination = Termination::Interrupted { steps_taken: k };
+            }
+        }
+        let summary = summarizer.finish(k);
+        observer
+            .finish(termination, &summary)
+            .map_err(|source| SimError::Observer { step: k, source })?;
+        Ok(RunOutcome {
+            termination,
+            final_state: state,
+            summary,
+        })
+    }
+}

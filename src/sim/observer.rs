@@ -1,0 +1,137 @@
+//! The interface through which outputs watch a run. The stepping code calls
+//! an [`Observer`] at the start, at every instant and at the end; it knows
+//! nothing of what the observer does with it (memory, CSV, rerun, MCAP).
+
+use crate::model::{ContactForce, State};
+use crate::sim::summary::RunSummary;
+
+/// Error an observer may return; it stops the run.
+pub type ObserverError = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// What is known about a run before its first step.
+#[derive(Debug, Clone)]
+pub struct RunInfo {
+    /// Time step (s).
+    pub time_step_s: f64,
+    /// Integration steps that will be taken if the run completes.
+    pub total_steps: u64,
+    /// Time steps per mesh cycle (whole in book mode).
+    pub steps_per_mesh: f64,
+    /// Mesh frequency actually simulated (Hz).
+    pub simulated_frequency_hz: f64,
+    /// Slices across the face.
+    pub slices: usize,
+    /// Contact lines.
+    pub contact_lines: usize,
+}
+
+/// The system at one instant `t = index·dt`, every field evaluated there.
+#[derive(Debug, Clone, Copy)]
+pub struct Sample<'a> {
+    /// Instant number `k` (0 is the initial state).
+    pub index: u64,
+    /// Simulation time `k·dt` (s).
+    pub time_s: f64,
+    /// Positions and velocities.
+    pub state: &'a State,
+    /// Contact force and contact extent from this state.
+    pub contact: ContactForce,
+    /// Interference at the pitch point (m).
+    pub pitch_interference_m: f64,
+    /// Relative velocity at the mesh (m/s, positive closing).
+    pub relative_velocity_m_per_s: f64,
+    /// Force carried by the pinion bearings, `−sp·yp` (N).
+    pub pinion_bearing_force_n: f64,
+    /// Shift of the contact lines along the path of contact (m).
+    pub mesh_shift_m: f64,
+    /// Signed local interference of every slice (m, line-major: lines ×
+    /// slices; negative is a gap), present when an observer asked for it.
+    pub interference_m: Option<&'a [f64]>,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Termination {
+    /// Every step was taken.
+    Completed,
+    /// Stopped on request (Ctrl-C) after this many steps.
+    Interrupted {
+        /// Steps taken before stopping.
+        steps_taken: u64,
+    },
+    /// The state became non-finite or absurd at this step.
+    Diverged {
+        /// Step at which the state became unusable.
+        step: u64,
+    },
+}
+
+impl Termination {
+    /// Short status word stored in recordings.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Termination::Completed => "complete",
+            Termination::Interrupted { .. } => "interrupted",
+            Termination::Diverged { .. } => "diverged",
+        }
+    }
+}
+
+/// Watches a run. Every method has a do-nothing default.
+pub trait Observer {
+    /// Whether [`Sample::interference_m`] should be filled (costs time).
+    fn wants_interference(&self) -> bool {
+        false
+    }
+    /// Called once before the first sample.
+    fn begin(&mut self, _info: &RunInfo) -> Result<(), ObserverError> {
+        Ok(())
+    }
+    /// Called for every instant `k = 0..=N`.
+    fn sample(&mut self, _sample: &Sample<'_>) -> Result<(), ObserverError> {
+        Ok(())
+    }
+    /// Called once at the end, whatever the termination.
+    fn finish(
+        &mut self,
+        _termination: Termination,
+        _summary: &RunSummary,
+    ) -> Result<(), ObserverError> {
+        Ok(())
+    }
+}
+
+/// Observes nothing (the fastest run, for sweeps).
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NoObserver;
+
+impl Observer for NoObserver {}
+
+/// Passes every call on to several observers in order.
+#[derive(Default)]
+pub struct Fanout<'a> {
+    /// The observers.
+    pub observers: Vec<&'a mut dyn Observer>,
+}
+
+impl Observer for Fanout<'_> {
+    fn wants_interference(&self) -> bool {
+        self.observers.iter().any(|o| o.wants_interference())
+    }
+    fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
+        self.observers.iter_mut().try_for_each(|o| o.begin(info))
+    }
+    fn sample(&mut self, sample: &Sample<'_>) -> Result<(), ObserverError> {
+        self.observers.iter_mut().try_for_each(|o| o.sample(sample))
+    }
+    fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
+        // Finish every observer even if one fails, so files get closed.
+        let mut first_err = None;
+        for o in self.observers.iter_mut() {
+            if let Err(e) = o.finish(t, summary) {
+                first_err.get_or_insert(e);
+            }
+        }
+        first_err.map_or(Ok(()), Err)
+    }
+}

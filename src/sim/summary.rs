@@ -1,0 +1,220 @@
+//! Figures that describe a whole run, gathered while it steps: the book's
+//! peak force and peak-to-peak bearing force after settling, the share of
+//! time out of contact, and the loss-of-contact events.
+//!
+//! Windows (book convention, with `n0 = round(settle_s/dt)`, book 100): the
+//! peak force is taken over the forces of integration steps `n0..N` (each
+//! computed from the state at the start of its step, instants `n0−1..N−1`),
+//! and the bearing-force FFT over the pinion displacement after those steps
+//! (instants `n0..N`). Contact share and events cover the whole run.
+
+use serde::{Deserialize, Serialize};
+
+/// One stretch of time during which no slice on any line touches.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ContactEvent {
+    /// First instant with no contact.
+    pub start_index: u64,
+    /// Time contact was lost (s).
+    pub start_time_s: f64,
+    /// First instant back in contact (the impact), if contact returned.
+    pub impact_index: Option<u64>,
+    /// Time of the impact (s), if contact returned.
+    pub impact_time_s: Option<f64>,
+    /// Length of the gap (s), up to the end of the run if contact never returned.
+    pub duration_s: f64,
+    /// Deepest separation during the gap: the largest, over the gap, of the
+    /// smallest clearance between any pair of slices (m).
+    pub deepest_separation_m: f64,
+    /// Relative closing velocity at the mesh at the impact (m/s).
+    pub impact_velocity_m_per_s: Option<f64>,
+    /// Peak contact force from the impact until contact is next lost or the
+    /// run ends (N).
+    pub peak_force_after_impact_n: Option<f64>,
+}
+
+/// Summary figures of one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Integration steps taken.
+    pub steps: u64,
+    /// Time step (s).
+    pub time_step_s: f64,
+    /// Mesh frequency actually simulated (Hz).
+    pub simulated_frequency_hz: f64,
+    /// Mean load (N).
+    pub mean_load_n: f64,
+    /// First integration step counted in the peak figures (1-based).
+    pub settle_steps: u64,
+    /// Peak contact force after settling (N).
+    pub max_contact_force_n: f64,
+    /// Peak contact force after settling over mean load (–).
+    pub dynamic_factor: f64,
+    /// Peak-to-peak pinion bearing force, the book's FFT measure:
+    /// `sp·4·max_{m≥1}|X_m|/n` of the pinion displacement after settling (N).
+    pub pinion_bearing_force_pp_n: f64,
+    /// Share of instants with no slice in contact (–, whole run).
+    pub loss_of_contact_fraction: f64,
+    /// Number of loss-of-contact events (whole run).
+    pub loss_of_contact_events: usize,
+    /// The events in time order.
+    pub events: Vec<ContactEvent>,
+}
+
+/// Gathers a [`RunSummary`] sample by sample.
+#[derive(Debug, Clone)]
+pub struct Summarizer {
+    time_step_s: f64,
+    settle_steps: u64,
+    /// Support stiffness of the pinion (N/m), for the bearing force.
+    pinion_support_n_per_m: f64,
+    mean_load_n: f64,
+    simulated_frequency_hz: f64,
+    max_force_n: f64,
+    /// Pinion displacement after settling (µm), for the FFT.
+    pinion_um: Vec<f64>,
+    out_of_contact: u64,
+    samples: u64,
+    in_contact: bool,
+    events: Vec<ContactEvent>,
+    open: Option<ContactEvent>,
+    last_force_n: f64,
+}
+
+impl Summarizer {
+    /// A summarizer for a run of `expected_steps` steps.
+    pub fn new(
+        time_step_s: f64,
+        settle_steps: u64,
+        pinion_support_n_per_m: f64,
+        mean_load_n: f64,
+        simulated_frequency_hz: f64,
+        expected_steps: u64,
+    ) -> Summarizer {
+        let keep = expected_steps.saturating_sub(settle_steps) as usize + 1;
+        Summarizer {
+            time_step_s,
+            settle_steps,
+            pinion_support_n_per_m,
+            mean_load_n,
+            simulated_frequency_hz,
+            max_force_n: f64::NEG_INFINITY,
+            pinion_um: Vec::with_capacity(keep.min(1 << 26)),
+            out_of_contact: 0,
+            samples: 0,
+            in_contact: true,
+            events: Vec::new(),
+            open: None,
+            last_force_n: 0.0,
+        }
+    }
+
+    /// Takes the instant `index` with its force, slices in contact, largest
+    /// local interference, relative velocity and pinion displacement.
+    /// `is_last` marks the final instant, whose force belongs to no step.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn sample(
+        &mut self,
+        index: u64,
+        force_n: f64,
+        slices_in_contact: u32,
+        max_interference_m: f64,
+        relative_velocity_m_per_s: f64,
+        pinion_lateral_m: f64,
+        is_last: bool,
+    ) {
+        if !is_last && index + 1 >= self.settle_steps && force_n > self.max_force_n {
+            self.max_force_n = force_n;
+        }
+        if index >= self.settle_steps {
+            self.pinion_um.push(pinion_lateral_m * 1e6);
+        }
+        self.samples += 1;
+        self.last_force_n = force_n;
+        let touching = slices_in_contact > 0;
+        if !touching {
+            self.out_of_contact += 1;
+        }
+        let t = index as f64 * self.time_step_s;
+        match (self.in_contact, touching) {
+            (true, false) => {
+                if let Some(done) = self.open.take() {
+                    self.events.push(done);
+                }
+                self.open = Some(ContactEvent {
+                    start_index: index,
+                    start_time_s: t,
+                    impact_index: None,
+                    impact_time_s: None,
+                    duration_s: 0.0,
+                    deepest_separation_m: -max_interference_m,
+                    impact_velocity_m_per_s: None,
+                    peak_force_after_impact_n: None,
+                });
+            }
+            (false, false) => {
+                if let Some(e) = self.open.as_mut() {
+                    e.deepest_separation_m = e.deepest_separation_m.max(-max_interference_m);
+                }
+            }
+            (false, true) => {
+                if let Some(e) = self.open.as_mut() {
+                    e.impact_index = Some(index);
+                    e.impact_time_s = Some(t);
+                    e.duration_s = t - e.start_time_s;
+                    e.impact_velocity_m_per_s = Some(relative_velocity_m_per_s);
+                    e.peak_force_after_impact_n = Some(force_n);
+                }
+            }
+            (true, true) => {
+                if let Some(e) = self.open.as_mut() {
+                    if let Some(p) = e.peak_force_after_impact_n.as_mut() {
+                        if force_n > *p {
+                            *p = force_n;
+                        }
+                    }
+                }
+            }
+        }
+        self.in_contact = touching;
+    }
+
+    /// Finishes the figures; `steps` is the number of steps taken and
+    /// `end_time_s` the time of the last instant.
+    pub fn finish(mut self, steps: u64) -> RunSummary {
+        let end_time_s = steps as f64 * self.time_step_s;
+        if let Some(mut e) = self.open.take() {
+            if e.impact_index.is_none() {
+                e.duration_s = end_time_s - e.start_time_s;
+            }
+            self.events.push(e);
+        }
+        let max_contact_force_n = if self.max_force_n.is_finite() {
+            self.max_force_n
+        } else {
+            self.last_force_n
+        };
+        let pp = crate::sim::spectrum::bearing_force_pp_n(
+            &self.pinion_um,
+            self.pinion_support_n_per_m / 1e6,
+        );
+        RunSummary {
+            steps,
+            time_step_s: self.time_step_s,
+            simulated_frequency_hz: self.simulated_frequency_hz,
+            mean_load_n: self.mean_load_n,
+            settle_steps: self.settle_steps,
+            max_contact_force_n,
+            dynamic_factor: max_contact_force_n / self.mean_load_n,
+            pinion_bearing_force_pp_n: pp,
+            loss_of_contact_fraction: if self.samples == 0 {
+                0.0
+            } else {
+                self.out_of_contact as f64 / self.samples as f64
+            },
+            loss_of_contact_events: self.events.len(),
+            events: self.events,
+        }
+    }
+}
