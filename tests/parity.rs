@@ -16,7 +16,11 @@ use gearbounce::sim::Simulation;
 fn check_trace(design: &Design, trace: &str) -> usize {
     let reference = octave_trace(&fixture(trace));
     let sim = Simulation::new(design);
-    assert_eq!(sim.total_steps as usize, reference.len(), "{trace}: step count");
+    assert_eq!(
+        sim.total_steps as usize,
+        reference.len(),
+        "{trace}: step count"
+    );
     let mut rec = MemoryRecorder::default();
     sim.run(&mut rec, None).expect("run completes");
     assert_eq!(rec.rows.len(), reference.len() + 1);
@@ -79,7 +83,10 @@ fn other_load_and_frequency_match() {
     let d = design(&["run.mean_load_n=1500", "run.mesh_frequency_hz=1234"]);
     check_trace(&d, "case_1500N_1234Hz_trace.csv");
     let got = pattern_at(&d, 30);
-    assert_eq!(got, numbers_csv(&fixture("case_1500N_1234Hz_pattern30.csv"), false));
+    assert_eq!(
+        got,
+        numbers_csv(&fixture("case_1500N_1234Hz_pattern30.csv"), false)
+    );
 }
 
 #[test]
@@ -100,7 +107,10 @@ fn other_geometry_on_15_slices_and_3_lines_matches() {
     ]);
     check_trace(&d, "geom15x3_10000N_450Hz_trace.csv");
     let got = pattern_at(&d, 30);
-    assert_eq!(got, numbers_csv(&fixture("geom15x3_10000N_450Hz_pattern30.csv"), false));
+    assert_eq!(
+        got,
+        numbers_csv(&fixture("geom15x3_10000N_450Hz_pattern30.csv"), false)
+    );
 }
 
 #[test]
@@ -124,7 +134,10 @@ fn spur_pair_on_20_slices_2_lines_half_step_matches() {
     ]);
     check_trace(&d, "spur20x2_5000N_600Hz_trace.csv");
     let got = pattern_at(&d, 30);
-    assert_eq!(got, numbers_csv(&fixture("spur20x2_5000N_600Hz_pattern30.csv"), false));
+    assert_eq!(
+        got,
+        numbers_csv(&fixture("spur20x2_5000N_600Hz_pattern30.csv"), false)
+    );
 }
 
 #[test]
@@ -139,7 +152,12 @@ fn exact_phase_equals_book_phase_bit_for_bit_at_whole_steps_per_mesh() {
         Simulation::new(&exact).run(&mut b, None).expect("run");
         assert_eq!(a.rows.len(), b.rows.len());
         for (x, y) in a.rows.iter().zip(&b.rows) {
-            assert_eq!(x.contact_force_n.to_bits(), y.contact_force_n.to_bits(), "{f} Hz step {}", x.step);
+            assert_eq!(
+                x.contact_force_n.to_bits(),
+                y.contact_force_n.to_bits(),
+                "{f} Hz step {}",
+                x.step
+            );
             assert_eq!(x.pinion_lateral_m.to_bits(), y.pinion_lateral_m.to_bits());
         }
     }

@@ -79,7 +79,9 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
             if f.swap(true, Ordering::SeqCst) {
                 std::process::exit(130);
             }
-            eprintln!("\ninterrupted: finishing the files with what was computed (Ctrl-C again to abort)");
+            eprintln!(
+                "\ninterrupted: finishing the files with what was computed (Ctrl-C again to abort)"
+            );
         });
         flag
     })

@@ -50,7 +50,9 @@ impl Observer for PatternCapture {
                     delta
                         .iter()
                         .map(|&d| {
-                            (self.contact.equivalent_interference_m(d, s.relative_velocity_m_per_s)
+                            (self
+                                .contact
+                                .equivalent_interference_m(d, s.relative_velocity_m_per_s)
                                 * 1e6)
                                 .round() as i64
                         })
@@ -84,12 +86,18 @@ pub fn print_summary(design: &Design, summary: &RunSummary, termination: Termina
         (summary.settle_steps as f64 - 1.0) * summary.time_step_s,
         summary.max_contact_force_n
     );
-    println!("  dynamic factor (peak / mean load): {:.3}", summary.dynamic_factor);
+    println!(
+        "  dynamic factor (peak / mean load): {:.3}",
+        summary.dynamic_factor
+    );
     println!(
         "  time out of contact: {:.1} %",
         100.0 * summary.loss_of_contact_fraction
     );
-    println!("  loss-of-contact events: {}", summary.loss_of_contact_events);
+    println!(
+        "  loss-of-contact events: {}",
+        summary.loss_of_contact_events
+    );
     println!(
         "  pinion bearing force, peak to peak: {:.2} N",
         summary.pinion_bearing_force_pp_n

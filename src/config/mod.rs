@@ -178,10 +178,12 @@ pub fn parse(
     origin: &str,
     overrides: &[Override],
 ) -> Result<(Design, ConfigFile), ConfigError> {
-    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax {
-        origin: origin.to_string(),
-        message: e.to_string().trim().to_string(),
-    })?;
+    let mut table: toml::Table =
+        text.parse()
+            .map_err(|e: toml::de::Error| ConfigError::Syntax {
+                origin: origin.to_string(),
+                message: e.to_string().trim().to_string(),
+            })?;
     for o in overrides {
         o.apply(&mut table)?;
     }
@@ -201,7 +203,9 @@ pub fn parse(
                 };
             }
             if let Some(o) = overrides.iter().rev().find(|o| {
-                o.path.len() == 2 && o.path[0] == path && inner.contains(&format!("`{}`", o.path[1]))
+                o.path.len() == 2
+                    && o.path[0] == path
+                    && inner.contains(&format!("`{}`", o.path[1]))
             }) {
                 return ConfigError::Override {
                     arg: o.arg.clone(),
@@ -267,14 +271,22 @@ impl Checker<'_> {
         if v.is_finite() && v > 0.0 {
             Ok(v)
         } else {
-            Err(self.err(key, v, &format!("must be a positive finite number ({unit})")))
+            Err(self.err(
+                key,
+                v,
+                &format!("must be a positive finite number ({unit})"),
+            ))
         }
     }
     fn non_negative(&self, key: &str, v: f64, unit: &str) -> Result<f64, ConfigError> {
         if v.is_finite() && v >= 0.0 {
             Ok(v)
         } else {
-            Err(self.err(key, v, &format!("must be zero or a positive finite number ({unit})")))
+            Err(self.err(
+                key,
+                v,
+                &format!("must be zero or a positive finite number ({unit})"),
+            ))
         }
     }
     fn count(&self, key: &str, v: i64, max: i64) -> Result<usize, ConfigError> {
@@ -374,13 +386,21 @@ impl Design {
             "book" => Phase::Book,
             "exact" => Phase::Exact,
             other => {
-                return Err(c.err("run.phase", format!("{other:?}"), "must be \"book\" or \"exact\""))
+                return Err(c.err(
+                    "run.phase",
+                    format!("{other:?}"),
+                    "must be \"book\" or \"exact\"",
+                ))
             }
         };
         let meshes = if (1..=10_000_000).contains(&r.meshes) {
             r.meshes as u32
         } else {
-            return Err(c.err("run.meshes", r.meshes, "must be a whole number from 1 to 10000000"));
+            return Err(c.err(
+                "run.meshes",
+                r.meshes,
+                "must be a whole number from 1 to 10000000",
+            ));
         };
         let run = Run {
             mean_load_n: c.positive("run.mean_load_n", r.mean_load_n, "N")?,
@@ -388,7 +408,11 @@ impl Design {
             time_step_s: c.positive("run.time_step_s", r.time_step_s, "s")?,
             meshes,
             phase,
-            settle_s: c.non_negative("run.settle_s", r.settle_s.unwrap_or(DEFAULT_SETTLE_S), "s")?,
+            settle_s: c.non_negative(
+                "run.settle_s",
+                r.settle_s.unwrap_or(DEFAULT_SETTLE_S),
+                "s",
+            )?,
         };
         let steps_per_mesh = 1.0 / (run.mesh_frequency_hz * run.time_step_s);
         if !(steps_per_mesh >= MIN_STEPS_PER_MESH) {

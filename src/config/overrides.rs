@@ -40,7 +40,9 @@ impl std::str::FromStr for Override {
             return Err(bad("the value is empty"));
         }
         let value = match format!("v = {raw}").parse::<toml::Table>() {
-            Ok(mut t) => t.remove("v").unwrap_or_else(|| toml::Value::String(raw.to_string())),
+            Ok(mut t) => t
+                .remove("v")
+                .unwrap_or_else(|| toml::Value::String(raw.to_string())),
             Err(_) => toml::Value::String(raw.to_string()),
         };
         Ok(Override {

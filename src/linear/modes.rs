@@ -59,7 +59,10 @@ impl LinearSystem {
                 let omega2 = eig.eigenvalues[r].max(0.0);
                 let omega = omega2.sqrt();
                 let mut shape = m_half_inv * eig.eigenvectors.column(r);
-                let big = shape.iter().copied().fold(0.0f64, |a, b| if b.abs() > a.abs() { b } else { a });
+                let big = shape
+                    .iter()
+                    .copied()
+                    .fold(0.0f64, |a, b| if b.abs() > a.abs() { b } else { a });
                 if big != 0.0 {
                     shape /= big;
                 }
@@ -90,9 +93,12 @@ impl LinearSystem {
     pub fn damped_eigenvalues(&self) -> Vec<nalgebra::Complex<f64>> {
         let mi = self.mass_inverse();
         let mut a = SMatrix::<f64, 8, 8>::zeros();
-        a.fixed_view_mut::<4, 4>(0, 4).copy_from(&Matrix4::identity());
-        a.fixed_view_mut::<4, 4>(4, 0).copy_from(&(-mi * self.stiffness_n_per_m));
-        a.fixed_view_mut::<4, 4>(4, 4).copy_from(&(-mi * self.damping_n_s_per_m));
+        a.fixed_view_mut::<4, 4>(0, 4)
+            .copy_from(&Matrix4::identity());
+        a.fixed_view_mut::<4, 4>(4, 0)
+            .copy_from(&(-mi * self.stiffness_n_per_m));
+        a.fixed_view_mut::<4, 4>(4, 4)
+            .copy_from(&(-mi * self.damping_n_s_per_m));
         a.complex_eigenvalues().iter().copied().collect()
     }
 
@@ -208,7 +214,10 @@ impl ModeAnalysis {
     pub fn new(design: &Design, case: &str, mesh_k: f64, mesh_c: f64) -> ModeAnalysis {
         let system = LinearSystem::new(design, mesh_k, mesh_c);
         let modes = system.modes();
-        let top = modes.last().map(|m| m.angular_frequency_rad_per_s).unwrap_or(0.0);
+        let top = modes
+            .last()
+            .map(|m| m.angular_frequency_rad_per_s)
+            .unwrap_or(0.0);
         let shortest_period_s = 2.0 * std::f64::consts::PI / top;
         ModeAnalysis {
             case: case.to_string(),

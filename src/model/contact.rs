@@ -20,6 +20,12 @@
 
 use crate::config::Mesh;
 
+/// All ones when `b`, else all zeros: a bit mask for branch-free selects.
+#[inline(always)]
+fn mask(b: bool) -> u64 {
+    (b as u64).wrapping_neg()
+}
+
 /// Precomputed per-slice and per-line terms of the contact model.
 #[derive(Debug, Clone)]
 pub struct ContactModel {
@@ -125,11 +131,31 @@ impl ContactModel {
         }
     }
 
+    /// Tip relief of every slice on every line (m, line-major) with the
+    /// contact lines at `mesh_shift_m`, and for each line the smallest
+    /// `relief − misalignment` over its slices (m): the line cannot touch
+    /// while the pitch interference is below that. This part of the contact
+    /// does not depend on the state, so runs can tabulate it per mesh
+    /// position.
+    pub fn relief_pattern(&self, mesh_shift_m: f64, relief_m: &mut [f64], line_gap_m: &mut [f64]) {
+        let s = self.slices;
+        for (j, &line_shift) in self.line_shift_m.iter().enumerate() {
+            let row = &mut relief_m[j * s..(j + 1) * s];
+            let mut gap = f64::INFINITY;
+            for i in 0..s {
+                let y = self.helix_shift_m[i] + mesh_shift_m + line_shift;
+                let r = self.relief_m(y);
+                row[i] = r;
+                gap = gap.min(r - self.misalignment_shift_m[i]);
+            }
+            line_gap_m[j] = gap;
+        }
+    }
+
     /// Contact force from the pitch-point interference `ccp_m` (m), the
     /// relative velocity `ccpv_m_per_s` (m/s) and the mesh shift (m).
     /// When `interference_m` is given (length lines × slices, line-major), the
     /// signed local interference of every slice is written to it.
-    #[inline]
     pub fn evaluate(
         &self,
         ccp_m: f64,
@@ -137,9 +163,66 @@ impl ContactModel {
         mesh_shift_m: f64,
         interference_m: Option<&mut [f64]>,
     ) -> ContactForce {
+        let mut relief = vec![0.0; self.slices * self.lines];
+        let mut gap = vec![0.0; self.lines];
+        self.relief_pattern(mesh_shift_m, &mut relief, &mut gap);
+        self.evaluate_relieved(ccp_m, ccpv_m_per_s, &relief, &gap, interference_m)
+    }
+
+    /// [`ContactModel::evaluate`] with the relief pattern already computed by
+    /// [`ContactModel::relief_pattern`].
+    #[inline]
+    pub fn evaluate_relieved(
+        &self,
+        ccp_m: f64,
+        ccpv_m_per_s: f64,
+        relief_m: &[f64],
+        line_gap_m: &[f64],
+        interference_m: Option<&mut [f64]>,
+    ) -> ContactForce {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU was just checked to support AVX2.
+                return unsafe {
+                    self.evaluate_avx2(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
+                };
+            }
+        }
+        self.evaluate_dispatch(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
+    }
+
+    /// The same arithmetic compiled for AVX2 (wider vectors; Rust never fuses
+    /// multiply-adds, so the results are the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn evaluate_avx2(
+        &self,
+        ccp_m: f64,
+        ccpv_m_per_s: f64,
+        relief_m: &[f64],
+        line_gap_m: &[f64],
+        interference_m: Option<&mut [f64]>,
+    ) -> ContactForce {
+        self.evaluate_dispatch(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
+    }
+
+    #[inline(always)]
+    fn evaluate_dispatch(
+        &self,
+        ccp_m: f64,
+        ccpv_m_per_s: f64,
+        relief_m: &[f64],
+        line_gap_m: &[f64],
+        interference_m: Option<&mut [f64]>,
+    ) -> ContactForce {
         match interference_m {
-            None => self.evaluate_inner::<false>(ccp_m, ccpv_m_per_s, mesh_shift_m, &mut []),
-            Some(out) => self.evaluate_inner::<true>(ccp_m, ccpv_m_per_s, mesh_shift_m, out),
+            None => {
+                self.evaluate_inner::<false>(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, &mut [])
+            }
+            Some(out) => {
+                self.evaluate_inner::<true>(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, out)
+            }
         }
     }
 
@@ -148,49 +231,74 @@ impl ContactModel {
         &self,
         ccp_m: f64,
         ccpv_m_per_s: f64,
-        mesh_shift_m: f64,
+        relief_m: &[f64],
+        line_gap_m: &[f64],
         out: &mut [f64],
     ) -> ContactForce {
         const CHUNK: usize = 32;
-        let damping_m = self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2;
-        let mut total = 0.0;
-        let mut count = 0u32;
-        let mut max_i = f64::NEG_INFINITY;
+        /// A line is skipped only when clear of contact by more than this
+        /// (m); rounding differences are twenty orders of magnitude smaller.
+        const MARGIN_M: f64 = 1e-12;
+        let damping_m =
+            self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2;
         let s = self.slices;
-        let mut start = 0;
-        while start < s {
-            let end = (start + CHUNK).min(s);
-            let n = end - start;
-            let helix = &self.helix_shift_m[start..end];
-            let mis = &self.misalignment_shift_m[start..end];
-            let mut column = [0.0f64; CHUNK];
-            let mut in_contact = [0u32; CHUNK];
-            let mut max_c = [f64::NEG_INFINITY; CHUNK];
-            for (j, &line_shift) in self.line_shift_m.iter().enumerate() {
+        let mut total = 0.0;
+        let mut count = 0.0;
+        let mut max_i = f64::NEG_INFINITY;
+        // Lines that cannot touch add exactly +0 to every column: skip them
+        // (unless every value is wanted). Their largest interference is
+        // `ccp − gap` to rounding.
+        let mut active = [0usize; crate::config::MAX_CONTACT_LINES as usize];
+        let mut n_active = 0;
+        for (j, &gap) in line_gap_m.iter().enumerate() {
+            if !STORE && ccp_m < gap - MARGIN_M {
+                max_i = max_i.max(ccp_m - gap);
+            } else {
+                active[n_active] = j;
+                n_active += 1;
+            }
+        }
+        let mut first = 0;
+        while first < s {
+            let end = (first + CHUNK).min(s);
+            let n = end - first;
+            let mis = &self.misalignment_shift_m[first..end];
+            let mut column_buf = [0.0f64; CHUNK];
+            let mut touching_buf = [0.0f64; CHUNK];
+            let mut max_buf = [f64::NEG_INFINITY; CHUNK];
+            let column = &mut column_buf[..n];
+            let touching = &mut touching_buf[..n];
+            let max_c = &mut max_buf[..n];
+            for &j in &active[..n_active] {
+                let relief = &relief_m[j * s + first..j * s + end];
+                let row: &mut [f64] = if STORE {
+                    &mut out[j * s + first..j * s + end]
+                } else {
+                    &mut []
+                };
                 for i in 0..n {
-                    let y = helix[i] + mesh_shift_m + line_shift;
-                    let r = self.tip_relief_m * (y.abs() - self.relief_start_m) / self.relief_span_m;
-                    let relief = if r > 0.0 { r } else { 0.0 };
-                    let delta = ccp_m + mis[i] - relief;
-                    let touching = delta > 0.0;
-                    column[i] += if touching { delta + damping_m } else { 0.0 };
-                    in_contact[i] += touching as u32;
-                    max_c[i] = if delta > max_c[i] { delta } else { max_c[i] };
+                    // The book's operations in the book's order, written
+                    // without branches so they vectorise.
+                    let delta = ccp_m + mis[i] - relief[i];
+                    let hit = mask(delta > 0.0);
+                    column[i] += f64::from_bits(hit & (delta + damping_m).to_bits());
+                    touching[i] += f64::from_bits(hit & 1.0f64.to_bits());
+                    max_c[i] = max_c[i].max(delta);
                     if STORE {
-                        out[j * s + start + i] = delta;
+                        row[i] = delta;
                     }
                 }
             }
             for i in 0..n {
                 total += column[i];
-                count += in_contact[i];
-                max_i = if max_c[i] > max_i { max_c[i] } else { max_i };
+                count += touching[i];
+                max_i = max_i.max(max_c[i]);
             }
-            start = end;
+            first = end;
         }
         ContactForce {
             force_n: total * self.tooth_stiffness_n_per_m2 * self.slice_width_m,
-            slices_in_contact: count,
+            slices_in_contact: count as u32,
             max_interference_m: max_i,
         }
     }

@@ -105,7 +105,10 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, RecordError> {
     };
     let bad = |line: usize, what: String| RecordError::Io {
         path: path.to_path_buf(),
-        source: std::io::Error::new(std::io::ErrorKind::InvalidData, format!("line {line}: {what}")),
+        source: std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("line {line}: {what}"),
+        ),
     };
     let reader = BufReader::new(File::open(path).map_err(io)?);
     let mut rows = Vec::new();
@@ -113,17 +116,27 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, RecordError> {
         let line = line.map_err(io)?;
         if n == 0 {
             if line.trim() != CSV_COLUMNS.join(",") {
-                return Err(bad(1, format!("expected the header {}", CSV_COLUMNS.join(","))));
+                return Err(bad(
+                    1,
+                    format!("expected the header {}", CSV_COLUMNS.join(",")),
+                ));
             }
             continue;
         }
         let f: Vec<&str> = line.split(',').collect();
         if f.len() != CSV_COLUMNS.len() {
-            return Err(bad(n + 1, format!("expected {} fields, found {}", CSV_COLUMNS.len(), f.len())));
+            return Err(bad(
+                n + 1,
+                format!("expected {} fields, found {}", CSV_COLUMNS.len(), f.len()),
+            ));
         }
         let num = |i: usize| -> Result<f64, RecordError> {
-            f[i].parse::<f64>()
-                .map_err(|_| bad(n + 1, format!("column {} is not a number: {:?}", CSV_COLUMNS[i], f[i])))
+            f[i].parse::<f64>().map_err(|_| {
+                bad(
+                    n + 1,
+                    format!("column {} is not a number: {:?}", CSV_COLUMNS[i], f[i]),
+                )
+            })
         };
         rows.push(TraceRow {
             step: num(0)? as u64,

@@ -75,15 +75,75 @@ pub struct Simulation {
     pub total_steps: u64,
     /// Time step (s).
     pub time_step_s: f64,
+    /// Relief pattern per mesh position, when the steps per mesh are whole
+    /// and the table is small (the relief does not depend on the state).
+    relief_table: Option<ReliefTable>,
+}
+
+/// Relief and line gaps tabulated for each whole-step mesh position.
+#[derive(Debug, Clone)]
+struct ReliefTable {
+    /// Relief per position, lines × slices each (m).
+    relief_m: Vec<f64>,
+    /// Smallest relief − misalignment per position and line (m).
+    line_gap_m: Vec<f64>,
+    /// Values per position in `relief_m`.
+    per_position: usize,
+    /// Lines per position in `line_gap_m`.
+    lines: usize,
+}
+
+/// Largest relief table built (entries), about 4 MB.
+const MAX_RELIEF_TABLE: usize = 1 << 19;
+
+impl ReliefTable {
+    fn new(contact: &ContactModel, steps_per_mesh: f64) -> Option<ReliefTable> {
+        let per_position = contact.slices * contact.lines;
+        if steps_per_mesh.fract() != 0.0
+            || steps_per_mesh * per_position as f64 > MAX_RELIEF_TABLE as f64
+        {
+            return None;
+        }
+        let positions = steps_per_mesh as usize;
+        let mut relief_m = vec![0.0; positions * per_position];
+        let mut line_gap_m = vec![0.0; positions * contact.lines];
+        for p in 0..positions {
+            let shift = contact.mesh_shift_m((p + 1) as f64, steps_per_mesh);
+            contact.relief_pattern(
+                shift,
+                &mut relief_m[p * per_position..(p + 1) * per_position],
+                &mut line_gap_m[p * contact.lines..(p + 1) * contact.lines],
+            );
+        }
+        Some(ReliefTable {
+            relief_m,
+            line_gap_m,
+            per_position,
+            lines: contact.lines,
+        })
+    }
+
+    /// Relief and line gaps at whole-step position `position` (1-based).
+    #[inline]
+    fn at(&self, position: f64) -> (&[f64], &[f64]) {
+        let p = position as usize - 1;
+        (
+            &self.relief_m[p * self.per_position..(p + 1) * self.per_position],
+            &self.line_gap_m[p * self.lines..(p + 1) * self.lines],
+        )
+    }
 }
 
 impl Simulation {
     /// Prepares a checked design.
     pub fn new(design: &Design) -> Simulation {
+        let contact = ContactModel::new(&design.mesh);
+        let steps_per_mesh = design.steps_per_mesh();
         Simulation {
             pair: Pair::new(design),
-            contact: ContactModel::new(&design.mesh),
-            steps_per_mesh: design.steps_per_mesh(),
+            relief_table: ReliefTable::new(&contact, steps_per_mesh),
+            contact,
+            steps_per_mesh,
             total_steps: design.total_steps(),
             time_step_s: design.run.time_step_s,
             design: design.clone(),
@@ -143,7 +203,10 @@ impl Simulation {
         let n_steps = self.total_steps;
         let info = self.info();
         let want_pattern = observer.wants_interference();
-        let mut pattern = vec![0.0; if want_pattern { info.slices * info.contact_lines } else { 0 }];
+        let values = info.slices * info.contact_lines;
+        let mut pattern = vec![0.0; if want_pattern { values } else { 0 }];
+        let mut relief_buf = vec![0.0; values];
+        let mut gap_buf = vec![0.0; info.contact_lines];
         let mut summarizer = Summarizer::new(
             dt,
             self.design.settle_steps(),
@@ -162,12 +225,22 @@ impl Simulation {
             // Instant k: the state after k steps; its force drives step k+1.
             let ccp = state.pitch_interference_m();
             let ccpv = state.relative_velocity_m_per_s();
-            let shift = self.mesh_shift_m(k + 1);
-            let contact = if want_pattern {
-                self.contact.evaluate(ccp, ccpv, shift, Some(&mut pattern))
-            } else {
-                self.contact.evaluate(ccp, ccpv, shift, None)
+            let position = self.mesh_position(k + 1);
+            let shift = self.contact.mesh_shift_m(position, self.steps_per_mesh);
+            let (relief, gap) = match &self.relief_table {
+                Some(t) => t.at(position),
+                None => {
+                    self.contact
+                        .relief_pattern(shift, &mut relief_buf, &mut gap_buf);
+                    (&relief_buf[..], &gap_buf[..])
+                }
             };
+            let out = if want_pattern {
+                Some(&mut pattern[..])
+            } else {
+                None
+            };
+            let contact = self.contact.evaluate_relieved(ccp, ccpv, relief, gap, out);
             let is_last = k == n_steps || termination != Termination::Completed;
             summarizer.sample(
                 k,

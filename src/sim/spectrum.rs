@@ -13,8 +13,13 @@ pub fn bearing_force_pp_n(x_um: &[f64], support_n_per_um: f64) -> f64 {
     if n < 2 {
         return 0.0;
     }
+    thread_local! {
+        /// Plans are cached per thread: sweeps and repeated runs reuse the
+        /// twiddle factors of sizes seen before.
+        static PLANNER: std::cell::RefCell<FftPlanner<f64>> = std::cell::RefCell::new(FftPlanner::new());
+    }
     let mut buf: Vec<Complex<f64>> = x_um.iter().map(|&x| Complex::new(x, 0.0)).collect();
-    let fft = FftPlanner::new().plan_fft_forward(n);
+    let fft = PLANNER.with(|p| p.borrow_mut().plan_fft_forward(n));
     fft.process(&mut buf);
     let peak = buf[1..].iter().map(|c| c.norm()).fold(0.0, f64::max);
     support_n_per_um * 4.0 * peak / n as f64

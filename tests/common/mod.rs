@@ -23,8 +23,13 @@ pub fn design(overrides: &[&str]) -> Design {
 
 /// A config under the repository root with overrides.
 pub fn design_from(config: &str, overrides: &[&str]) -> Design {
-    let o: Vec<Override> = overrides.iter().map(|s| s.parse().expect("override")).collect();
-    config::load(&root().join(config), &o).expect("config loads").0
+    let o: Vec<Override> = overrides
+        .iter()
+        .map(|s| s.parse().expect("override"))
+        .collect();
+    config::load(&root().join(config), &o)
+        .expect("config loads")
+        .0
 }
 
 /// The Octave trace: per book step n = 1..N, (force N, pinion displacement µm).
@@ -33,7 +38,10 @@ pub fn octave_trace(path: &Path) -> Vec<(f64, f64)> {
     text.lines()
         .skip(1)
         .map(|l| {
-            let f: Vec<f64> = l.split(',').map(|x| x.trim().parse().expect("number")).collect();
+            let f: Vec<f64> = l
+                .split(',')
+                .map(|x| x.trim().parse().expect("number"))
+                .collect();
             (f[1], f[2])
         })
         .collect()
@@ -45,6 +53,10 @@ pub fn numbers_csv(path: &Path, skip_header: bool) -> Vec<Vec<f64>> {
     text.lines()
         .skip(usize::from(skip_header))
         .filter(|l| !l.trim().is_empty())
-        .map(|l| l.split(',').map(|x| x.trim().parse().expect("number")).collect())
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.trim().parse().expect("number"))
+                .collect()
+        })
         .collect()
 }
