@@ -7,7 +7,9 @@ use clap::Args;
 
 use gearbounce::config::Design;
 use gearbounce::model::ContactModel;
+use gearbounce::config;
 use gearbounce::record::csv::CsvRecorder;
+use gearbounce::record::rrd::{RecordingMeta, RrdRecorder};
 use gearbounce::sim::{
     Fanout, Observer, ObserverError, RunSummary, Sample, Simulation, Termination,
 };
@@ -23,6 +25,13 @@ pub struct RunArgs {
     /// Write the per-step trace to this CSV file.
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
+    /// Write the rerun recording here (default:
+    /// recordings/<variant>-<load>N-<frequency>Hz.rrd).
+    #[arg(long, value_name = "PATH", conflicts_with = "no_rrd")]
+    pub rrd: Option<PathBuf>,
+    /// Do not write a rerun recording.
+    #[arg(long)]
+    pub no_rrd: bool,
     /// Print the equivalent interference (µm, rounded) of every line and
     /// slice used by integration step STEP (1-based, as the book counts).
     #[arg(long, value_name = "STEP")]
@@ -106,8 +115,24 @@ pub fn print_summary(design: &Design, summary: &RunSummary, termination: Termina
 
 /// Runs the command.
 pub fn run(args: &RunArgs) -> Result<()> {
-    let (design, _file) = args.design.load()?;
+    let (design, file) = args.design.load()?;
     let sim = Simulation::new(&design);
+    let meta = RecordingMeta {
+        variant: design.name.clone(),
+        mean_load_n: design.run.mean_load_n,
+        mesh_frequency_hz: design.run.mesh_frequency_hz,
+        config_toml: config::to_toml(&file),
+        design_values: config::numeric_values(&file),
+    };
+    let mut rrd = if args.no_rrd {
+        None
+    } else {
+        let path = args
+            .rrd
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("recordings").join(format!("{}.rrd", design.recording_stem())));
+        Some(RrdRecorder::new(&path, meta.clone(), sim.contact.clone())?)
+    };
     let mut csv = match &args.csv {
         Some(p) => Some(CsvRecorder::new(p)?),
         None => None,
@@ -126,6 +151,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
     }
     let mut fan = Fanout::default();
+    if let Some(r) = rrd.as_mut() {
+        fan.observers.push(r);
+    }
     if let Some(c) = csv.as_mut() {
         fan.observers.push(c);
     }
@@ -137,6 +165,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
     drop(fan);
     let outcome = outcome?;
     print_summary(&design, &outcome.summary, outcome.termination);
+    if let Some(path) = rrd.as_ref().and_then(|r| r.written_path()) {
+        println!("recording: {}", path.display());
+    }
     if let Some(path) = csv.as_ref().and_then(|c| c.written_path()) {
         println!("trace: {}", path.display());
     }

@@ -513,3 +513,27 @@ pub fn trim_number(v: f64) -> String {
         format!("{v}")
     }
 }
+
+/// Every numeric key of a config, flattened as `section_key` (for example
+/// `pinion_lateral_mass_kg`), in file order: the design parameters stored in
+/// recordings.
+pub fn numeric_values(file: &ConfigFile) -> Vec<(String, f64)> {
+    let mut out = Vec::new();
+    if let Ok(toml::Value::Table(t)) = toml::Value::try_from(file) {
+        for (section, v) in &t {
+            if let toml::Value::Table(keys) = v {
+                for (k, x) in keys {
+                    let value = match x {
+                        toml::Value::Float(f) => Some(*f),
+                        toml::Value::Integer(i) => Some(*i as f64),
+                        _ => None,
+                    };
+                    if let Some(value) = value {
+                        out.push((format!("{section}_{k}"), value));
+                    }
+                }
+            }
+        }
+    }
+    out
+}

@@ -6,6 +6,7 @@
 pub mod atomic;
 pub mod csv;
 pub mod memory;
+pub mod rrd;
 pub mod trace;
 
 pub use atomic::PartialFile;

@@ -1,0 +1,597 @@
+//! Rerun `.rrd` recordings of a run: every instant on the `step` and
+//! `sim_time` timelines, written with the columnar API in blocks, plus the
+//! config, design parameters and summary as properties, the loss-of-contact
+//! events, and a default viewer layout stored in the same file.
+//!
+//! Entities: `/mesh/contact_force_n`, `/mesh/pitch_interference_um`,
+//! `/mesh/relative_velocity_mm_per_s`, `/pinion/lateral_um`,
+//! `/wheel/lateral_um`, `/pinion/torsion_um`, `/wheel/torsion_um`,
+//! `/pinion/bearing_force_n` (scalars); `/contact/interference_um` (a
+//! lines × slices tensor per instant, µm, negative is a gap);
+//! `/contact/plane/*` (contact pattern on the plane of action);
+//! `/events/loss_of_contact` (text log), `/events/markers/*` (points on the
+//! force plot), `/contact/line_state/line_N` (state timeline); `/config`
+//! (the TOML that produced the run).
+
+use std::path::{Path, PathBuf};
+
+use rerun::blueprint::{
+    Blueprint, Horizontal, StateTimelineView, Tabs, TensorView, TextDocumentView, TextLogView,
+    TimeSeriesView, Vertical,
+};
+use rerun::external::re_sdk_types::datatypes::TensorBuffer;
+use rerun::{
+    AnyValues, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines, SeriesPoints,
+    StateChange, Tensor, TensorData, TextDocument, TextLog, TimeColumn,
+};
+
+use super::{PartialFile, RecordError};
+use crate::model::ContactModel;
+use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
+
+/// Instants buffered before a block is sent.
+const BLOCK: usize = 4096;
+/// Most contact-plane frames written; longer runs write every n-th instant.
+const MAX_PLANE_FRAMES: u64 = 20_000;
+
+/// The scalar traces: entity path, series name, colour, scale from SI.
+pub const SCALAR_TRACES: [(&str, &str, [u8; 3], f64); 8] = [
+    ("/mesh/contact_force_n", "contact force (N)", [220, 50, 47], 1.0),
+    ("/mesh/pitch_interference_um", "pitch-point interference (µm)", [38, 139, 210], 1e6),
+    ("/mesh/relative_velocity_mm_per_s", "relative velocity (mm/s)", [133, 153, 0], 1e3),
+    ("/pinion/lateral_um", "pinion lateral (µm)", [203, 75, 22], 1e6),
+    ("/wheel/lateral_um", "wheel lateral (µm)", [108, 113, 196], 1e6),
+    ("/pinion/torsion_um", "pinion torsion × base radius (µm)", [181, 137, 0], 1e6),
+    ("/wheel/torsion_um", "wheel torsion × base radius (µm)", [42, 161, 152], 1e6),
+    ("/pinion/bearing_force_n", "pinion bearing force (N)", [211, 54, 130], 1.0),
+];
+
+/// Entity of the interference tensor.
+pub const INTERFERENCE_ENTITY: &str = "/contact/interference_um";
+/// Entity of the event log.
+pub const EVENTS_ENTITY: &str = "/events/loss_of_contact";
+/// Entity of the stored config text.
+pub const CONFIG_ENTITY: &str = "/config";
+
+/// What a recording says about itself (stored as properties).
+#[derive(Debug, Clone)]
+pub struct RecordingMeta {
+    /// Variant name.
+    pub variant: String,
+    /// Mean load (N).
+    pub mean_load_n: f64,
+    /// Mesh frequency asked for (Hz).
+    pub mesh_frequency_hz: f64,
+    /// Config after overrides, as TOML.
+    pub config_toml: String,
+    /// Numeric design parameters, flattened keys (`pinion_lateral_mass_kg`).
+    pub design_values: Vec<(String, f64)>,
+}
+
+#[derive(Default)]
+struct Block {
+    steps: Vec<i64>,
+    times_s: Vec<f64>,
+    scalars: [Vec<f64>; 8],
+    interference_um: Vec<f32>,
+    plane_steps: Vec<i64>,
+    plane_times_s: Vec<f64>,
+    plane_positions: Vec<[f32; 2]>,
+    plane_radii: Vec<f32>,
+    plane_colors: Vec<Color>,
+    line_strips: Vec<Vec<[f32; 2]>>,
+}
+
+/// Writes a run to an `.rrd` file, renamed into place when finished.
+pub struct RrdRecorder {
+    file: Option<PartialFile>,
+    rec: Option<RecordingStream>,
+    meta: RecordingMeta,
+    contact: ContactModel,
+    block: Block,
+    plane_every: u64,
+    line_state: Vec<Option<bool>>,
+    line_changes: Vec<(Vec<i64>, Vec<f64>, Vec<&'static str>)>,
+    written: Option<PathBuf>,
+}
+
+fn rr_err(path: &Path, e: impl std::fmt::Display) -> RecordError {
+    RecordError::Rerun {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// The default layout: force and displacement plots, the interference
+/// heatmap and contact plane, the event log and the line states.
+pub fn run_blueprint() -> Blueprint {
+    let force = TimeSeriesView::new("Contact force (N)")
+        .with_contents(["/mesh/contact_force_n", "/events/markers/**"]);
+    let displacement = TimeSeriesView::new("Displacements along the line of action (µm)")
+        .with_contents(["/pinion/lateral_um", "/wheel/lateral_um", "/pinion/torsion_um", "/wheel/torsion_um"]);
+    let mesh = TimeSeriesView::new("Pitch-point interference (µm)")
+        .with_contents(["/mesh/pitch_interference_um"]);
+    let velocity = TimeSeriesView::new("Relative velocity (mm/s)")
+        .with_contents(["/mesh/relative_velocity_mm_per_s"]);
+    let bearing =
+        TimeSeriesView::new("Pinion bearing force (N)").with_contents(["/pinion/bearing_force_n"]);
+    let heatmap = TensorView::new("Interference per slice (µm): lines × slices")
+        .with_origin(INTERFERENCE_ENTITY);
+    let plane = rerun::blueprint::Spatial2DView::new("Contact plane (mm): face width × path of contact")
+        .with_origin("/contact/plane");
+    let events = TextLogView::new("Loss-of-contact events").with_origin("/events");
+    let states = StateTimelineView::new("Contact lines").with_origin("/contact/line_state");
+    let config = TextDocumentView::new("Config").with_origin(CONFIG_ENTITY);
+    Blueprint::new(Vertical::new([
+        Horizontal::new([force.into(), displacement.into()]).into(),
+        Horizontal::new([heatmap.into(), plane.into()]).into(),
+        Horizontal::new([
+            Tabs::new([events.into(), config.into()]).into(),
+            Tabs::new([states.into(), mesh.into(), velocity.into(), bearing.into()]).into(),
+        ])
+        .into(),
+    ]))
+}
+
+impl RrdRecorder {
+    /// Prepares to write `path` for a run of the design described by `meta`.
+    pub fn new(path: &Path, meta: RecordingMeta, contact: ContactModel) -> Result<Self, RecordError> {
+        let file = PartialFile::new(path)?;
+        let name = format!(
+            "{} at {} N, {} Hz",
+            meta.variant,
+            crate::config::trim_number(meta.mean_load_n),
+            crate::config::trim_number(meta.mesh_frequency_hz)
+        );
+        let rec = rerun::RecordingStreamBuilder::new("gearbounce")
+            .recording_name(name)
+            .enabled(true)
+            .with_default_blueprint(run_blueprint())
+            .save(file.temp_path())
+            .map_err(|e| rr_err(path, e))?;
+        rec.set_log_time_enabled(false);
+        let lines = contact.lines;
+        Ok(RrdRecorder {
+            file: Some(file),
+            rec: Some(rec),
+            meta,
+            contact,
+            block: Block::default(),
+            plane_every: 1,
+            line_state: vec![None; lines],
+            line_changes: vec![(Vec::new(), Vec::new(), Vec::new()); lines],
+            written: None,
+        })
+    }
+
+    /// Where the file went, once finished.
+    pub fn written_path(&self) -> Option<&Path> {
+        self.written.as_deref()
+    }
+
+    fn path(&self) -> PathBuf {
+        self.file
+            .as_ref()
+            .map(|f| f.final_path().to_path_buf())
+            .unwrap_or_default()
+    }
+
+    fn log_statics(&self, rec: &RecordingStream, info: &RunInfo) -> Result<(), RecordError> {
+        let p = self.path();
+        let e = |x: rerun::RecordingStreamError| rr_err(&p, x);
+        for (entity, name, rgb, _) in SCALAR_TRACES {
+            rec.log_static(
+                entity,
+                &SeriesLines::new()
+                    .with_names([name])
+                    .with_colors([Color::from_rgb(rgb[0], rgb[1], rgb[2])]),
+            )
+            .map_err(e)?;
+        }
+        rec.log_static(
+            "/events/markers/loss",
+            &SeriesPoints::new()
+                .with_names(["contact lost"])
+                .with_colors([Color::from_rgb(90, 90, 90)])
+                .with_markers([rerun::components::MarkerShape::Cross])
+                .with_marker_sizes([6.0]),
+        )
+        .map_err(e)?;
+        rec.log_static(
+            "/events/markers/impact",
+            &SeriesPoints::new()
+                .with_names(["impact: peak force after"])
+                .with_colors([Color::from_rgb(255, 140, 0)])
+                .with_markers([rerun::components::MarkerShape::Diamond])
+                .with_marker_sizes([6.0]),
+        )
+        .map_err(e)?;
+        rec.log_static(CONFIG_ENTITY, &TextDocument::new(self.meta.config_toml.clone()))
+            .map_err(e)?;
+        // The plane of action: face width across (mm), path of contact up.
+        let half_face = (self.contact.slices as f64 * self.contact.slice_width_m / 2.0 * 1e3) as f32;
+        let pb = self.contact.base_pitch_m;
+        let lines = self.contact.lines as f64;
+        let reach = ((lines / 2.0).ceil() * pb * 1e3) as f32;
+        let start = (self.contact.relief_start_m * 1e3) as f32;
+        rec.log_static(
+            "/contact/plane/pitch_point",
+            &LineStrips2D::new([[[-half_face, 0.0], [half_face, 0.0]]])
+                .with_colors([Color::from_rgb(40, 40, 40)])
+                .with_radii([0.15])
+                .with_labels(["pitch point"]),
+        )
+        .map_err(e)?;
+        rec.log_static(
+            "/contact/plane/relief_start",
+            &LineStrips2D::new([
+                [[-half_face, start], [half_face, start]],
+                [[-half_face, -start], [half_face, -start]],
+            ])
+            .with_colors([Color::from_rgb(200, 120, 0)])
+            .with_radii([0.12])
+            .with_labels(["relief starts (tip)", "relief starts (root side)"]),
+        )
+        .map_err(e)?;
+        rec.log_static(
+            "/contact/plane/face",
+            &LineStrips2D::new([[
+                [-half_face, -reach],
+                [half_face, -reach],
+                [half_face, reach],
+                [-half_face, reach],
+                [-half_face, -reach],
+            ]])
+            .with_colors([Color::from_rgb(170, 170, 170)])
+            .with_radii([0.1]),
+        )
+        .map_err(e)?;
+        rec.log_static(
+            INTERFERENCE_ENTITY,
+            &Tensor::update_fields().with_value_range(rerun::components::ValueRange::new(-30.0, 30.0)),
+        )
+        .map_err(e)?;
+        let _ = info;
+        Ok(())
+    }
+
+    fn flush_block(&mut self) -> Result<(), RecordError> {
+        let p = self.path();
+        let Some(rec) = self.rec.as_ref() else {
+            return Ok(());
+        };
+        let b = std::mem::take(&mut self.block);
+        if b.steps.is_empty() {
+            return Ok(());
+        }
+        let e = |x: rerun::RecordingStreamError| rr_err(&p, x);
+        let se = |x: rerun::SerializationError| rr_err(&p, x);
+        let n = b.steps.len();
+        let times = || {
+            [
+                TimeColumn::new_sequence("step", b.steps.iter().copied()),
+                TimeColumn::new_duration_secs("sim_time", b.times_s.iter().copied()),
+            ]
+        };
+        for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
+            rec.send_columns(
+                *entity,
+                times(),
+                Scalars::new(b.scalars[k].iter().copied())
+                    .columns_of_unit_batches()
+                    .map_err(se)?,
+            )
+            .map_err(e)?;
+        }
+        let per = self.contact.slices * self.contact.lines;
+        if b.interference_um.len() == n * per {
+            let shape = [self.contact.lines as u64, self.contact.slices as u64];
+            let tensors: Vec<TensorData> = b
+                .interference_um
+                .chunks(per)
+                .map(|c| {
+                    TensorData::new(shape.to_vec(), TensorBuffer::F32(c.to_vec().into()))
+                        .with_dim_names(["line", "slice"])
+                })
+                .collect();
+            rec.send_columns(
+                INTERFERENCE_ENTITY,
+                times(),
+                Tensor::update_fields()
+                    .with_many_data(tensors)
+                    .columns_of_unit_batches()
+                    .map_err(se)?,
+            )
+            .map_err(e)?;
+        }
+        if !b.plane_steps.is_empty() {
+            let frames = b.plane_steps.len();
+            let plane_times = || {
+                [
+                    TimeColumn::new_sequence("step", b.plane_steps.iter().copied()),
+                    TimeColumn::new_duration_secs("sim_time", b.plane_times_s.iter().copied()),
+                ]
+            };
+            rec.send_columns(
+                "/contact/plane/slices",
+                plane_times(),
+                Points2D::update_fields()
+                    .with_positions(b.plane_positions.iter().copied())
+                    .with_radii(b.plane_radii.iter().copied())
+                    .with_colors(b.plane_colors.iter().copied())
+                    .columns(std::iter::repeat_n(per, frames))
+                    .map_err(se)?,
+            )
+            .map_err(e)?;
+            let lines = self.contact.lines;
+            rec.send_columns(
+                "/contact/plane/lines",
+                plane_times(),
+                LineStrips2D::update_fields()
+                    .with_strips(b.line_strips.iter().cloned())
+                    .columns(std::iter::repeat_n(lines, frames))
+                    .map_err(se)?,
+            )
+            .map_err(e)?;
+        }
+        Ok(())
+    }
+
+    fn finish_inner(&mut self, t: Termination, summary: &RunSummary) -> Result<(), RecordError> {
+        self.flush_block()?;
+        let p = self.path();
+        let Some(rec) = self.rec.take() else {
+            return Ok(());
+        };
+        let e = |x: rerun::RecordingStreamError| rr_err(&p, x);
+        let se = |x: rerun::SerializationError| rr_err(&p, x);
+        // Line states, only where they change.
+        for (j, (steps, times, states)) in self.line_changes.iter().enumerate() {
+            if steps.is_empty() {
+                continue;
+            }
+            rec.send_columns(
+                format!("/contact/line_state/line_{}", j + 1),
+                [
+                    TimeColumn::new_sequence("step", steps.iter().copied()),
+                    TimeColumn::new_duration_secs("sim_time", times.iter().copied()),
+                ],
+                StateChange::new()
+                    .with_state(states.iter().copied())
+                    .columns_of_unit_batches()
+                    .map_err(se)?,
+            )
+            .map_err(e)?;
+        }
+        // Events: an entry when contact is lost, another when it returns.
+        let dt = summary.time_step_s;
+        let mut steps = Vec::new();
+        let mut times = Vec::new();
+        let mut texts = Vec::new();
+        let mut levels = Vec::new();
+        let (mut loss_steps, mut loss_times) = (Vec::new(), Vec::new());
+        let (mut hit_steps, mut hit_times, mut hit_force) = (Vec::new(), Vec::new(), Vec::new());
+        for (n, ev) in summary.events.iter().enumerate() {
+            steps.push(ev.start_index as i64);
+            times.push(ev.start_time_s);
+            texts.push(format!(
+                "loss of contact #{} at t = {:.3} ms",
+                n + 1,
+                ev.start_time_s * 1e3
+            ));
+            levels.push(rerun::components::TextLogLevel::from("WARN"));
+            loss_steps.push(ev.start_index as i64);
+            loss_times.push(ev.start_time_s);
+            if let (Some(i), Some(ti)) = (ev.impact_index, ev.impact_time_s) {
+                steps.push(i as i64);
+                times.push(ti);
+                texts.push(format!(
+                    "contact returns #{} at t = {:.3} ms after a gap of {:.3} ms: deepest separation {:.2} µm, impact velocity {:.1} mm/s, peak force after impact {:.0} N",
+                    n + 1,
+                    ti * 1e3,
+                    ev.duration_s * 1e3,
+                    ev.deepest_separation_m * 1e6,
+                    ev.impact_velocity_m_per_s.unwrap_or(0.0) * 1e3,
+                    ev.peak_force_after_impact_n.unwrap_or(0.0)
+                ));
+                levels.push(rerun::components::TextLogLevel::from("INFO"));
+                hit_steps.push(i as i64);
+                hit_times.push(ti);
+                hit_force.push(ev.peak_force_after_impact_n.unwrap_or(0.0));
+            } else {
+                steps.push(summary.steps as i64);
+                times.push(summary.steps as f64 * dt);
+                texts.push(format!(
+                    "loss of contact #{} still open at the end of the run ({:.3} ms long so far, deepest separation {:.2} µm)",
+                    n + 1,
+                    ev.duration_s * 1e3,
+                    ev.deepest_separation_m * 1e6
+                ));
+                levels.push(rerun::components::TextLogLevel::from("INFO"));
+            }
+        }
+        if !steps.is_empty() {
+            // Text log entries must be in time order for the columns.
+            let mut order: Vec<usize> = (0..steps.len()).collect();
+            order.sort_by_key(|&i| steps[i]);
+            rec.send_columns(
+                EVENTS_ENTITY,
+                [
+                    TimeColumn::new_sequence("step", order.iter().map(|&i| steps[i])),
+                    TimeColumn::new_duration_secs("sim_time", order.iter().map(|&i| times[i])),
+                ],
+                TextLog::update_fields()
+                    .with_many_text(order.iter().map(|&i| texts[i].clone()))
+                    .with_many_level(order.iter().map(|&i| levels[i].clone()))
+                    .columns_of_unit_batches()
+                    .map_err(se)?,
+            )
+            .map_err(e)?;
+            rec.send_columns(
+                "/events/markers/loss",
+                [
+                    TimeColumn::new_sequence("step", loss_steps.iter().copied()),
+                    TimeColumn::new_duration_secs("sim_time", loss_times.iter().copied()),
+                ],
+                Scalars::new(std::iter::repeat_n(0.0, loss_steps.len()))
+                    .columns_of_unit_batches()
+                    .map_err(se)?,
+            )
+            .map_err(e)?;
+            if !hit_steps.is_empty() {
+                rec.send_columns(
+                    "/events/markers/impact",
+                    [
+                        TimeColumn::new_sequence("step", hit_steps.iter().copied()),
+                        TimeColumn::new_duration_secs("sim_time", hit_times.iter().copied()),
+                    ],
+                    Scalars::new(hit_force.iter().copied())
+                        .columns_of_unit_batches()
+                        .map_err(se)?,
+                )
+                .map_err(e)?;
+            }
+        }
+        // Properties: what this file is, the design, the summary.
+        let text = |s: &str| [rerun::components::Text::from(s)];
+        let status = t.as_str();
+        rec.send_property(
+            "gearbounce",
+            &AnyValues::default()
+                .with_component::<rerun::components::Text>("kind", text("run"))
+                .with_component::<rerun::components::Text>("status", text(status))
+                .with_component::<rerun::components::Text>("variant", text(&self.meta.variant))
+                .with_component::<rerun::components::Text>("gearbounce_version", text(crate::VERSION))
+                .with_component::<rerun::components::Text>("rerun_version", text(RERUN_VERSION))
+                .with_component::<rerun::components::Text>(
+                    "summary_json",
+                    text(&serde_json::to_string(summary).unwrap_or_default()),
+                ),
+        )
+        .map_err(e)?;
+        let mut design = AnyValues::default();
+        for (k, v) in &self.meta.design_values {
+            let field = rerun::ComponentIdentifier::try_new(k).map_err(|x| rr_err(&p, x))?;
+            design = design.with_component::<rerun::components::Scalar>(field, [*v]);
+        }
+        rec.send_property("design", &design).map_err(e)?;
+        rec.send_property(
+            "summary",
+            &AnyValues::default()
+                .with_component::<rerun::components::Scalar>("steps", [summary.steps as f64])
+                .with_component::<rerun::components::Scalar>("max_contact_force_n", [summary.max_contact_force_n])
+                .with_component::<rerun::components::Scalar>("dynamic_factor", [summary.dynamic_factor])
+                .with_component::<rerun::components::Scalar>(
+                    "pinion_bearing_force_pp_n",
+                    [summary.pinion_bearing_force_pp_n],
+                )
+                .with_component::<rerun::components::Scalar>(
+                    "loss_of_contact_fraction",
+                    [summary.loss_of_contact_fraction],
+                )
+                .with_component::<rerun::components::Scalar>(
+                    "loss_of_contact_events",
+                    [summary.loss_of_contact_events as f64],
+                ),
+        )
+        .map_err(e)?;
+        rec.flush_blocking().map_err(|x| rr_err(&p, x))?;
+        drop(rec);
+        if let Some(file) = self.file.take() {
+            self.written = Some(file.commit()?);
+        }
+        Ok(())
+    }
+}
+
+/// The rerun SDK version this build writes.
+pub const RERUN_VERSION: &str = "0.36.3";
+
+impl Observer for RrdRecorder {
+    fn wants_interference(&self) -> bool {
+        true
+    }
+
+    fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
+        self.plane_every = (info.total_steps + 1).div_ceil(MAX_PLANE_FRAMES).max(1);
+        if let Some(rec) = self.rec.as_ref() {
+            self.log_statics(rec, info)?;
+        }
+        Ok(())
+    }
+
+    fn sample(&mut self, s: &Sample<'_>) -> Result<(), ObserverError> {
+        let b = &mut self.block;
+        b.steps.push(s.index as i64);
+        b.times_s.push(s.time_s);
+        let values = [
+            s.contact.force_n,
+            s.pitch_interference_m,
+            s.relative_velocity_m_per_s,
+            s.state.pinion_lateral_m,
+            s.state.wheel_lateral_m,
+            s.state.pinion_torsion_m,
+            s.state.wheel_torsion_m,
+            s.pinion_bearing_force_n,
+        ];
+        for (k, v) in values.iter().enumerate() {
+            b.scalars[k].push(v * SCALAR_TRACES[k].3);
+        }
+        if let Some(delta) = s.interference_m {
+            b.interference_um.extend(delta.iter().map(|&d| (d * 1e6) as f32));
+            let slices = self.contact.slices;
+            for (j, line) in delta.chunks(slices).enumerate() {
+                let touching = line.iter().any(|&d| d > 0.0);
+                if self.line_state[j] != Some(touching) {
+                    self.line_state[j] = Some(touching);
+                    let c = &mut self.line_changes[j];
+                    c.0.push(s.index as i64);
+                    c.1.push(s.time_s);
+                    c.2.push(if touching { "in contact" } else { "apart" });
+                }
+            }
+            if s.index % self.plane_every == 0 {
+                b.plane_steps.push(s.index as i64);
+                b.plane_times_s.push(s.time_s);
+                let per_slice_n = self.contact.tooth_stiffness_n_per_m2 * self.contact.slice_width_m;
+                for (j, line) in delta.chunks(slices).enumerate() {
+                    for (i, &d) in line.iter().enumerate() {
+                        let x_mm = self.contact.slice_offset[i] * self.contact.slice_width_m * 1e3;
+                        let y_mm = self.contact.position_m(j, i, s.mesh_shift_m) * 1e3;
+                        b.plane_positions.push([x_mm as f32, y_mm as f32]);
+                        let load_n = per_slice_n
+                            * self.contact.equivalent_interference_m(d, s.relative_velocity_m_per_s);
+                        if d > 0.0 {
+                            // Radius grows with load: 0.4 mm at no load, 2.4 mm at 1 kN.
+                            b.plane_radii.push((0.4 + 2.0 * (load_n / 1000.0).clamp(0.0, 1.5)) as f32);
+                            let heat = (load_n / 1000.0).clamp(0.0, 1.0);
+                            b.plane_colors.push(Color::from_rgb(
+                                (120.0 + 135.0 * heat) as u8,
+                                (200.0 * (1.0 - heat)) as u8,
+                                (60.0 * (1.0 - heat)) as u8,
+                            ));
+                        } else {
+                            b.plane_radii.push(0.3);
+                            b.plane_colors.push(Color::from_rgb(170, 170, 170));
+                        }
+                    }
+                }
+                let half = (slices as f64 - 1.0) / 2.0;
+                for j in 0..self.contact.lines {
+                    let y0 = self.contact.position_m(j, 0, s.mesh_shift_m) * 1e3;
+                    let y1 = self.contact.position_m(j, slices - 1, s.mesh_shift_m) * 1e3;
+                    let x = half * self.contact.slice_width_m * 1e3;
+                    b.line_strips.push(vec![[-x as f32, y0 as f32], [x as f32, y1 as f32]]);
+                }
+            }
+        }
+        if self.block.steps.len() >= BLOCK {
+            self.flush_block()?;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
+        Ok(self.finish_inner(t, summary)?)
+    }
+}
