@@ -9,6 +9,7 @@
 //! back, inspect and compare). [`linear`] holds the linear analysis (modes,
 //! receptances, step advice).
 
+pub mod archive;
 pub mod config;
 pub mod linear;
 pub mod model;

@@ -68,6 +68,26 @@ impl DesignArgs {
     }
 }
 
+/// Refuses a time step beyond the stability limit of the semi-implicit
+/// Euler scheme (every slice in contact, the stiffest mesh) unless allowed,
+/// and warns beyond the book's rule of a tenth of the shortest period.
+pub fn check_step(design: &Design, allow_unstable: bool) -> Result<()> {
+    let dt = design.run.time_step_s;
+    let limit = gearbounce::linear::stable_step_limit_s(design);
+    if dt > limit && !allow_unstable {
+        anyhow::bail!(
+            "run.time_step_s = {dt:e} s is beyond the stability limit of the stepping scheme, {limit:.3e} s (every slice in contact); use a smaller step, or --allow-unstable-step to run anyway"
+        );
+    }
+    let advice = gearbounce::linear::book_rule_step_s(design);
+    if dt > advice {
+        eprintln!(
+            "warning: run.time_step_s = {dt:e} s is longer than a tenth of the shortest natural period in full contact ({advice:.3e} s, the book's rule); check by halving it"
+        );
+    }
+    Ok(())
+}
+
 /// Set by Ctrl-C; long runs poll it and finish their files early.
 pub fn interrupt_flag() -> Arc<AtomicBool> {
     static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();

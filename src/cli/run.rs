@@ -5,10 +5,11 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 
+use gearbounce::config;
 use gearbounce::config::Design;
 use gearbounce::model::ContactModel;
-use gearbounce::config;
 use gearbounce::record::csv::CsvRecorder;
+use gearbounce::record::mcap::McapRecorder;
 use gearbounce::record::rrd::{RecordingMeta, RrdRecorder};
 use gearbounce::sim::{
     Fanout, Observer, ObserverError, RunSummary, Sample, Simulation, Termination,
@@ -32,6 +33,16 @@ pub struct RunArgs {
     /// Do not write a rerun recording.
     #[arg(long)]
     pub no_rrd: bool,
+    /// Write the MCAP recording here (default: recordings/<same name>.mcap).
+    #[arg(long, value_name = "PATH", conflicts_with = "no_mcap")]
+    pub mcap: Option<PathBuf>,
+    /// Do not write an MCAP recording.
+    #[arg(long)]
+    pub no_mcap: bool,
+    /// Run even if the time step is beyond the stability limit of the
+    /// stepping scheme (the run will probably diverge).
+    #[arg(long)]
+    pub allow_unstable_step: bool,
     /// Print the equivalent interference (µm, rounded) of every line and
     /// slice used by integration step STEP (1-based, as the book counts).
     #[arg(long, value_name = "STEP")]
@@ -116,6 +127,7 @@ pub fn print_summary(design: &Design, summary: &RunSummary, termination: Termina
 /// Runs the command.
 pub fn run(args: &RunArgs) -> Result<()> {
     let (design, file) = args.design.load()?;
+    super::check_step(&design, args.allow_unstable_step)?;
     let sim = Simulation::new(&design);
     let meta = RecordingMeta {
         variant: design.name.clone(),
@@ -127,11 +139,23 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let mut rrd = if args.no_rrd {
         None
     } else {
-        let path = args
-            .rrd
-            .clone()
-            .unwrap_or_else(|| PathBuf::from("recordings").join(format!("{}.rrd", design.recording_stem())));
+        let path = args.rrd.clone().unwrap_or_else(|| {
+            PathBuf::from("recordings").join(format!("{}.rrd", design.recording_stem()))
+        });
         Some(RrdRecorder::new(&path, meta.clone(), sim.contact.clone())?)
+    };
+    let mut mcap = if args.no_mcap {
+        None
+    } else {
+        let path = args.mcap.clone().unwrap_or_else(|| {
+            PathBuf::from("recordings").join(format!("{}.mcap", design.recording_stem()))
+        });
+        Some(McapRecorder::new(
+            &path,
+            &meta,
+            sim.contact.lines,
+            sim.contact.slices,
+        )?)
     };
     let mut csv = match &args.csv {
         Some(p) => Some(CsvRecorder::new(p)?),
@@ -154,6 +178,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
     if let Some(r) = rrd.as_mut() {
         fan.observers.push(r);
     }
+    if let Some(m) = mcap.as_mut() {
+        fan.observers.push(m);
+    }
     if let Some(c) = csv.as_mut() {
         fan.observers.push(c);
     }
@@ -166,6 +193,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let outcome = outcome?;
     print_summary(&design, &outcome.summary, outcome.termination);
     if let Some(path) = rrd.as_ref().and_then(|r| r.written_path()) {
+        println!("recording: {}", path.display());
+    }
+    if let Some(path) = mcap.as_ref().and_then(|m| m.written_path()) {
         println!("recording: {}", path.display());
     }
     if let Some(path) = csv.as_ref().and_then(|c| c.written_path()) {

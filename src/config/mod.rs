@@ -415,7 +415,7 @@ impl Design {
             )?,
         };
         let steps_per_mesh = 1.0 / (run.mesh_frequency_hz * run.time_step_s);
-        if !(steps_per_mesh >= MIN_STEPS_PER_MESH) {
+        if steps_per_mesh.is_nan() || steps_per_mesh < MIN_STEPS_PER_MESH {
             return Err(c.err(
                 "run.mesh_frequency_hz",
                 run.mesh_frequency_hz,

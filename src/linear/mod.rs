@@ -17,12 +17,27 @@ use crate::model::ContactModel;
 /// design with every modelled slice in contact (the stiffest the mesh can
 /// be, so a step below this is stable whatever the contact).
 pub fn stable_step_limit_s(design: &Design) -> f64 {
+    semi_implicit_euler_limit_s(&full_contact_system(design))
+}
+
+/// The book's step advice (s): a tenth of the shortest natural period with
+/// every modelled slice in contact.
+pub fn book_rule_step_s(design: &Design) -> f64 {
+    let top = full_contact_system(design)
+        .modes()
+        .last()
+        .map(|m| m.angular_frequency_rad_per_s)
+        .unwrap_or(0.0);
+    0.1 * 2.0 * std::f64::consts::PI / top
+}
+
+/// The linear system with every modelled slice in contact.
+pub fn full_contact_system(design: &Design) -> LinearSystem {
     let contact = ContactModel::new(&design.mesh);
     let slices = (contact.slices * contact.lines) as f64;
-    let system = LinearSystem::new(
+    LinearSystem::new(
         design,
         contact.full_contact_stiffness_n_per_m(),
         contact.tooth_damping_n_s_per_m2 * contact.slice_width_m * slices,
-    );
-    semi_implicit_euler_limit_s(&system)
+    )
 }

@@ -142,11 +142,14 @@ impl ContactModel {
         for (j, &line_shift) in self.line_shift_m.iter().enumerate() {
             let row = &mut relief_m[j * s..(j + 1) * s];
             let mut gap = f64::INFINITY;
-            for i in 0..s {
-                let y = self.helix_shift_m[i] + mesh_shift_m + line_shift;
-                let r = self.relief_m(y);
-                row[i] = r;
-                gap = gap.min(r - self.misalignment_shift_m[i]);
+            for ((r_out, &h), &m) in row
+                .iter_mut()
+                .zip(&self.helix_shift_m)
+                .zip(&self.misalignment_shift_m)
+            {
+                let r = self.relief_m(h + mesh_shift_m + line_shift);
+                *r_out = r;
+                gap = gap.min(r - m);
             }
             line_gap_m[j] = gap;
         }
@@ -227,6 +230,7 @@ impl ContactModel {
     }
 
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // indexed loops vectorise here
     fn evaluate_inner<const STORE: bool>(
         &self,
         ccp_m: f64,

@@ -59,6 +59,32 @@ impl PartialFile {
     }
 }
 
+impl PartialFile {
+    /// Renames the file of a failed run to `NAME.failed.EXT`, so that it is
+    /// kept for inspection but never mistaken for a finished recording.
+    pub fn commit_as_failed(mut self) -> Result<PathBuf, RecordError> {
+        let stem = self
+            .final_path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let ext = self
+            .final_path
+            .extension()
+            .map(|s| format!(".{}", s.to_string_lossy()))
+            .unwrap_or_default();
+        let failed = self
+            .final_path
+            .with_file_name(format!("{stem}.failed{ext}"));
+        std::fs::rename(&self.temp_path, &failed).map_err(|source| RecordError::Io {
+            path: failed.clone(),
+            source,
+        })?;
+        self.committed = true;
+        Ok(failed)
+    }
+}
+
 impl Drop for PartialFile {
     fn drop(&mut self) {
         if !self.committed {

@@ -5,6 +5,7 @@
 
 pub mod atomic;
 pub mod csv;
+pub mod mcap;
 pub mod memory;
 pub mod rrd;
 pub mod trace;

@@ -36,14 +36,54 @@ const MAX_PLANE_FRAMES: u64 = 20_000;
 
 /// The scalar traces: entity path, series name, colour, scale from SI.
 pub const SCALAR_TRACES: [(&str, &str, [u8; 3], f64); 8] = [
-    ("/mesh/contact_force_n", "contact force (N)", [220, 50, 47], 1.0),
-    ("/mesh/pitch_interference_um", "pitch-point interference (µm)", [38, 139, 210], 1e6),
-    ("/mesh/relative_velocity_mm_per_s", "relative velocity (mm/s)", [133, 153, 0], 1e3),
-    ("/pinion/lateral_um", "pinion lateral (µm)", [203, 75, 22], 1e6),
-    ("/wheel/lateral_um", "wheel lateral (µm)", [108, 113, 196], 1e6),
-    ("/pinion/torsion_um", "pinion torsion × base radius (µm)", [181, 137, 0], 1e6),
-    ("/wheel/torsion_um", "wheel torsion × base radius (µm)", [42, 161, 152], 1e6),
-    ("/pinion/bearing_force_n", "pinion bearing force (N)", [211, 54, 130], 1.0),
+    (
+        "/mesh/contact_force_n",
+        "contact force (N)",
+        [220, 50, 47],
+        1.0,
+    ),
+    (
+        "/mesh/pitch_interference_um",
+        "pitch-point interference (µm)",
+        [38, 139, 210],
+        1e6,
+    ),
+    (
+        "/mesh/relative_velocity_mm_per_s",
+        "relative velocity (mm/s)",
+        [133, 153, 0],
+        1e3,
+    ),
+    (
+        "/pinion/lateral_um",
+        "pinion lateral (µm)",
+        [203, 75, 22],
+        1e6,
+    ),
+    (
+        "/wheel/lateral_um",
+        "wheel lateral (µm)",
+        [108, 113, 196],
+        1e6,
+    ),
+    (
+        "/pinion/torsion_um",
+        "pinion torsion × base radius (µm)",
+        [181, 137, 0],
+        1e6,
+    ),
+    (
+        "/wheel/torsion_um",
+        "wheel torsion × base radius (µm)",
+        [42, 161, 152],
+        1e6,
+    ),
+    (
+        "/pinion/bearing_force_n",
+        "pinion bearing force (N)",
+        [211, 54, 130],
+        1.0,
+    ),
 ];
 
 /// Entity of the interference tensor.
@@ -108,7 +148,12 @@ pub fn run_blueprint() -> Blueprint {
     let force = TimeSeriesView::new("Contact force (N)")
         .with_contents(["/mesh/contact_force_n", "/events/markers/**"]);
     let displacement = TimeSeriesView::new("Displacements along the line of action (µm)")
-        .with_contents(["/pinion/lateral_um", "/wheel/lateral_um", "/pinion/torsion_um", "/wheel/torsion_um"]);
+        .with_contents([
+            "/pinion/lateral_um",
+            "/wheel/lateral_um",
+            "/pinion/torsion_um",
+            "/wheel/torsion_um",
+        ]);
     let mesh = TimeSeriesView::new("Pitch-point interference (µm)")
         .with_contents(["/mesh/pitch_interference_um"]);
     let velocity = TimeSeriesView::new("Relative velocity (mm/s)")
@@ -117,8 +162,9 @@ pub fn run_blueprint() -> Blueprint {
         TimeSeriesView::new("Pinion bearing force (N)").with_contents(["/pinion/bearing_force_n"]);
     let heatmap = TensorView::new("Interference per slice (µm): lines × slices")
         .with_origin(INTERFERENCE_ENTITY);
-    let plane = rerun::blueprint::Spatial2DView::new("Contact plane (mm): face width × path of contact")
-        .with_origin("/contact/plane");
+    let plane =
+        rerun::blueprint::Spatial2DView::new("Contact plane (mm): face width × path of contact")
+            .with_origin("/contact/plane");
     let events = TextLogView::new("Loss-of-contact events").with_origin("/events");
     let states = StateTimelineView::new("Contact lines").with_origin("/contact/line_state");
     let config = TextDocumentView::new("Config").with_origin(CONFIG_ENTITY);
@@ -135,7 +181,11 @@ pub fn run_blueprint() -> Blueprint {
 
 impl RrdRecorder {
     /// Prepares to write `path` for a run of the design described by `meta`.
-    pub fn new(path: &Path, meta: RecordingMeta, contact: ContactModel) -> Result<Self, RecordError> {
+    pub fn new(
+        path: &Path,
+        meta: RecordingMeta,
+        contact: ContactModel,
+    ) -> Result<Self, RecordError> {
         let file = PartialFile::new(path)?;
         let name = format!(
             "{} at {} N, {} Hz",
@@ -206,10 +256,14 @@ impl RrdRecorder {
                 .with_marker_sizes([6.0]),
         )
         .map_err(e)?;
-        rec.log_static(CONFIG_ENTITY, &TextDocument::new(self.meta.config_toml.clone()))
-            .map_err(e)?;
+        rec.log_static(
+            CONFIG_ENTITY,
+            &TextDocument::new(self.meta.config_toml.clone()),
+        )
+        .map_err(e)?;
         // The plane of action: face width across (mm), path of contact up.
-        let half_face = (self.contact.slices as f64 * self.contact.slice_width_m / 2.0 * 1e3) as f32;
+        let half_face =
+            (self.contact.slices as f64 * self.contact.slice_width_m / 2.0 * 1e3) as f32;
         let pb = self.contact.base_pitch_m;
         let lines = self.contact.lines as f64;
         let reach = ((lines / 2.0).ceil() * pb * 1e3) as f32;
@@ -248,7 +302,8 @@ impl RrdRecorder {
         .map_err(e)?;
         rec.log_static(
             INTERFERENCE_ENTITY,
-            &Tensor::update_fields().with_value_range(rerun::components::ValueRange::new(-30.0, 30.0)),
+            &Tensor::update_fields()
+                .with_value_range(rerun::components::ValueRange::new(-30.0, 30.0)),
         )
         .map_err(e)?;
         let _ = info;
@@ -461,7 +516,10 @@ impl RrdRecorder {
                 .with_component::<rerun::components::Text>("kind", text("run"))
                 .with_component::<rerun::components::Text>("status", text(status))
                 .with_component::<rerun::components::Text>("variant", text(&self.meta.variant))
-                .with_component::<rerun::components::Text>("gearbounce_version", text(crate::VERSION))
+                .with_component::<rerun::components::Text>(
+                    "gearbounce_version",
+                    text(crate::VERSION),
+                )
                 .with_component::<rerun::components::Text>("rerun_version", text(RERUN_VERSION))
                 .with_component::<rerun::components::Text>(
                     "summary_json",
@@ -479,8 +537,14 @@ impl RrdRecorder {
             "summary",
             &AnyValues::default()
                 .with_component::<rerun::components::Scalar>("steps", [summary.steps as f64])
-                .with_component::<rerun::components::Scalar>("max_contact_force_n", [summary.max_contact_force_n])
-                .with_component::<rerun::components::Scalar>("dynamic_factor", [summary.dynamic_factor])
+                .with_component::<rerun::components::Scalar>(
+                    "max_contact_force_n",
+                    [summary.max_contact_force_n],
+                )
+                .with_component::<rerun::components::Scalar>(
+                    "dynamic_factor",
+                    [summary.dynamic_factor],
+                )
                 .with_component::<rerun::components::Scalar>(
                     "pinion_bearing_force_pp_n",
                     [summary.pinion_bearing_force_pp_n],
@@ -498,7 +562,11 @@ impl RrdRecorder {
         rec.flush_blocking().map_err(|x| rr_err(&p, x))?;
         drop(rec);
         if let Some(file) = self.file.take() {
-            self.written = Some(file.commit()?);
+            self.written = Some(match t {
+                // A failed run keeps what it computed, under a name that says so.
+                Termination::Diverged { .. } => file.commit_as_failed()?,
+                _ => file.commit()?,
+            });
         }
         Ok(())
     }
@@ -538,7 +606,8 @@ impl Observer for RrdRecorder {
             b.scalars[k].push(v * SCALAR_TRACES[k].3);
         }
         if let Some(delta) = s.interference_m {
-            b.interference_um.extend(delta.iter().map(|&d| (d * 1e6) as f32));
+            b.interference_um
+                .extend(delta.iter().map(|&d| (d * 1e6) as f32));
             let slices = self.contact.slices;
             for (j, line) in delta.chunks(slices).enumerate() {
                 let touching = line.iter().any(|&d| d > 0.0);
@@ -553,17 +622,21 @@ impl Observer for RrdRecorder {
             if s.index % self.plane_every == 0 {
                 b.plane_steps.push(s.index as i64);
                 b.plane_times_s.push(s.time_s);
-                let per_slice_n = self.contact.tooth_stiffness_n_per_m2 * self.contact.slice_width_m;
+                let per_slice_n =
+                    self.contact.tooth_stiffness_n_per_m2 * self.contact.slice_width_m;
                 for (j, line) in delta.chunks(slices).enumerate() {
                     for (i, &d) in line.iter().enumerate() {
                         let x_mm = self.contact.slice_offset[i] * self.contact.slice_width_m * 1e3;
                         let y_mm = self.contact.position_m(j, i, s.mesh_shift_m) * 1e3;
                         b.plane_positions.push([x_mm as f32, y_mm as f32]);
                         let load_n = per_slice_n
-                            * self.contact.equivalent_interference_m(d, s.relative_velocity_m_per_s);
+                            * self
+                                .contact
+                                .equivalent_interference_m(d, s.relative_velocity_m_per_s);
                         if d > 0.0 {
                             // Radius grows with load: 0.4 mm at no load, 2.4 mm at 1 kN.
-                            b.plane_radii.push((0.4 + 2.0 * (load_n / 1000.0).clamp(0.0, 1.5)) as f32);
+                            b.plane_radii
+                                .push((0.4 + 2.0 * (load_n / 1000.0).clamp(0.0, 1.5)) as f32);
                             let heat = (load_n / 1000.0).clamp(0.0, 1.0);
                             b.plane_colors.push(Color::from_rgb(
                                 (120.0 + 135.0 * heat) as u8,
@@ -581,7 +654,8 @@ impl Observer for RrdRecorder {
                     let y0 = self.contact.position_m(j, 0, s.mesh_shift_m) * 1e3;
                     let y1 = self.contact.position_m(j, slices - 1, s.mesh_shift_m) * 1e3;
                     let x = half * self.contact.slice_width_m * 1e3;
-                    b.line_strips.push(vec![[-x as f32, y0 as f32], [x as f32, y1 as f32]]);
+                    b.line_strips
+                        .push(vec![[-x as f32, y0 as f32], [x as f32, y1 as f32]]);
                 }
             }
         }

@@ -1,0 +1,484 @@
+//! MCAP recordings of a run, decodable by Foxglove and by rerun 0.36: ROS 2
+//! message definitions (`ros2msg`) with CDR-encoded messages. zstd chunks,
+//! message indexes and a summary section; log time is simulation time in
+//! nanoseconds. The design parameters go into a metadata record, the config
+//! text into an attachment. Channels:
+//!
+//! | topic | schema | content |
+//! |---|---|---|
+//! | the eight scalar entities of the `.rrd` (`/mesh/contact_force_n`, …) | `std_msgs/msg/Float64MultiArray` | one value per step, unit in the topic name |
+//! | `/contact/interference_um` | `std_msgs/msg/Float32MultiArray` | lines × slices per step (µm, negative is a gap), dims `line`, `slice` |
+//! | `/contact/line_state` | `std_msgs/msg/Float64MultiArray` | 1 in contact / 0 apart per line, at each change |
+//! | `/events/loss_of_contact` | `rcl_interfaces/msg/Log` | WARN when contact is lost, INFO when it returns |
+//! | `/gearbounce/summary` | `std_msgs/msg/String` | the summary figures and events as JSON, at the end |
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, Compression, WriteOptions, Writer};
+
+use super::rrd::{RecordingMeta, SCALAR_TRACES};
+use super::{PartialFile, RecordError};
+use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
+
+/// Topic of the interference arrays.
+pub const INTERFERENCE_TOPIC: &str = "/contact/interference_um";
+/// Topic of the line states.
+pub const LINE_STATE_TOPIC: &str = "/contact/line_state";
+/// Topic of the event log.
+pub const EVENTS_TOPIC: &str = "/events/loss_of_contact";
+/// Topic of the final summary.
+pub const SUMMARY_TOPIC: &str = "/gearbounce/summary";
+
+const SEPARATOR: &str =
+    "================================================================================\n";
+
+const LAYOUT: &str = "MultiArrayDimension[] dim\nuint32 data_offset\n";
+const DIMENSION: &str = "string label\nuint32 size\nuint32 stride\n";
+
+fn multi_array_schema(element: &str) -> String {
+    format!(
+        "std_msgs/MultiArrayLayout layout\n{element}[] data\n{SEPARATOR}MSG: std_msgs/MultiArrayLayout\n{LAYOUT}{SEPARATOR}MSG: std_msgs/MultiArrayDimension\n{DIMENSION}"
+    )
+}
+
+const LOG_SCHEMA: &str = "byte DEBUG=10\nbyte INFO=20\nbyte WARN=30\nbyte ERROR=40\nbyte FATAL=50\nbuiltin_interfaces/Time stamp\nuint8 level\nstring name\nstring msg\nstring file\nstring function\nuint32 line\n================================================================================\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
+
+/// A little-endian CDR writer (alignment counted from after the 4-byte
+/// encapsulation header).
+#[derive(Default)]
+pub struct Cdr {
+    buf: Vec<u8>,
+}
+
+impl Cdr {
+    /// Starts a message with the CDR little-endian header.
+    pub fn new() -> Cdr {
+        Cdr {
+            buf: vec![0, 1, 0, 0],
+        }
+    }
+    fn align(&mut self, n: usize) {
+        while (self.buf.len() - 4) % n != 0 {
+            self.buf.push(0);
+        }
+    }
+    /// A `uint8`.
+    pub fn u8(&mut self, v: u8) {
+        self.buf.push(v);
+    }
+    /// A `uint32`.
+    pub fn u32(&mut self, v: u32) {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    /// An `int32`.
+    pub fn i32(&mut self, v: i32) {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    /// A `string`: length with the terminating NUL, bytes, NUL.
+    pub fn string(&mut self, s: &str) {
+        self.u32(s.len() as u32 + 1);
+        self.buf.extend_from_slice(s.as_bytes());
+        self.buf.push(0);
+    }
+    /// A `float64[]`.
+    pub fn f64s(&mut self, v: &[f64]) {
+        self.u32(v.len() as u32);
+        if !v.is_empty() {
+            self.align(8);
+        }
+        for x in v {
+            self.buf.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    /// A `float32[]`.
+    pub fn f32s(&mut self, v: &[f32]) {
+        self.u32(v.len() as u32);
+        for x in v {
+            self.buf.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    /// A `std_msgs/MultiArrayLayout` with the given (label, size) dims.
+    pub fn layout(&mut self, dims: &[(&str, u32)]) {
+        self.u32(dims.len() as u32);
+        let mut stride: u32 = dims.iter().map(|d| d.1).product();
+        for (label, size) in dims {
+            self.string(label);
+            self.u32(*size);
+            self.u32(stride);
+            stride /= (*size).max(1);
+        }
+        self.u32(0);
+    }
+    /// The encoded bytes.
+    pub fn bytes(&self) -> &[u8] {
+        &self.buf
+    }
+}
+
+/// A little-endian CDR reader for the messages this module writes.
+pub struct CdrReader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> CdrReader<'a> {
+    /// Reads past the 4-byte header; `None` if it is not little-endian CDR.
+    pub fn new(buf: &'a [u8]) -> Option<CdrReader<'a>> {
+        (buf.len() >= 4 && buf[1] == 1).then_some(CdrReader { buf, pos: 4 })
+    }
+    fn align(&mut self, n: usize) {
+        while (self.pos - 4) % n != 0 {
+            self.pos += 1;
+        }
+    }
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let s = self.buf.get(self.pos..self.pos + n)?;
+        self.pos += n;
+        Some(s)
+    }
+    /// A `uint8`.
+    pub fn u8(&mut self) -> Option<u8> {
+        Some(self.take(1)?[0])
+    }
+    /// A `uint32`.
+    pub fn u32(&mut self) -> Option<u32> {
+        self.align(4);
+        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
+    }
+    /// A `string`.
+    pub fn string(&mut self) -> Option<String> {
+        let n = self.u32()? as usize;
+        let s = self.take(n)?;
+        Some(String::from_utf8_lossy(&s[..n.saturating_sub(1)]).into_owned())
+    }
+    /// A `MultiArrayLayout`: the (label, size) dims.
+    pub fn layout(&mut self) -> Option<Vec<(String, u32)>> {
+        let n = self.u32()?;
+        let mut dims = Vec::new();
+        for _ in 0..n {
+            let label = self.string()?;
+            let size = self.u32()?;
+            let _stride = self.u32()?;
+            dims.push((label, size));
+        }
+        let _offset = self.u32()?;
+        Some(dims)
+    }
+    /// A `float64[]`.
+    pub fn f64s(&mut self) -> Option<Vec<f64>> {
+        let n = self.u32()? as usize;
+        if n > 0 {
+            self.align(8);
+        }
+        let bytes = self.take(n * 8)?;
+        Some(
+            bytes
+                .chunks_exact(8)
+                .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
+                .collect(),
+        )
+    }
+    /// A `float32[]`.
+    pub fn f32s(&mut self) -> Option<Vec<f32>> {
+        let n = self.u32()? as usize;
+        let bytes = self.take(n * 4)?;
+        Some(
+            bytes
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes(c.try_into().unwrap_or([0; 4])))
+                .collect(),
+        )
+    }
+}
+
+struct Channels {
+    scalars: [u16; 8],
+    interference: u16,
+    line_state: u16,
+    events: u16,
+    summary: u16,
+}
+
+/// Writes a run to an MCAP file, renamed into place when finished.
+pub struct McapRecorder {
+    file: Option<PartialFile>,
+    writer: Option<Writer<BufWriter<File>>>,
+    channels: Channels,
+    sequence: u32,
+    lines: usize,
+    slices: usize,
+    line_state: Vec<Option<bool>>,
+    written: Option<PathBuf>,
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
+    RecordError::Mcap {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+impl McapRecorder {
+    /// Prepares to write `path`; stores the design in a metadata record and
+    /// the config as an attachment.
+    pub fn new(
+        path: &Path,
+        meta: &RecordingMeta,
+        lines: usize,
+        slices: usize,
+    ) -> Result<Self, RecordError> {
+        let file = PartialFile::new(path)?;
+        let f = File::create(file.temp_path()).map_err(|source| RecordError::Io {
+            path: file.temp_path().to_path_buf(),
+            source,
+        })?;
+        let e = |x: mcap::McapError| err(path, x);
+        let mut w = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .profile("ros2")
+            .library(format!("gearbounce {}", crate::VERSION))
+            .create(BufWriter::with_capacity(1 << 20, f))
+            .map_err(e)?;
+        let f64_schema = w
+            .add_schema(
+                "std_msgs/msg/Float64MultiArray",
+                "ros2msg",
+                multi_array_schema("float64").as_bytes(),
+            )
+            .map_err(e)?;
+        let f32_schema = w
+            .add_schema(
+                "std_msgs/msg/Float32MultiArray",
+                "ros2msg",
+                multi_array_schema("float32").as_bytes(),
+            )
+            .map_err(e)?;
+        let log_schema = w
+            .add_schema("rcl_interfaces/msg/Log", "ros2msg", LOG_SCHEMA.as_bytes())
+            .map_err(e)?;
+        let string_schema = w
+            .add_schema("std_msgs/msg/String", "ros2msg", b"string data\n")
+            .map_err(e)?;
+        let mut scalars = [0u16; 8];
+        for (k, (topic, name, ..)) in SCALAR_TRACES.iter().enumerate() {
+            let mut md = BTreeMap::new();
+            md.insert("description".to_string(), name.to_string());
+            scalars[k] = w.add_channel(f64_schema, topic, "cdr", &md).map_err(e)?;
+        }
+        let none = BTreeMap::new();
+        let channels = Channels {
+            scalars,
+            interference: w
+                .add_channel(f32_schema, INTERFERENCE_TOPIC, "cdr", &none)
+                .map_err(e)?,
+            line_state: w
+                .add_channel(f64_schema, LINE_STATE_TOPIC, "cdr", &none)
+                .map_err(e)?,
+            events: w
+                .add_channel(log_schema, EVENTS_TOPIC, "cdr", &none)
+                .map_err(e)?,
+            summary: w
+                .add_channel(string_schema, SUMMARY_TOPIC, "cdr", &none)
+                .map_err(e)?,
+        };
+        let mut design = BTreeMap::new();
+        design.insert("variant".to_string(), meta.variant.clone());
+        design.insert("gearbounce_version".to_string(), crate::VERSION.to_string());
+        for (k, v) in &meta.design_values {
+            design.insert(k.clone(), format!("{v:?}"));
+        }
+        w.write_metadata(&Metadata {
+            name: "design".to_string(),
+            metadata: design,
+        })
+        .map_err(e)?;
+        w.attach(&Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: "config.toml".to_string(),
+            media_type: "application/toml".to_string(),
+            data: std::borrow::Cow::Borrowed(meta.config_toml.as_bytes()),
+        })
+        .map_err(e)?;
+        Ok(McapRecorder {
+            file: Some(file),
+            writer: Some(w),
+            channels,
+            sequence: 0,
+            lines,
+            slices,
+            line_state: vec![None; lines],
+            written: None,
+        })
+    }
+
+    /// Where the file went, once finished.
+    pub fn written_path(&self) -> Option<&Path> {
+        self.written.as_deref()
+    }
+
+    fn path(&self) -> PathBuf {
+        self.file
+            .as_ref()
+            .map(|f| f.final_path().to_path_buf())
+            .unwrap_or_default()
+    }
+
+    fn put(&mut self, channel: u16, time_ns: u64, data: &[u8]) -> Result<(), RecordError> {
+        let p = self.path();
+        self.sequence = self.sequence.wrapping_add(1);
+        if let Some(w) = self.writer.as_mut() {
+            w.write_to_known_channel(
+                &MessageHeader {
+                    channel_id: channel,
+                    sequence: self.sequence,
+                    log_time: time_ns,
+                    publish_time: time_ns,
+                },
+                data,
+            )
+            .map_err(|x| err(&p, x))?;
+        }
+        Ok(())
+    }
+
+    fn log(&mut self, time_s: f64, level: u8, text: &str) -> Result<(), RecordError> {
+        let ns = (time_s * 1e9).round() as u64;
+        let mut c = Cdr::new();
+        c.i32((ns / 1_000_000_000) as i32);
+        c.u32((ns % 1_000_000_000) as u32);
+        c.u8(level);
+        c.string("gearbounce");
+        c.string(text);
+        c.string("");
+        c.string("");
+        c.u32(0);
+        self.put(self.channels.events, ns, c.bytes())
+    }
+}
+
+impl Observer for McapRecorder {
+    fn wants_interference(&self) -> bool {
+        true
+    }
+
+    fn begin(&mut self, _info: &RunInfo) -> Result<(), ObserverError> {
+        Ok(())
+    }
+
+    fn sample(&mut self, s: &Sample<'_>) -> Result<(), ObserverError> {
+        let ns = (s.time_s * 1e9).round() as u64;
+        let values = [
+            s.contact.force_n,
+            s.pitch_interference_m,
+            s.relative_velocity_m_per_s,
+            s.state.pinion_lateral_m,
+            s.state.wheel_lateral_m,
+            s.state.pinion_torsion_m,
+            s.state.wheel_torsion_m,
+            s.pinion_bearing_force_n,
+        ];
+        for (k, v) in values.iter().enumerate() {
+            let mut c = Cdr::new();
+            c.layout(&[]);
+            c.f64s(&[v * SCALAR_TRACES[k].3]);
+            self.put(self.channels.scalars[k], ns, c.bytes())?;
+        }
+        if let Some(delta) = s.interference_m {
+            let um: Vec<f32> = delta.iter().map(|&d| (d * 1e6) as f32).collect();
+            let mut c = Cdr::new();
+            c.layout(&[("line", self.lines as u32), ("slice", self.slices as u32)]);
+            c.f32s(&um);
+            self.put(self.channels.interference, ns, c.bytes())?;
+            let states: Vec<bool> = delta
+                .chunks(self.slices)
+                .map(|l| l.iter().any(|&d| d > 0.0))
+                .collect();
+            if states
+                .iter()
+                .zip(&self.line_state)
+                .any(|(a, b)| Some(*a) != *b)
+            {
+                self.line_state = states.iter().map(|&b| Some(b)).collect();
+                let mut c = Cdr::new();
+                c.layout(&[("line", self.lines as u32)]);
+                c.f64s(
+                    &states
+                        .iter()
+                        .map(|&b| if b { 1.0 } else { 0.0 })
+                        .collect::<Vec<_>>(),
+                );
+                self.put(self.channels.line_state, ns, c.bytes())?;
+            }
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
+        let p = self.path();
+        // Events in time order: loss (WARN), return (INFO).
+        let mut entries: Vec<(f64, u8, String)> = Vec::new();
+        for (n, ev) in summary.events.iter().enumerate() {
+            entries.push((
+                ev.start_time_s,
+                30,
+                format!(
+                    "loss of contact #{} at t = {:.3} ms",
+                    n + 1,
+                    ev.start_time_s * 1e3
+                ),
+            ));
+            if let Some(ti) = ev.impact_time_s {
+                entries.push((
+                    ti,
+                    20,
+                    format!(
+                        "contact returns #{} at t = {:.3} ms after a gap of {:.3} ms: deepest separation {:.2} µm, impact velocity {:.1} mm/s, peak force after impact {:.0} N",
+                        n + 1,
+                        ti * 1e3,
+                        ev.duration_s * 1e3,
+                        ev.deepest_separation_m * 1e6,
+                        ev.impact_velocity_m_per_s.unwrap_or(0.0) * 1e3,
+                        ev.peak_force_after_impact_n.unwrap_or(0.0)
+                    ),
+                ));
+            }
+        }
+        entries.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (time_s, level, text) in &entries {
+            self.log(*time_s, *level, text)?;
+        }
+        let json = serde_json::json!({
+            "kind": "run",
+            "status": t.as_str(),
+            "gearbounce_version": crate::VERSION,
+            "summary": summary,
+        });
+        let mut c = Cdr::new();
+        c.string(&json.to_string());
+        let end_ns = (summary.steps as f64 * summary.time_step_s * 1e9).round() as u64;
+        self.put(self.channels.summary, end_ns, c.bytes())?;
+        if let Some(mut w) = self.writer.take() {
+            w.finish().map_err(|x| err(&p, x))?;
+            let inner = w.into_inner();
+            let f = inner.into_inner().map_err(|x| err(&p, x.error()))?;
+            f.sync_all().map_err(|source| RecordError::Io {
+                path: p.clone(),
+                source,
+            })?;
+        }
+        if let Some(file) = self.file.take() {
+            self.written = Some(match t {
+                Termination::Diverged { .. } => file.commit_as_failed()?,
+                _ => file.commit()?,
+            });
+        }
+        Ok(())
+    }
+}

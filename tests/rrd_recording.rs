@@ -1,0 +1,145 @@
+//! The `.rrd` written by `gearbounce run`, read back with rerun::dataframe
+//! (no re-simulation) and checked against the CSV trace of the same run.
+
+mod common;
+
+use std::process::Command;
+
+use gearbounce::archive::rrd::read_run;
+use gearbounce::record::csv::read_trace;
+
+fn run(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gearbounce"))
+        .current_dir(common::root())
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn check_case(extra: &[&str], name: &str) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rrd = dir.path().join(format!("{name}.rrd"));
+    let csv = dir.path().join(format!("{name}.csv"));
+    let mut args = vec![
+        "run",
+        "configs/smith-helical.toml",
+        "--no-mcap",
+        "--rrd",
+        rrd.to_str().expect("path"),
+        "--csv",
+        csv.to_str().expect("path"),
+    ];
+    args.extend_from_slice(extra);
+    let out = run(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let trace = read_trace(&csv).expect("csv");
+    let archived = read_run(&rrd).expect("rrd reads back");
+    assert_eq!(archived.kind, "run");
+    assert_eq!(archived.status, "complete");
+    assert_eq!(archived.rows.len(), trace.len(), "one row per instant");
+    for (a, b) in archived.rows.iter().zip(&trace) {
+        assert_eq!(a.step, b.step);
+        assert_eq!(
+            a.contact_force_n, b.contact_force_n,
+            "force at step {}",
+            a.step
+        );
+        assert_eq!(a.pinion_bearing_force_n, b.pinion_bearing_force_n);
+        assert!((a.pinion_lateral_m - b.pinion_lateral_m).abs() <= 1e-15);
+    }
+    let (lines, slices) = archived.interference_shape;
+    assert_eq!(
+        archived.interference_um.len(),
+        trace.len(),
+        "an array at every step"
+    );
+    for arr in &archived.interference_um {
+        assert_eq!(arr.len(), lines * slices);
+    }
+    let losses = archived.log.iter().filter(|e| e.level == "WARN").count();
+    assert_eq!(losses, archived.summary.loss_of_contact_events);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains(&format!("loss-of-contact events: {losses}")),
+        "{stdout}"
+    );
+    assert!(archived.config_toml.contains("mean_load_n"));
+    assert!(!dir.path().join(format!("{name}.rrd.partial")).exists());
+}
+
+#[test]
+fn book_case_recording_matches_its_csv() {
+    check_case(&[], "book");
+}
+
+#[test]
+fn other_variant_in_exact_phase_matches_its_csv() {
+    check_case(
+        &[
+            "--load",
+            "1500",
+            "--frequency",
+            "1150",
+            "--set",
+            "run.phase=exact",
+            "--set",
+            "mesh.slices=15",
+            "--set",
+            "mesh.contact_lines=3",
+        ],
+        "exact",
+    );
+}
+
+#[test]
+fn heavy_load_recording_has_no_events() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rrd = dir.path().join("heavy.rrd");
+    let out = run(&[
+        "run",
+        "configs/heavy-load.toml",
+        "--no-mcap",
+        "--rrd",
+        rrd.to_str().expect("p"),
+    ]);
+    assert!(out.status.success());
+    let a = read_run(&rrd).expect("reads");
+    assert_eq!(a.summary.loss_of_contact_events, 0);
+    assert!(a.log.is_empty());
+}
+
+#[test]
+fn a_diverged_run_leaves_no_finished_looking_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rrd = dir.path().join("bad.rrd");
+    let out = run(&[
+        "run",
+        "configs/heavy-load.toml",
+        "--no-mcap",
+        "--rrd",
+        rrd.to_str().expect("p"),
+        "--set",
+        "run.time_step_s=4e-4",
+        "--set",
+        "run.mesh_frequency_hz=100",
+        "--set",
+        "run.meshes=200",
+        "--set",
+        "run.settle_s=0",
+        "--allow-unstable-step",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("diverged at step"), "{err}");
+    assert!(err.contains("stable"), "{err}");
+    assert!(!rrd.exists(), "no file under the final name");
+    assert!(
+        dir.path().join("bad.failed.rrd").exists(),
+        "kept as .failed"
+    );
+    assert!(!dir.path().join("bad.rrd.partial").exists());
+}
