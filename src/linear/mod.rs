@@ -20,10 +20,18 @@ pub fn stable_step_limit_s(design: &Design) -> f64 {
     semi_implicit_euler_limit_s(&full_contact_system(design))
 }
 
-/// The book's step advice (s): a tenth of the shortest natural period with
-/// every modelled slice in contact.
+/// The book's step advice (s): a tenth of the shortest natural period in
+/// full contact, taken as the stiffest mesh position of the cycle at the
+/// static load (book case: about 1390 Hz, a 72 µs step; the book quotes
+/// "of the order of 1600 Hz" and chose 50 µs).
 pub fn book_rule_step_s(design: &Design) -> f64 {
-    let top = full_contact_system(design)
+    let contact = ContactModel::new(&design.mesh);
+    let k = mesh_stiffness_over_cycle(design, 200)
+        .iter()
+        .map(|p| p.0)
+        .fold(0.0, f64::max);
+    let c = k / contact.tooth_stiffness_n_per_m2 * contact.tooth_damping_n_s_per_m2;
+    let top = LinearSystem::new(design, k, c)
         .modes()
         .last()
         .map(|m| m.angular_frequency_rad_per_s)
