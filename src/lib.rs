@@ -15,6 +15,7 @@ pub mod linear;
 pub mod model;
 pub mod record;
 pub mod sim;
+pub mod sweep;
 
 /// Version of this crate, stored in every recording.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

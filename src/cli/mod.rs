@@ -2,6 +2,7 @@
 //! This is the application edge: errors become `anyhow` with context here.
 
 mod run;
+mod sweep;
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -26,6 +27,8 @@ pub struct Cli {
 pub enum Command {
     /// Simulate one design at one load and mesh frequency.
     Run(run::RunArgs),
+    /// Sweep the mesh frequency at one or several loads.
+    Sweep(sweep::SweepArgs),
 }
 
 /// The design to use: a config file, the book's two prompts, and overrides.
@@ -112,5 +115,6 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
 pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run(a) => run::run(&a),
+        Command::Sweep(a) => sweep::sweep(&a),
     }
 }

@@ -8,6 +8,7 @@ pub mod csv;
 pub mod mcap;
 pub mod memory;
 pub mod rrd;
+pub mod sweep_rrd;
 pub mod trace;
 
 pub use atomic::PartialFile;

@@ -187,15 +187,18 @@ impl Simulation {
         observer: &mut O,
         stop: Option<&AtomicBool>,
     ) -> Result<RunOutcome, SimError> {
-        self.run_from(self.pair.static_start(), observer, stop)
+        self.run_from(self.pair.static_start(), 0, observer, stop)
     }
 
     /// Runs from a given state (the settled state of an earlier run, for
-    /// continuation sweeps). `stop`, when set, ends the run early; the
+    /// continuation sweeps). `first_step` is the number of steps already
+    /// taken before `start` (the mesh position and time carry on from
+    /// there; 0 for a fresh run). `stop`, when set, ends the run early; the
     /// observers are still finished.
     pub fn run_from<O: Observer + ?Sized>(
         &self,
         start: State,
+        first_step: u64,
         observer: &mut O,
         stop: Option<&AtomicBool>,
     ) -> Result<RunOutcome, SimError> {
@@ -225,7 +228,7 @@ impl Simulation {
             // Instant k: the state after k steps; its force drives step k+1.
             let ccp = state.pitch_interference_m();
             let ccpv = state.relative_velocity_m_per_s();
-            let position = self.mesh_position(k + 1);
+            let position = self.mesh_position(first_step + k + 1);
             let shift = self.contact.mesh_shift_m(position, self.steps_per_mesh);
             let (relief, gap) = match &self.relief_table {
                 Some(t) => t.at(position),
@@ -253,7 +256,7 @@ impl Simulation {
             );
             let sample = Sample {
                 index: k,
-                time_s: k as f64 * dt,
+                time_s: (first_step + k) as f64 * dt,
                 state: &state,
                 contact,
                 pitch_interference_m: ccp,
@@ -277,7 +280,7 @@ impl Simulation {
                 let _ = observer.finish(Termination::Diverged { step: k }, &summary);
                 return Err(SimError::Diverged {
                     step: k,
-                    time_s: k as f64 * dt,
+                    time_s: (first_step + k) as f64 * dt,
                     time_step_s: dt,
                     stable_step_limit_s: crate::linear::stable_step_limit_s(&self.design),
                     summary: Box::new(summary),

@@ -1,0 +1,153 @@
+//! `gearbounce sweep`: mesh-frequency sweeps at one or several loads.
+
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::{Args, ValueEnum};
+
+use gearbounce::config;
+use gearbounce::record::sweep_rrd::write_sweep;
+use gearbounce::sweep::{run_sweep, Direction, Start, SweepPlan, CSV_COLUMNS};
+
+use super::DesignArgs;
+
+/// Which directions to sweep.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum DirectionArg {
+    /// Rising frequency.
+    Up,
+    /// Falling frequency.
+    Down,
+    /// Both, overlaid.
+    Both,
+}
+
+/// Where each point starts.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum StartArg {
+    /// The book's static position.
+    Static,
+    /// The settled state of the point before.
+    Previous,
+}
+
+/// Arguments of `gearbounce sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The design (its run.mean_load_n is used when --loads is absent).
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// Lowest mesh frequency (Hz).
+    #[arg(long, value_name = "HZ", default_value_t = 50.0)]
+    pub from: f64,
+    /// Highest mesh frequency (Hz).
+    #[arg(long, value_name = "HZ", default_value_t = 2000.0)]
+    pub to: f64,
+    /// Frequency step (Hz).
+    #[arg(long, value_name = "HZ", default_value_t = 50.0)]
+    pub step: f64,
+    /// Explicit frequencies instead of --from/--to/--step (Hz, comma-separated).
+    #[arg(long, value_name = "HZ,HZ,...", value_delimiter = ',')]
+    pub frequencies: Vec<f64>,
+    /// Mean loads (N, comma-separated).
+    #[arg(long, value_name = "N,N,...", value_delimiter = ',')]
+    pub loads: Vec<f64>,
+    /// Sweep direction.
+    #[arg(long, value_enum, default_value_t = DirectionArg::Up)]
+    pub direction: DirectionArg,
+    /// Where each point starts.
+    #[arg(long, value_enum, default_value_t = StartArg::Static)]
+    pub start: StartArg,
+    /// Write the points to this CSV.
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
+    /// Write the sweep recording here (default: recordings/<variant>-sweep.rrd).
+    #[arg(long, value_name = "PATH", conflicts_with = "no_rrd")]
+    pub rrd: Option<PathBuf>,
+    /// Do not write a sweep recording.
+    #[arg(long)]
+    pub no_rrd: bool,
+}
+
+/// Runs the command.
+pub fn sweep(args: &SweepArgs) -> Result<()> {
+    let (design, file) = args.design.load()?;
+    super::check_step(&design, false)?;
+    let mut frequencies = if args.frequencies.is_empty() {
+        SweepPlan::frequency_range(args.from, args.to, args.step)?
+    } else {
+        args.frequencies.clone()
+    };
+    frequencies.sort_by(f64::total_cmp);
+    frequencies.dedup();
+    let loads = if args.loads.is_empty() {
+        vec![design.run.mean_load_n]
+    } else {
+        args.loads.clone()
+    };
+    let plan = SweepPlan {
+        frequencies_hz: frequencies.clone(),
+        loads_n: loads.clone(),
+        directions: match args.direction {
+            DirectionArg::Up => vec![Direction::Up],
+            DirectionArg::Down => vec![Direction::Down],
+            DirectionArg::Both => vec![Direction::Up, Direction::Down],
+        },
+        start: match args.start {
+            StartArg::Static => Start::Static,
+            StartArg::Previous => Start::Previous,
+        },
+    };
+    let bar = indicatif::ProgressBar::new(plan.len() as u64);
+    if !std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let started = std::time::Instant::now();
+    let stop = super::interrupt_flag();
+    let points = run_sweep(&design, &plan, Some(&stop), &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let elapsed = started.elapsed();
+    println!(
+        "{}: {} points ({} frequencies × {} loads × {} directions) in {:.3} s",
+        design.name,
+        points.len(),
+        frequencies.len(),
+        loads.len(),
+        plan.directions.len(),
+        elapsed.as_secs_f64()
+    );
+    let unsettled = points.iter().filter(|p| !p.settled).count();
+    if unsettled > 0 {
+        println!("  {unsettled} points did not settle (see the settled column)");
+    }
+    if let Some(path) = &args.csv {
+        let mut out = String::from(CSV_COLUMNS);
+        out.push('\n');
+        for p in &points {
+            out.push_str(&p.csv_row());
+            out.push('\n');
+        }
+        let part = gearbounce::record::PartialFile::new(path)?;
+        let mut f = std::fs::File::create(part.temp_path())
+            .with_context(|| format!("{}", path.display()))?;
+        f.write_all(out.as_bytes())?;
+        drop(f);
+        println!("points: {}", part.commit()?.display());
+    }
+    if !args.no_rrd {
+        let path = args.rrd.clone().unwrap_or_else(|| {
+            PathBuf::from("recordings").join(format!("{}-sweep.rrd", design.name))
+        });
+        let written = write_sweep(
+            &path,
+            &design.name,
+            &config::to_toml(&file),
+            &points,
+            &loads,
+            &frequencies,
+        )?;
+        println!("recording: {}", written.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,193 @@
+//! Rerun recording of a sweep: the curves against mesh frequency (one per
+//! load and direction, on a `mesh_frequency_hz` timeline in whole Hz), and
+//! for several loads, maps of loads × frequencies coloured by dynamic factor
+//! and by share of time out of contact.
+
+use std::path::{Path, PathBuf};
+
+use rerun::blueprint::{Blueprint, Horizontal, TensorView, TimeSeriesView, Vertical};
+use rerun::external::re_sdk_types::datatypes::TensorBuffer;
+use rerun::{AnyValues, Color, Scalars, SeriesLines, Tensor, TensorData, TextDocument, TimeColumn};
+
+use super::{PartialFile, RecordError};
+use crate::sweep::{Direction, SweepPoint};
+
+/// The curves: field, entity leaf, plot title, scale.
+const CURVES: [(&str, &str); 4] = [
+    (
+        "max_contact_force_kn",
+        "Peak contact force (kN), the book's Fig. 5.5",
+    ),
+    (
+        "pinion_bearing_force_pp_n",
+        "Pinion bearing force peak to peak (N), the book's Fig. 5.6",
+    ),
+    ("dynamic_factor", "Dynamic factor (peak / mean load)"),
+    ("loss_of_contact_fraction", "Share of time out of contact"),
+];
+
+fn value(p: &SweepPoint, k: usize) -> f64 {
+    match k {
+        0 => p.max_contact_force_n / 1000.0,
+        1 => p.pinion_bearing_force_pp_n,
+        2 => p.dynamic_factor,
+        _ => p.loss_of_contact_fraction,
+    }
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
+    RecordError::Rerun {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Writes the sweep recording; returns where it went.
+pub fn write_sweep(
+    path: &Path,
+    variant: &str,
+    config_toml: &str,
+    points: &[SweepPoint],
+    loads_n: &[f64],
+    frequencies_hz: &[f64],
+) -> Result<PathBuf, RecordError> {
+    let file = PartialFile::new(path)?;
+    let mut views: Vec<rerun::blueprint::ContainerLike> = CURVES
+        .iter()
+        .map(|(leaf, title)| {
+            TimeSeriesView::new(*title)
+                .with_contents([format!("/sweep/**/{leaf}")])
+                .into()
+        })
+        .collect();
+    let maps = loads_n.len() > 1;
+    let mut rows = vec![
+        Horizontal::new([views.remove(0), views.remove(0)]).into(),
+        Horizontal::new([views.remove(0), views.remove(0)]).into(),
+    ];
+    if maps {
+        rows.push(
+            Horizontal::new([
+                TensorView::new("Dynamic factor: loads (rows) × frequencies")
+                    .with_origin("/map/dynamic_factor")
+                    .into(),
+                TensorView::new("Share of time out of contact: loads × frequencies")
+                    .with_origin("/map/loss_of_contact_fraction")
+                    .into(),
+            ])
+            .into(),
+        );
+    }
+    let rec = rerun::RecordingStreamBuilder::new("gearbounce")
+        .recording_name(format!("{variant} sweep"))
+        .enabled(true)
+        .with_default_blueprint(Blueprint::new(Vertical::new(rows)))
+        .save(file.temp_path())
+        .map_err(|e| err(path, e))?;
+    rec.set_log_time_enabled(false);
+    let e = |x: rerun::RecordingStreamError| err(path, x);
+    let se = |x: rerun::SerializationError| err(path, x);
+    rec.log_static("/config", &TextDocument::new(config_toml))
+        .map_err(e)?;
+    let palette = [
+        [220, 50, 47],
+        [38, 139, 210],
+        [133, 153, 0],
+        [203, 75, 22],
+        [108, 113, 196],
+        [42, 161, 152],
+    ];
+    for (li, &load) in loads_n.iter().enumerate() {
+        for dir in [Direction::Up, Direction::Down] {
+            let mut curve: Vec<&SweepPoint> = points
+                .iter()
+                .filter(|p| p.mean_load_n == load && p.direction == dir)
+                .collect();
+            if curve.is_empty() {
+                continue;
+            }
+            curve.sort_by(|a, b| a.mesh_frequency_hz.total_cmp(&b.mesh_frequency_hz));
+            let rgb = palette[li % palette.len()];
+            let shade = |c: u8| {
+                if dir == Direction::Up {
+                    c
+                } else {
+                    (c as u16 * 6 / 10) as u8
+                }
+            };
+            for (k, (leaf, _)) in CURVES.iter().enumerate() {
+                let entity = format!(
+                    "/sweep/{}N/{}/{leaf}",
+                    crate::config::trim_number(load),
+                    dir.as_str()
+                );
+                rec.log_static(
+                    entity.as_str(),
+                    &SeriesLines::new()
+                        .with_names([format!(
+                            "{} N {}",
+                            crate::config::trim_number(load),
+                            dir.as_str()
+                        )])
+                        .with_colors([Color::from_rgb(
+                            shade(rgb[0]),
+                            shade(rgb[1]),
+                            shade(rgb[2]),
+                        )]),
+                )
+                .map_err(e)?;
+                rec.send_columns(
+                    entity.as_str(),
+                    [TimeColumn::new_sequence(
+                        "mesh_frequency_hz",
+                        curve.iter().map(|p| p.mesh_frequency_hz.round() as i64),
+                    )],
+                    Scalars::new(curve.iter().map(|p| value(p, k)))
+                        .columns_of_unit_batches()
+                        .map_err(se)?,
+                )
+                .map_err(e)?;
+            }
+        }
+    }
+    if maps {
+        for (name, k) in [("dynamic_factor", 2usize), ("loss_of_contact_fraction", 3)] {
+            let mut grid = vec![f32::NAN; loads_n.len() * frequencies_hz.len()];
+            for p in points.iter().filter(|p| {
+                p.direction == Direction::Up || !points.iter().any(|q| q.direction == Direction::Up)
+            }) {
+                let li = loads_n.iter().position(|&l| l == p.mean_load_n);
+                let fi = frequencies_hz
+                    .iter()
+                    .position(|&f| f == p.mesh_frequency_hz);
+                if let (Some(li), Some(fi)) = (li, fi) {
+                    grid[li * frequencies_hz.len() + fi] = value(p, k) as f32;
+                }
+            }
+            let data = TensorData::new(
+                vec![loads_n.len() as u64, frequencies_hz.len() as u64],
+                TensorBuffer::F32(grid.into()),
+            )
+            .with_dim_names(["load", "frequency"]);
+            rec.log_static(format!("/map/{name}"), &Tensor::new(data))
+                .map_err(e)?;
+        }
+    }
+    let text = |s: &str| [rerun::components::Text::from(s)];
+    rec.send_property(
+        "gearbounce",
+        &AnyValues::default()
+            .with_component::<rerun::components::Text>("kind", text("sweep"))
+            .with_component::<rerun::components::Text>("status", text("complete"))
+            .with_component::<rerun::components::Text>("variant", text(variant))
+            .with_component::<rerun::components::Text>("gearbounce_version", text(crate::VERSION))
+            .with_component::<rerun::components::Text>(
+                "points_json",
+                text(&serde_json::to_string(points).unwrap_or_default()),
+            ),
+    )
+    .map_err(e)?;
+    rec.flush_blocking().map_err(|x| err(path, x))?;
+    drop(rec);
+    file.commit()
+}

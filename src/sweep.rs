@@ -1,0 +1,385 @@
+//! Sweeps over mesh frequency and load: the book's sweep (each point from the
+//! static start, fixed meshes), and exact sweeps that continue each point
+//! from the settled state of the one before (up, down or both, revealing jump
+//! hysteresis), with settling judged rather than assumed.
+//!
+//! Settling rule (exact phase): a point runs `run.meshes` meshes, then
+//! blocks of the same length from where it stopped, until the peak contact
+//! force and the peak-to-peak bearing force of two successive blocks agree
+//! within [`SETTLE_TOLERANCE`] (relative to the mean load and to the larger
+//! of the two bearing figures) or [`MAX_BLOCKS`] blocks have run; the figures
+//! reported are those of the last block, and `settled` says whether the rule
+//! was met. Book phase runs exactly `run.meshes` meshes per point, as printed.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::config::{Design, Phase};
+use crate::model::State;
+use crate::sim::{NoObserver, RunSummary, SimError, Simulation};
+
+/// Relative agreement of successive blocks that counts as settled.
+pub const SETTLE_TOLERANCE: f64 = 0.01;
+/// Most blocks of `run.meshes` meshes run for one point.
+pub const MAX_BLOCKS: u32 = 10;
+
+/// Direction of a continuation sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, PartialOrd, Ord)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    /// Rising frequency.
+    Up,
+    /// Falling frequency.
+    Down,
+}
+
+impl Direction {
+    /// Name used in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Direction::Up => "up",
+            Direction::Down => "down",
+        }
+    }
+}
+
+/// Where each point starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// From the book's static position, every point.
+    Static,
+    /// From the settled state of the point before (a run-up or run-down).
+    Previous,
+}
+
+/// What to sweep.
+#[derive(Debug, Clone)]
+pub struct SweepPlan {
+    /// Mesh frequencies in rising order (Hz).
+    pub frequencies_hz: Vec<f64>,
+    /// Mean loads (N).
+    pub loads_n: Vec<f64>,
+    /// Directions to run.
+    pub directions: Vec<Direction>,
+    /// Where points start.
+    pub start: Start,
+}
+
+/// Why a sweep could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// The plan is empty or malformed.
+    #[error("{0}")]
+    Plan(String),
+    /// A point's design is invalid (frequency the step cannot resolve, ...).
+    #[error("point at {load_n} N, {frequency_hz} Hz: {source}")]
+    Config {
+        /// Load of the point (N).
+        load_n: f64,
+        /// Frequency of the point (Hz).
+        frequency_hz: f64,
+        /// The error.
+        source: crate::config::ConfigError,
+    },
+    /// A point diverged.
+    #[error("point at {load_n} N, {frequency_hz} Hz: {source}")]
+    Sim {
+        /// Load of the point (N).
+        load_n: f64,
+        /// Frequency of the point (Hz).
+        frequency_hz: f64,
+        /// The error.
+        source: SimError,
+    },
+    /// Stopped by Ctrl-C.
+    #[error("the sweep was interrupted")]
+    Interrupted,
+}
+
+/// One point of a sweep.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepPoint {
+    /// Mesh frequency asked for (Hz).
+    pub mesh_frequency_hz: f64,
+    /// Mean load (N).
+    pub mean_load_n: f64,
+    /// Direction of the sweep it belongs to.
+    pub direction: Direction,
+    /// Peak contact force after settling (N).
+    pub max_contact_force_n: f64,
+    /// Peak over mean load (–).
+    pub dynamic_factor: f64,
+    /// Peak-to-peak pinion bearing force, book measure (N).
+    pub pinion_bearing_force_pp_n: f64,
+    /// Share of instants out of contact in the reported block (–).
+    pub loss_of_contact_fraction: f64,
+    /// Loss-of-contact events in the reported block.
+    pub loss_of_contact_events: usize,
+    /// Whether the settling rule was met (always true in book phase).
+    pub settled: bool,
+    /// Meshes simulated for this point.
+    pub meshes_run: u64,
+}
+
+/// CSV column names, in order.
+pub const CSV_COLUMNS: &str = "mesh_frequency_hz,mean_load_n,direction,max_contact_force_n,dynamic_factor,pinion_bearing_force_pp_n,loss_of_contact_fraction,loss_of_contact_events,settled,meshes_run";
+
+impl SweepPoint {
+    /// The point as a CSV row (numbers in round-trip form).
+    pub fn csv_row(&self) -> String {
+        use crate::record::csv::Num;
+        format!(
+            "{},{},{},{},{},{},{},{},{},{}",
+            Num(self.mesh_frequency_hz),
+            Num(self.mean_load_n),
+            self.direction.as_str(),
+            Num(self.max_contact_force_n),
+            Num(self.dynamic_factor),
+            Num(self.pinion_bearing_force_pp_n),
+            Num(self.loss_of_contact_fraction),
+            self.loss_of_contact_events,
+            self.settled,
+            self.meshes_run
+        )
+    }
+}
+
+impl SweepPlan {
+    /// Frequencies `from..=to` by `step` (Hz), checked.
+    pub fn frequency_range(from: f64, to: f64, step: f64) -> Result<Vec<f64>, SweepError> {
+        if !(from.is_finite() && to.is_finite() && step.is_finite())
+            || from <= 0.0
+            || step <= 0.0
+            || to < from
+        {
+            return Err(SweepError::Plan(format!(
+                "--from {from} --to {to} --step {step}: need 0 < from ≤ to and step > 0 (Hz)"
+            )));
+        }
+        let n = ((to - from) / step + 1e-9).floor() as usize + 1;
+        if n > 100_000 {
+            return Err(SweepError::Plan(format!(
+                "{n} frequencies: at most 100000 per sweep"
+            )));
+        }
+        Ok((0..n).map(|i| from + i as f64 * step).collect())
+    }
+
+    fn check(&self) -> Result<(), SweepError> {
+        if self.frequencies_hz.is_empty() {
+            return Err(SweepError::Plan("no frequencies to sweep".into()));
+        }
+        if self.loads_n.is_empty() {
+            return Err(SweepError::Plan("no loads to sweep".into()));
+        }
+        if self.directions.is_empty() {
+            return Err(SweepError::Plan("no direction to sweep".into()));
+        }
+        if let Some(l) = self.loads_n.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
+            return Err(SweepError::Plan(format!(
+                "--loads: {l} is not a positive load (N)"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.frequencies_hz.len() * self.loads_n.len() * self.directions.len()
+    }
+
+    /// True when the plan has no points.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+fn point_design(
+    base: &Design,
+    load_n: f64,
+    frequency_hz: f64,
+    settle_s: Option<f64>,
+) -> Result<Design, SweepError> {
+    let mut d = base.clone();
+    d.run.mean_load_n = load_n;
+    d.run.mesh_frequency_hz = frequency_hz;
+    if let Some(s) = settle_s {
+        d.run.settle_s = s;
+    }
+    let steps_per_mesh = 1.0 / (frequency_hz * d.run.time_step_s);
+    if steps_per_mesh.is_nan() || steps_per_mesh < crate::config::MIN_STEPS_PER_MESH {
+        return Err(SweepError::Config {
+            load_n,
+            frequency_hz,
+            source: crate::config::ConfigError::Value {
+                origin: "sweep".into(),
+                key: "run.mesh_frequency_hz".into(),
+                value: frequency_hz.to_string(),
+                allowed: format!(
+                    "the time step of {} s resolves at most {} Hz",
+                    d.run.time_step_s,
+                    1.0 / (crate::config::MIN_STEPS_PER_MESH * d.run.time_step_s)
+                ),
+            },
+        });
+    }
+    Ok(d)
+}
+
+fn close(a: &RunSummary, b: &RunSummary, load_n: f64) -> bool {
+    let force = (a.max_contact_force_n - b.max_contact_force_n).abs() <= SETTLE_TOLERANCE * load_n;
+    let scale = a
+        .pinion_bearing_force_pp_n
+        .max(b.pinion_bearing_force_pp_n)
+        .max(1e-9 * load_n);
+    let bearing = (a.pinion_bearing_force_pp_n - b.pinion_bearing_force_pp_n).abs()
+        <= SETTLE_TOLERANCE * scale;
+    force && bearing
+}
+
+/// Runs one point from `start` (None: the static start); returns the point
+/// and the state it ended in.
+fn run_point(
+    base: &Design,
+    load_n: f64,
+    frequency_hz: f64,
+    direction: Direction,
+    start: Option<State>,
+) -> Result<(SweepPoint, State), SweepError> {
+    let wrap = |source| SweepError::Sim {
+        load_n,
+        frequency_hz,
+        source,
+    };
+    let first = point_design(base, load_n, frequency_hz, None)?;
+    let sim = Simulation::new(&first);
+    let state0 = start.unwrap_or_else(|| sim.pair.static_start());
+    let outcome = sim
+        .run_from(state0, 0, &mut NoObserver, None)
+        .map_err(wrap)?;
+    let mut summary = outcome.summary;
+    let mut state = outcome.final_state;
+    let mut steps = sim.total_steps;
+    let mut settled = true;
+    if base.run.phase == Phase::Exact {
+        // Later blocks carry on from where the last stopped: nothing to settle out.
+        let more = Simulation::new(&point_design(base, load_n, frequency_hz, Some(0.0))?);
+        settled = false;
+        for _ in 1..MAX_BLOCKS {
+            let next = more
+                .run_from(state, steps, &mut NoObserver, None)
+                .map_err(wrap)?;
+            steps += more.total_steps;
+            state = next.final_state;
+            let done = close(&summary, &next.summary, load_n);
+            summary = next.summary;
+            if done {
+                settled = true;
+                break;
+            }
+        }
+    }
+    let meshes_run = (steps as f64 / sim.steps_per_mesh).round() as u64;
+    Ok((
+        SweepPoint {
+            mesh_frequency_hz: frequency_hz,
+            mean_load_n: load_n,
+            direction,
+            max_contact_force_n: summary.max_contact_force_n,
+            dynamic_factor: summary.dynamic_factor,
+            pinion_bearing_force_pp_n: summary.pinion_bearing_force_pp_n,
+            loss_of_contact_fraction: summary.loss_of_contact_fraction,
+            loss_of_contact_events: summary.loss_of_contact_events,
+            settled,
+            meshes_run,
+        },
+        state,
+    ))
+}
+
+/// Runs a sweep. Points are computed in parallel (independent points, or
+/// independent load × direction chains for continuation), and returned in
+/// the same order whatever the number of threads: by load, then direction
+/// (up before down), then in the order the direction visits frequencies.
+/// `on_point` is called after each point (for a progress bar).
+pub fn run_sweep(
+    base: &Design,
+    plan: &SweepPlan,
+    stop: Option<&AtomicBool>,
+    on_point: &(dyn Fn() + Sync),
+) -> Result<Vec<SweepPoint>, SweepError> {
+    plan.check()?;
+    let mut chains: Vec<(f64, Direction)> = Vec::new();
+    for &l in &plan.loads_n {
+        for &d in &plan.directions {
+            chains.push((l, d));
+        }
+    }
+    let ordered = |d: Direction| -> Vec<f64> {
+        let mut f = plan.frequencies_hz.clone();
+        if d == Direction::Down {
+            f.reverse();
+        }
+        f
+    };
+    let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let results: Vec<Result<Vec<SweepPoint>, SweepError>> = match plan.start {
+        Start::Static => {
+            let jobs: Vec<(f64, Direction, f64)> = chains
+                .iter()
+                .flat_map(|&(l, d)| ordered(d).into_iter().map(move |f| (l, d, f)))
+                .collect();
+            let points: Result<Vec<SweepPoint>, SweepError> = jobs
+                .par_iter()
+                .map(|&(l, d, f)| {
+                    if stopped() {
+                        return Err(SweepError::Interrupted);
+                    }
+                    let p = run_point(base, l, f, d, None).map(|r| r.0);
+                    on_point();
+                    p
+                })
+                .collect();
+            vec![points]
+        }
+        Start::Previous => chains
+            .par_iter()
+            .map(|&(l, d)| {
+                let mut state = None;
+                let mut out = Vec::new();
+                for f in ordered(d) {
+                    if stopped() {
+                        return Err(SweepError::Interrupted);
+                    }
+                    let (p, s) = run_point(base, l, f, d, state)?;
+                    state = Some(s);
+                    out.push(p);
+                    on_point();
+                }
+                Ok(out)
+            })
+            .collect(),
+    };
+    let mut all = Vec::with_capacity(plan.len());
+    for r in results {
+        all.extend(r?);
+    }
+    Ok(all)
+}
+
+/// Where a direction's curve crosses `threshold` of dynamic factor: the
+/// frequencies (Hz) of the points just after each crossing, in the order
+/// the sweep visited them.
+pub fn jumps(points: &[SweepPoint], load_n: f64, direction: Direction, threshold: f64) -> Vec<f64> {
+    let curve: Vec<&SweepPoint> = points
+        .iter()
+        .filter(|p| p.mean_load_n == load_n && p.direction == direction)
+        .collect();
+    curve
+        .windows(2)
+        .filter(|w| (w[0].dynamic_factor > threshold) != (w[1].dynamic_factor > threshold))
+        .map(|w| w[1].mesh_frequency_hz)
+        .collect()
+}

@@ -1,0 +1,114 @@
+//! Sweeps: book-mode parity with the book's sweep listing run in Octave,
+//! jump hysteresis between up and down continuation sweeps, and results
+//! independent of the number of threads.
+
+mod common;
+
+use common::{design, fixture, numbers_csv};
+use gearbounce::sweep::{jumps, run_sweep, Direction, Start, SweepPlan};
+
+fn book_plan(load: f64) -> SweepPlan {
+    SweepPlan {
+        frequencies_hz: SweepPlan::frequency_range(50.0, 2000.0, 50.0).expect("range"),
+        loads_n: vec![load],
+        directions: vec![Direction::Up],
+        start: Start::Static,
+    }
+}
+
+fn check_book_sweep(load: f64, fixture_name: &str) {
+    let d = design(&["run.phase=book"]);
+    let points = run_sweep(&d, &book_plan(load), None, &|| {}).expect("sweep");
+    let reference = numbers_csv(&fixture(fixture_name), true);
+    assert_eq!(points.len(), reference.len());
+    for (p, r) in points.iter().zip(&reference) {
+        assert_eq!(p.mesh_frequency_hz, r[0]);
+        let force_kn = p.max_contact_force_n / 1000.0;
+        assert!(
+            (force_kn - r[1]).abs() <= 1e-9 * r[1],
+            "{} Hz: {force_kn} vs {}",
+            r[0],
+            r[1]
+        );
+        assert!(
+            (p.pinion_bearing_force_pp_n - r[2]).abs() <= 1e-9 * r[2],
+            "{} Hz: {} vs {}",
+            r[0],
+            p.pinion_bearing_force_pp_n,
+            r[2]
+        );
+        assert!(p.settled);
+    }
+}
+
+#[test]
+fn book_sweep_at_3000_n_matches_the_reference() {
+    check_book_sweep(3000.0, "book_sweep_3000N.csv");
+}
+
+#[test]
+fn book_sweep_at_6000_n_matches_octave() {
+    check_book_sweep(6000.0, "book_sweep_6000N.csv");
+}
+
+#[test]
+fn up_and_down_continuation_sweeps_show_jump_hysteresis() {
+    let d = design(&["run.phase=exact"]);
+    let plan = SweepPlan {
+        frequencies_hz: SweepPlan::frequency_range(400.0, 1800.0, 50.0).expect("range"),
+        loads_n: vec![3000.0],
+        directions: vec![Direction::Up, Direction::Down],
+        start: Start::Previous,
+    };
+    let points = run_sweep(&d, &plan, None, &|| {}).expect("sweep");
+    // Rising, the pair jumps onto the violent bouncing branch at 1600 Hz;
+    // falling, it stays there down to 1200 Hz and drops off at 1150 Hz.
+    assert_eq!(jumps(&points, 3000.0, Direction::Up, 4.5), vec![1600.0]);
+    let down = jumps(&points, 3000.0, Direction::Down, 4.5);
+    assert_eq!(down.first(), Some(&1150.0), "{down:?}");
+    for f in [1200.0, 1300.0, 1400.0, 1500.0, 1550.0] {
+        let at = |dir| {
+            points
+                .iter()
+                .find(|p| p.mesh_frequency_hz == f && p.direction == dir)
+                .expect("point")
+                .dynamic_factor
+        };
+        assert!(at(Direction::Down) > 2.0 * at(Direction::Up), "{f} Hz");
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_the_number_of_threads() {
+    let d = design(&["run.phase=exact"]);
+    let plan = SweepPlan {
+        frequencies_hz: SweepPlan::frequency_range(300.0, 1500.0, 75.0).expect("range"),
+        loads_n: vec![2000.0, 3000.0, 6000.0],
+        directions: vec![Direction::Up, Direction::Down],
+        start: Start::Previous,
+    };
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool")
+            .install(|| run_sweep(&d, &plan, None, &|| {}).expect("sweep"))
+    };
+    let one = on(1);
+    let four = on(4);
+    assert_eq!(one.len(), plan.len());
+    assert_eq!(one, four);
+    let mut static_plan = plan.clone();
+    static_plan.start = Start::Static;
+    let a = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool")
+        .install(|| run_sweep(&d, &static_plan, None, &|| {}).expect("s"));
+    let b = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .expect("pool")
+        .install(|| run_sweep(&d, &static_plan, None, &|| {}).expect("s"));
+    assert_eq!(a, b);
+}
