@@ -56,7 +56,7 @@ pub fn write_sweep(
         .iter()
         .map(|(leaf, title)| {
             TimeSeriesView::new(*title)
-                .with_contents([format!("/sweep/**/{leaf}")])
+                .with_contents([format!("/sweep/{leaf}/**")])
                 .into()
         })
         .collect();
