@@ -117,7 +117,7 @@ pub fn write_sweep(
             };
             for (k, (leaf, _)) in CURVES.iter().enumerate() {
                 let entity = format!(
-                    "/sweep/{}N/{}/{leaf}",
+                    "/sweep/{leaf}/{}N/{}",
                     crate::config::trim_number(load),
                     dir.as_str()
                 );
