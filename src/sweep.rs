@@ -208,23 +208,13 @@ fn point_design(
     if let Some(s) = settle_s {
         d.run.settle_s = s;
     }
-    let steps_per_mesh = 1.0 / (frequency_hz * d.run.time_step_s);
-    if steps_per_mesh.is_nan() || steps_per_mesh < crate::config::MIN_STEPS_PER_MESH {
-        return Err(SweepError::Config {
+    crate::config::check_resolvable("sweep", frequency_hz, d.run.time_step_s).map_err(
+        |source| SweepError::Config {
             load_n,
             frequency_hz,
-            source: crate::config::ConfigError::Value {
-                origin: "sweep".into(),
-                key: "run.mesh_frequency_hz".into(),
-                value: frequency_hz.to_string(),
-                allowed: format!(
-                    "the time step of {} s resolves at most {} Hz",
-                    d.run.time_step_s,
-                    1.0 / (crate::config::MIN_STEPS_PER_MESH * d.run.time_step_s)
-                ),
-            },
-        });
-    }
+            source,
+        },
+    )?;
     Ok(d)
 }
 

@@ -4,14 +4,8 @@
 
 mod common;
 
-use std::process::Command;
-
 fn gearbounce(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_gearbounce"))
-        .current_dir(common::root())
-        .args(args)
-        .output()
-        .expect("binary runs");
+    let out = common::run_cli(args);
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into_owned(),

@@ -4,8 +4,6 @@
 
 mod common;
 
-use std::process::Command;
-
 use gearbounce::record::csv::read_trace;
 use gearbounce::record::mcap::CdrReader;
 
@@ -14,19 +12,15 @@ fn mcap_decodes_and_matches_the_csv() {
     let dir = tempfile::tempdir().expect("tempdir");
     let mcap_path = dir.path().join("book.mcap");
     let csv = dir.path().join("book.csv");
-    let out = Command::new(env!("CARGO_BIN_EXE_gearbounce"))
-        .current_dir(common::root())
-        .args([
-            "run",
-            "configs/smith-helical.toml",
-            "--no-rrd",
-            "--mcap",
-            mcap_path.to_str().expect("p"),
-            "--csv",
-            csv.to_str().expect("p"),
-        ])
-        .output()
-        .expect("runs");
+    let out = common::run_cli(&[
+        "run",
+        "configs/smith-helical.toml",
+        "--no-rrd",
+        "--mcap",
+        mcap_path.to_str().expect("p"),
+        "--csv",
+        csv.to_str().expect("p"),
+    ]);
     assert!(
         out.status.success(),
         "{}",

@@ -3,18 +3,10 @@
 
 mod common;
 
-use std::process::Command;
-
 use gearbounce::archive::rrd::read_run;
 use gearbounce::record::csv::read_trace;
 
-fn run(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gearbounce"))
-        .current_dir(common::root())
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
+use common::run_cli as run;
 
 fn check_case(extra: &[&str], name: &str) {
     let dir = tempfile::tempdir().expect("tempdir");

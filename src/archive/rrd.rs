@@ -14,7 +14,8 @@ use rerun::external::arrow::datatypes::Float64Type;
 use rerun::external::arrow::record_batch::RecordBatch;
 
 use super::{ArchiveError, ArchivedRun, LogEntry};
-use crate::record::rrd::{CONFIG_ENTITY, EVENTS_ENTITY, INTERFERENCE_ENTITY, SCALAR_TRACES};
+use crate::record::rrd::{CONFIG_ENTITY, EVENTS_ENTITY, INTERFERENCE_ENTITY};
+use crate::record::trace::SCALAR_TRACES;
 use crate::record::TraceRow;
 use crate::sim::RunSummary;
 
@@ -89,25 +90,28 @@ fn first_f64(list: &dyn Array) -> Vec<Option<f64>> {
         .collect()
 }
 
-fn static_text(engine: &Engine, entity: &str, field: &str) -> Option<String> {
+/// Every static text field of an entity, keyed by field name (the part of
+/// the column name after the last `:`), read in one query.
+fn static_texts(engine: &Engine, entity: &str) -> BTreeMap<String, String> {
+    let mut out = BTreeMap::new();
     for b in query(engine, entity, false) {
-        if let Some(c) = column(&b, field) {
-            if let Some(list) = c.as_any().downcast_ref::<ListArray>() {
-                for i in 0..list.len() {
-                    if list.is_null(i) {
-                        continue;
-                    }
-                    let v = list.value(i);
-                    if let Some(s) = v.as_any().downcast_ref::<StringArray>() {
-                        if !s.is_empty() {
-                            return Some(s.value(0).to_string());
-                        }
-                    }
-                }
+        let schema = b.schema();
+        for (c, f) in schema.fields().iter().enumerate() {
+            let Some(list) = b.column(c).as_any().downcast_ref::<ListArray>() else {
+                continue;
+            };
+            let key = f.name().rsplit(':').next().unwrap_or(f.name()).to_string();
+            let text = (0..list.len()).filter(|&i| !list.is_null(i)).find_map(|i| {
+                let v = list.value(i);
+                let s = v.as_any().downcast_ref::<StringArray>()?;
+                (!s.is_empty()).then(|| s.value(0).to_string())
+            });
+            if let Some(text) = text {
+                out.entry(key).or_insert(text);
             }
         }
     }
-    None
+    out
 }
 
 fn static_scalars(engine: &Engine, entity: &str) -> Vec<(String, f64)> {
@@ -133,21 +137,23 @@ pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
         why: why.to_string(),
     };
     let props = "/__properties/gearbounce";
-    let kind = static_text(&engine, props, ":kind")
-        .ok_or_else(|| not_ours("it has no gearbounce properties"))?;
-    let version = static_text(&engine, props, ":gearbounce_version").unwrap_or_default();
+    let mut texts = static_texts(&engine, props);
+    let mut take = |field: &str| texts.remove(field);
+    let kind = take("kind").ok_or_else(|| not_ours("it has no gearbounce properties"))?;
+    let version = take("gearbounce_version").unwrap_or_default();
     super::check_version(path, &version)?;
-    let summary_json = static_text(&engine, props, ":summary_json")
-        .ok_or_else(|| not_ours("it has no summary"))?;
+    let summary_json = take("summary_json").ok_or_else(|| not_ours("it has no summary"))?;
     let summary: RunSummary =
         serde_json::from_str(&summary_json).map_err(|e| ArchiveError::Unreadable {
             path: path.to_path_buf(),
             message: format!("summary: {e}"),
         })?;
-    let config_toml = static_text(&engine, CONFIG_ENTITY, ":text").unwrap_or_default();
+    let config_toml = static_texts(&engine, CONFIG_ENTITY)
+        .remove("text")
+        .unwrap_or_default();
     // Scalar traces, aligned on the step index.
     let mut rows: BTreeMap<i64, TraceRow> = BTreeMap::new();
-    for (k, (entity, _, _, scale)) in SCALAR_TRACES.iter().enumerate() {
+    for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
         for b in query(&engine, entity, true) {
             let steps = steps_of(&b);
             let Some(c) = column(&b, ":Scalars:scalars") else {
@@ -158,17 +164,7 @@ pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
                 let row = rows.entry(*s).or_default();
                 row.step = *s as u64;
                 row.time_s = *s as f64 * summary.time_step_s;
-                let si = v / scale;
-                match k {
-                    0 => row.contact_force_n = v,
-                    1 => row.pitch_interference_m = si,
-                    2 => row.relative_velocity_m_per_s = si,
-                    3 => row.pinion_lateral_m = si,
-                    4 => row.wheel_lateral_m = si,
-                    5 => row.pinion_torsion_m = si,
-                    6 => row.wheel_torsion_m = si,
-                    _ => row.pinion_bearing_force_n = v,
-                }
+                row.set_scalar_in_trace_units(k, v);
             }
         }
     }
@@ -248,9 +244,9 @@ pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
             }
         }
     }
-    let status = static_text(&engine, props, ":status").unwrap_or_default();
-    let variant = static_text(&engine, props, ":variant").unwrap_or_default();
-    let rerun_version = static_text(&engine, props, ":rerun_version").unwrap_or_default();
+    let status = take("status").unwrap_or_default();
+    let variant = take("variant").unwrap_or_default();
+    let rerun_version = take("rerun_version").unwrap_or_default();
     Ok(ArchivedRun {
         kind,
         status,

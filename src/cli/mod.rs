@@ -71,6 +71,53 @@ impl DesignArgs {
     }
 }
 
+/// Where to write the rerun recording, if anywhere.
+#[derive(Debug, Args, Clone)]
+pub struct RrdOutput {
+    /// Write the rerun recording here (default: under recordings/, named
+    /// after the variant and operating point).
+    #[arg(long, value_name = "PATH", conflicts_with = "no_rrd")]
+    pub rrd: Option<PathBuf>,
+    /// Do not write a rerun recording.
+    #[arg(long)]
+    pub no_rrd: bool,
+}
+
+/// Where to write the MCAP recording, if anywhere.
+#[derive(Debug, Args, Clone)]
+pub struct McapOutput {
+    /// Write the MCAP recording here (default: beside the .rrd, same name).
+    #[arg(long, value_name = "PATH", conflicts_with = "no_mcap")]
+    pub mcap: Option<PathBuf>,
+    /// Do not write an MCAP recording.
+    #[arg(long)]
+    pub no_mcap: bool,
+}
+
+/// The output path: none when skipped, else the one given, else
+/// `recordings/<default_name>`.
+fn output_path(given: &Option<PathBuf>, skip: bool, default_name: String) -> Option<PathBuf> {
+    (!skip).then(|| {
+        given
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("recordings").join(default_name))
+    })
+}
+
+impl RrdOutput {
+    /// The path to write, `recordings/<default_name>` unless told otherwise.
+    pub fn path(&self, default_name: String) -> Option<PathBuf> {
+        output_path(&self.rrd, self.no_rrd, default_name)
+    }
+}
+
+impl McapOutput {
+    /// The path to write, `recordings/<default_name>` unless told otherwise.
+    pub fn path(&self, default_name: String) -> Option<PathBuf> {
+        output_path(&self.mcap, self.no_mcap, default_name)
+    }
+}
+
 /// Refuses a time step beyond the stability limit of the semi-implicit
 /// Euler scheme (every slice in contact, the stiffest mesh) unless allowed,
 /// and warns beyond the book's rule of a tenth of the shortest period.

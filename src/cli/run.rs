@@ -15,7 +15,7 @@ use gearbounce::sim::{
     Fanout, Observer, ObserverError, RunSummary, Sample, Simulation, Termination,
 };
 
-use super::DesignArgs;
+use super::{DesignArgs, McapOutput, RrdOutput};
 
 /// Arguments of `gearbounce run`.
 #[derive(Debug, Args)]
@@ -26,19 +26,12 @@ pub struct RunArgs {
     /// Write the per-step trace to this CSV file.
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
-    /// Write the rerun recording here (default:
-    /// recordings/<variant>-<load>N-<frequency>Hz.rrd).
-    #[arg(long, value_name = "PATH", conflicts_with = "no_rrd")]
-    pub rrd: Option<PathBuf>,
-    /// Do not write a rerun recording.
-    #[arg(long)]
-    pub no_rrd: bool,
-    /// Write the MCAP recording here (default: recordings/<same name>.mcap).
-    #[arg(long, value_name = "PATH", conflicts_with = "no_mcap")]
-    pub mcap: Option<PathBuf>,
-    /// Do not write an MCAP recording.
-    #[arg(long)]
-    pub no_mcap: bool,
+    /// The rerun recording.
+    #[command(flatten)]
+    pub rrd: RrdOutput,
+    /// The MCAP recording.
+    #[command(flatten)]
+    pub mcap: McapOutput,
     /// Run even if the time step is beyond the stability limit of the
     /// stepping scheme (the run will probably diverge).
     #[arg(long)]
@@ -136,26 +129,19 @@ pub fn run(args: &RunArgs) -> Result<()> {
         config_toml: config::to_toml(&file),
         design_values: config::numeric_values(&file),
     };
-    let mut rrd = if args.no_rrd {
-        None
-    } else {
-        let path = args.rrd.clone().unwrap_or_else(|| {
-            PathBuf::from("recordings").join(format!("{}.rrd", design.recording_stem()))
-        });
-        Some(RrdRecorder::new(&path, meta.clone(), sim.contact.clone())?)
+    let stem = design.recording_stem();
+    let mut rrd = match args.rrd.path(format!("{stem}.rrd")) {
+        Some(path) => Some(RrdRecorder::new(&path, meta.clone(), sim.contact.clone())?),
+        None => None,
     };
-    let mut mcap = if args.no_mcap {
-        None
-    } else {
-        let path = args.mcap.clone().unwrap_or_else(|| {
-            PathBuf::from("recordings").join(format!("{}.mcap", design.recording_stem()))
-        });
-        Some(McapRecorder::new(
+    let mut mcap = match args.mcap.path(format!("{stem}.mcap")) {
+        Some(path) => Some(McapRecorder::new(
             &path,
             &meta,
             sim.contact.lines,
             sim.contact.slices,
-        )?)
+        )?),
+        None => None,
     };
     let mut csv = match &args.csv {
         Some(p) => Some(CsvRecorder::new(p)?),

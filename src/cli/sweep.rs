@@ -10,7 +10,7 @@ use gearbounce::config;
 use gearbounce::record::sweep_rrd::write_sweep;
 use gearbounce::sweep::{run_sweep, Direction, Start, SweepPlan, CSV_COLUMNS};
 
-use super::DesignArgs;
+use super::{DesignArgs, RrdOutput};
 
 /// Which directions to sweep.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -62,12 +62,9 @@ pub struct SweepArgs {
     /// Write the points to this CSV.
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
-    /// Write the sweep recording here (default: recordings/<variant>-sweep.rrd).
-    #[arg(long, value_name = "PATH", conflicts_with = "no_rrd")]
-    pub rrd: Option<PathBuf>,
-    /// Do not write a sweep recording.
-    #[arg(long)]
-    pub no_rrd: bool,
+    /// The sweep recording (default: recordings/<variant>-sweep.rrd).
+    #[command(flatten)]
+    pub rrd: RrdOutput,
 }
 
 /// Runs the command.
@@ -135,10 +132,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         drop(f);
         println!("points: {}", part.commit()?.display());
     }
-    if !args.no_rrd {
-        let path = args.rrd.clone().unwrap_or_else(|| {
-            PathBuf::from("recordings").join(format!("{}-sweep.rrd", design.name))
-        });
+    if let Some(path) = args.rrd.path(format!("{}-sweep.rrd", design.name)) {
         let written = write_sweep(
             &path,
             &design.name,

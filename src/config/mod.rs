@@ -333,6 +333,27 @@ pub const MAX_CONTACT_LINES: i64 = 16;
 /// cannot resolve the mesh frequency.
 pub const MIN_STEPS_PER_MESH: f64 = 2.0;
 
+/// Checks that a time step of `time_step_s` (s) resolves a mesh frequency
+/// of `frequency_hz` (Hz): at least [`MIN_STEPS_PER_MESH`] steps per mesh.
+pub fn check_resolvable(
+    origin: &str,
+    frequency_hz: f64,
+    time_step_s: f64,
+) -> Result<(), ConfigError> {
+    let steps_per_mesh = 1.0 / (frequency_hz * time_step_s);
+    if steps_per_mesh.is_nan() || steps_per_mesh < MIN_STEPS_PER_MESH {
+        return Err(Checker { origin }.err(
+            "run.mesh_frequency_hz",
+            frequency_hz,
+            &format!(
+                "the time step of {time_step_s} s cannot resolve it: at least {MIN_STEPS_PER_MESH} steps per mesh are needed, so the frequency must be at most {} Hz (or make run.time_step_s smaller)",
+                1.0 / (MIN_STEPS_PER_MESH * time_step_s)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 impl Design {
     /// Checks a file form into a design; `origin` names the file in errors.
     pub fn from_file(f: &ConfigFile, origin: &str) -> Result<Design, ConfigError> {
@@ -414,18 +435,7 @@ impl Design {
                 "s",
             )?,
         };
-        let steps_per_mesh = 1.0 / (run.mesh_frequency_hz * run.time_step_s);
-        if steps_per_mesh.is_nan() || steps_per_mesh < MIN_STEPS_PER_MESH {
-            return Err(c.err(
-                "run.mesh_frequency_hz",
-                run.mesh_frequency_hz,
-                &format!(
-                    "the time step of {} s cannot resolve it: at least {MIN_STEPS_PER_MESH} steps per mesh are needed, so the frequency must be at most {} Hz (or make run.time_step_s smaller)",
-                    run.time_step_s,
-                    1.0 / (MIN_STEPS_PER_MESH * run.time_step_s)
-                ),
-            ));
-        }
+        check_resolvable(origin, run.mesh_frequency_hz, run.time_step_s)?;
         let design = Design {
             name: f.name.clone(),
             description: f.description.clone(),

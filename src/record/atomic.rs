@@ -92,3 +92,54 @@ impl Drop for PartialFile {
         }
     }
 }
+
+/// The output file of a recorder: a [`PartialFile`] while the run goes on,
+/// and where it ended up once the run finished.
+#[derive(Debug)]
+pub struct OutputFile {
+    final_path: PathBuf,
+    partial: Option<PartialFile>,
+    written: Option<PathBuf>,
+}
+
+impl OutputFile {
+    /// Reserves `final_path` (see [`PartialFile::new`]).
+    pub fn new(final_path: &Path) -> Result<OutputFile, RecordError> {
+        Ok(OutputFile {
+            final_path: final_path.to_path_buf(),
+            partial: Some(PartialFile::new(final_path)?),
+            written: None,
+        })
+    }
+
+    /// Where to write while the run goes on.
+    pub fn temp_path(&self) -> &Path {
+        self.partial
+            .as_ref()
+            .map_or(self.final_path.as_path(), |p| p.temp_path())
+    }
+
+    /// The name asked for (for messages).
+    pub fn path(&self) -> &Path {
+        &self.final_path
+    }
+
+    /// Where the file went, once finished.
+    pub fn written_path(&self) -> Option<&Path> {
+        self.written.as_deref()
+    }
+
+    /// Renames the finished file into place, or, when the run `failed`, to
+    /// `NAME.failed.EXT` (kept, never mistaken for a finished file). Does
+    /// nothing the second time.
+    pub fn finish(&mut self, failed: bool) -> Result<(), RecordError> {
+        if let Some(p) = self.partial.take() {
+            self.written = Some(if failed {
+                p.commit_as_failed()?
+            } else {
+                p.commit()?
+            });
+        }
+        Ok(())
+    }
+}

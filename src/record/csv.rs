@@ -4,38 +4,36 @@
 
 use std::fs::File;
 use std::io::{BufRead, BufReader, BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::trace::CSV_COLUMNS;
-use super::{PartialFile, RecordError, TraceRow};
+use super::{OutputFile, RecordError, TraceRow};
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
 /// Writes the trace CSV, renamed into place when the run ends (a diverged
 /// run keeps the rows computed before it failed).
 pub struct CsvRecorder {
-    file: Option<PartialFile>,
+    file: OutputFile,
     out: Option<BufWriter<File>>,
-    written: Option<PathBuf>,
 }
 
 impl CsvRecorder {
     /// Prepares to write `path`.
     pub fn new(path: &Path) -> Result<CsvRecorder, RecordError> {
-        let file = PartialFile::new(path)?;
+        let file = OutputFile::new(path)?;
         let f = File::create(file.temp_path()).map_err(|source| RecordError::Io {
             path: file.temp_path().to_path_buf(),
             source,
         })?;
         Ok(CsvRecorder {
-            file: Some(file),
+            file,
             out: Some(BufWriter::with_capacity(1 << 16, f)),
-            written: None,
         })
     }
 
     /// Where the file went, once finished.
     pub fn written_path(&self) -> Option<&Path> {
-        self.written.as_deref()
+        self.file.written_path()
     }
 }
 
@@ -90,9 +88,8 @@ impl Observer for CsvRecorder {
         if let Some(out) = self.out.take() {
             out.into_inner().map_err(|e| e.into_error())?.sync_all()?;
         }
-        if let Some(file) = self.file.take() {
-            self.written = Some(file.commit()?);
-        }
+        // The rows of a diverged run are valid data: keep the name.
+        self.file.finish(false)?;
         Ok(())
     }
 }

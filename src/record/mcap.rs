@@ -15,13 +15,14 @@
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions, Writer};
 
-use super::rrd::{RecordingMeta, SCALAR_TRACES};
-use super::{PartialFile, RecordError};
+use super::rrd::RecordingMeta;
+use super::trace::{lines_in_contact, TraceRow, SCALAR_TRACES};
+use super::{OutputFile, RecordError};
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
 /// Topic of the interference arrays.
@@ -207,14 +208,13 @@ struct Channels {
 
 /// Writes a run to an MCAP file, renamed into place when finished.
 pub struct McapRecorder {
-    file: Option<PartialFile>,
+    file: OutputFile,
     writer: Option<Writer<BufWriter<File>>>,
     channels: Channels,
     sequence: u32,
     lines: usize,
     slices: usize,
     line_state: Vec<Option<bool>>,
-    written: Option<PathBuf>,
 }
 
 fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
@@ -233,7 +233,7 @@ impl McapRecorder {
         lines: usize,
         slices: usize,
     ) -> Result<Self, RecordError> {
-        let file = PartialFile::new(path)?;
+        let file = OutputFile::new(path)?;
         let f = File::create(file.temp_path()).map_err(|source| RecordError::Io {
             path: file.temp_path().to_path_buf(),
             source,
@@ -307,31 +307,23 @@ impl McapRecorder {
         })
         .map_err(e)?;
         Ok(McapRecorder {
-            file: Some(file),
+            file,
             writer: Some(w),
             channels,
             sequence: 0,
             lines,
             slices,
             line_state: vec![None; lines],
-            written: None,
         })
     }
 
     /// Where the file went, once finished.
     pub fn written_path(&self) -> Option<&Path> {
-        self.written.as_deref()
-    }
-
-    fn path(&self) -> PathBuf {
-        self.file
-            .as_ref()
-            .map(|f| f.final_path().to_path_buf())
-            .unwrap_or_default()
+        self.file.written_path()
     }
 
     fn put(&mut self, channel: u16, time_ns: u64, data: &[u8]) -> Result<(), RecordError> {
-        let p = self.path();
+        let p = self.file.path().to_path_buf();
         self.sequence = self.sequence.wrapping_add(1);
         if let Some(w) = self.writer.as_mut() {
             w.write_to_known_channel(
@@ -374,20 +366,11 @@ impl Observer for McapRecorder {
 
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), ObserverError> {
         let ns = (s.time_s * 1e9).round() as u64;
-        let values = [
-            s.contact.force_n,
-            s.pitch_interference_m,
-            s.relative_velocity_m_per_s,
-            s.state.pinion_lateral_m,
-            s.state.wheel_lateral_m,
-            s.state.pinion_torsion_m,
-            s.state.wheel_torsion_m,
-            s.pinion_bearing_force_n,
-        ];
-        for (k, v) in values.iter().enumerate() {
+        let values = TraceRow::from_sample(s).scalars_in_trace_units();
+        for (k, v) in values.into_iter().enumerate() {
             let mut c = Cdr::new();
             c.layout(&[]);
-            c.f64s(&[v * SCALAR_TRACES[k].3]);
+            c.f64s(&[v]);
             self.put(self.channels.scalars[k], ns, c.bytes())?;
         }
         if let Some(delta) = s.interference_m {
@@ -396,10 +379,7 @@ impl Observer for McapRecorder {
             c.layout(&[("line", self.lines as u32), ("slice", self.slices as u32)]);
             c.f32s(&um);
             self.put(self.channels.interference, ns, c.bytes())?;
-            let states: Vec<bool> = delta
-                .chunks(self.slices)
-                .map(|l| l.iter().any(|&d| d > 0.0))
-                .collect();
+            let states: Vec<bool> = lines_in_contact(delta, self.slices).collect();
             if states
                 .iter()
                 .zip(&self.line_state)
@@ -421,38 +401,14 @@ impl Observer for McapRecorder {
     }
 
     fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
-        let p = self.path();
+        let p = self.file.path().to_path_buf();
         // Events in time order: loss (WARN), return (INFO).
-        let mut entries: Vec<(f64, u8, String)> = Vec::new();
-        for (n, ev) in summary.events.iter().enumerate() {
-            entries.push((
-                ev.start_time_s,
-                30,
-                format!(
-                    "loss of contact #{} at t = {:.3} ms",
-                    n + 1,
-                    ev.start_time_s * 1e3
-                ),
-            ));
-            if let Some(ti) = ev.impact_time_s {
-                entries.push((
-                    ti,
-                    20,
-                    format!(
-                        "contact returns #{} at t = {:.3} ms after a gap of {:.3} ms: deepest separation {:.2} µm, impact velocity {:.1} mm/s, peak force after impact {:.0} N",
-                        n + 1,
-                        ti * 1e3,
-                        ev.duration_s * 1e3,
-                        ev.deepest_separation_m * 1e6,
-                        ev.impact_velocity_m_per_s.unwrap_or(0.0) * 1e3,
-                        ev.peak_force_after_impact_n.unwrap_or(0.0)
-                    ),
-                ));
-            }
-        }
-        entries.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (time_s, level, text) in &entries {
-            self.log(*time_s, *level, text)?;
+        for entry in super::events::event_log(summary) {
+            self.log(
+                entry.time_s,
+                if entry.is_loss { 30 } else { 20 },
+                &entry.text,
+            )?;
         }
         let json = serde_json::json!({
             "kind": "run",
@@ -473,12 +429,9 @@ impl Observer for McapRecorder {
                 source,
             })?;
         }
-        if let Some(file) = self.file.take() {
-            self.written = Some(match t {
-                Termination::Diverged { .. } => file.commit_as_failed()?,
-                _ => file.commit()?,
-            });
-        }
+        // A failed run keeps what it computed, under a name that says so.
+        self.file
+            .finish(matches!(t, Termination::Diverged { .. }))?;
         Ok(())
     }
 }

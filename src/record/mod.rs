@@ -5,13 +5,14 @@
 
 pub mod atomic;
 pub mod csv;
+pub mod events;
 pub mod mcap;
 pub mod memory;
 pub mod rrd;
 pub mod sweep_rrd;
 pub mod trace;
 
-pub use atomic::PartialFile;
+pub use atomic::{OutputFile, PartialFile};
 pub use memory::MemoryRecorder;
 pub use trace::TraceRow;
 

@@ -13,7 +13,7 @@
 //! force plot), `/contact/line_state/line_N` (state timeline); `/config`
 //! (the TOML that produced the run).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rerun::blueprint::{
     Blueprint, Horizontal, StateTimelineView, Tabs, TensorView, TextDocumentView, TextLogView,
@@ -25,7 +25,8 @@ use rerun::{
     StateChange, Tensor, TensorData, TextDocument, TextLog, TimeColumn,
 };
 
-use super::{PartialFile, RecordError};
+use super::trace::{lines_in_contact, TraceRow, SCALAR_TRACES};
+use super::{OutputFile, RecordError};
 use crate::model::ContactModel;
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
@@ -33,58 +34,6 @@ use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Terminati
 const BLOCK: usize = 4096;
 /// Most contact-plane frames written; longer runs write every n-th instant.
 const MAX_PLANE_FRAMES: u64 = 20_000;
-
-/// The scalar traces: entity path, series name, colour, scale from SI.
-pub const SCALAR_TRACES: [(&str, &str, [u8; 3], f64); 8] = [
-    (
-        "/mesh/contact_force_n",
-        "contact force (N)",
-        [220, 50, 47],
-        1.0,
-    ),
-    (
-        "/mesh/pitch_interference_um",
-        "pitch-point interference (µm)",
-        [38, 139, 210],
-        1e6,
-    ),
-    (
-        "/mesh/relative_velocity_mm_per_s",
-        "relative velocity (mm/s)",
-        [133, 153, 0],
-        1e3,
-    ),
-    (
-        "/pinion/lateral_um",
-        "pinion lateral (µm)",
-        [203, 75, 22],
-        1e6,
-    ),
-    (
-        "/wheel/lateral_um",
-        "wheel lateral (µm)",
-        [108, 113, 196],
-        1e6,
-    ),
-    (
-        "/pinion/torsion_um",
-        "pinion torsion × base radius (µm)",
-        [181, 137, 0],
-        1e6,
-    ),
-    (
-        "/wheel/torsion_um",
-        "wheel torsion × base radius (µm)",
-        [42, 161, 152],
-        1e6,
-    ),
-    (
-        "/pinion/bearing_force_n",
-        "pinion bearing force (N)",
-        [211, 54, 130],
-        1.0,
-    ),
-];
 
 /// Entity of the interference tensor.
 pub const INTERFERENCE_ENTITY: &str = "/contact/interference_um";
@@ -124,7 +73,7 @@ struct Block {
 
 /// Writes a run to an `.rrd` file, renamed into place when finished.
 pub struct RrdRecorder {
-    file: Option<PartialFile>,
+    file: OutputFile,
     rec: Option<RecordingStream>,
     meta: RecordingMeta,
     contact: ContactModel,
@@ -132,7 +81,6 @@ pub struct RrdRecorder {
     plane_every: u64,
     line_state: Vec<Option<bool>>,
     line_changes: Vec<(Vec<i64>, Vec<f64>, Vec<&'static str>)>,
-    written: Option<PathBuf>,
 }
 
 fn rr_err(path: &Path, e: impl std::fmt::Display) -> RecordError {
@@ -186,7 +134,7 @@ impl RrdRecorder {
         meta: RecordingMeta,
         contact: ContactModel,
     ) -> Result<Self, RecordError> {
-        let file = PartialFile::new(path)?;
+        let file = OutputFile::new(path)?;
         let name = format!(
             "{} at {} N, {} Hz",
             meta.variant,
@@ -202,7 +150,7 @@ impl RrdRecorder {
         rec.set_log_time_enabled(false);
         let lines = contact.lines;
         Ok(RrdRecorder {
-            file: Some(file),
+            file,
             rec: Some(rec),
             meta,
             contact,
@@ -210,24 +158,16 @@ impl RrdRecorder {
             plane_every: 1,
             line_state: vec![None; lines],
             line_changes: vec![(Vec::new(), Vec::new(), Vec::new()); lines],
-            written: None,
         })
     }
 
     /// Where the file went, once finished.
     pub fn written_path(&self) -> Option<&Path> {
-        self.written.as_deref()
+        self.file.written_path()
     }
 
-    fn path(&self) -> PathBuf {
-        self.file
-            .as_ref()
-            .map(|f| f.final_path().to_path_buf())
-            .unwrap_or_default()
-    }
-
-    fn log_statics(&self, rec: &RecordingStream, info: &RunInfo) -> Result<(), RecordError> {
-        let p = self.path();
+    fn log_statics(&self, rec: &RecordingStream) -> Result<(), RecordError> {
+        let p = self.file.path().to_path_buf();
         let e = |x: rerun::RecordingStreamError| rr_err(&p, x);
         for (entity, name, rgb, _) in SCALAR_TRACES {
             rec.log_static(
@@ -306,12 +246,11 @@ impl RrdRecorder {
                 .with_value_range(rerun::components::ValueRange::new(-30.0, 30.0)),
         )
         .map_err(e)?;
-        let _ = info;
         Ok(())
     }
 
     fn flush_block(&mut self) -> Result<(), RecordError> {
-        let p = self.path();
+        let p = self.file.path().to_path_buf();
         let Some(rec) = self.rec.as_ref() else {
             return Ok(());
         };
@@ -394,7 +333,7 @@ impl RrdRecorder {
 
     fn finish_inner(&mut self, t: Termination, summary: &RunSummary) -> Result<(), RecordError> {
         self.flush_block()?;
-        let p = self.path();
+        let p = self.file.path().to_path_buf();
         let Some(rec) = self.rec.take() else {
             return Ok(());
         };
@@ -419,65 +358,34 @@ impl RrdRecorder {
             .map_err(e)?;
         }
         // Events: an entry when contact is lost, another when it returns.
-        let dt = summary.time_step_s;
-        let mut steps = Vec::new();
-        let mut times = Vec::new();
-        let mut texts = Vec::new();
-        let mut levels = Vec::new();
+        let log = super::events::event_log(summary);
         let (mut loss_steps, mut loss_times) = (Vec::new(), Vec::new());
         let (mut hit_steps, mut hit_times, mut hit_force) = (Vec::new(), Vec::new(), Vec::new());
-        for (n, ev) in summary.events.iter().enumerate() {
-            steps.push(ev.start_index as i64);
-            times.push(ev.start_time_s);
-            texts.push(format!(
-                "loss of contact #{} at t = {:.3} ms",
-                n + 1,
-                ev.start_time_s * 1e3
-            ));
-            levels.push(rerun::components::TextLogLevel::from("WARN"));
+        for ev in &summary.events {
             loss_steps.push(ev.start_index as i64);
             loss_times.push(ev.start_time_s);
             if let (Some(i), Some(ti)) = (ev.impact_index, ev.impact_time_s) {
-                steps.push(i as i64);
-                times.push(ti);
-                texts.push(format!(
-                    "contact returns #{} at t = {:.3} ms after a gap of {:.3} ms: deepest separation {:.2} µm, impact velocity {:.1} mm/s, peak force after impact {:.0} N",
-                    n + 1,
-                    ti * 1e3,
-                    ev.duration_s * 1e3,
-                    ev.deepest_separation_m * 1e6,
-                    ev.impact_velocity_m_per_s.unwrap_or(0.0) * 1e3,
-                    ev.peak_force_after_impact_n.unwrap_or(0.0)
-                ));
-                levels.push(rerun::components::TextLogLevel::from("INFO"));
                 hit_steps.push(i as i64);
                 hit_times.push(ti);
                 hit_force.push(ev.peak_force_after_impact_n.unwrap_or(0.0));
-            } else {
-                steps.push(summary.steps as i64);
-                times.push(summary.steps as f64 * dt);
-                texts.push(format!(
-                    "loss of contact #{} still open at the end of the run ({:.3} ms long so far, deepest separation {:.2} µm)",
-                    n + 1,
-                    ev.duration_s * 1e3,
-                    ev.deepest_separation_m * 1e6
-                ));
-                levels.push(rerun::components::TextLogLevel::from("INFO"));
             }
         }
-        if !steps.is_empty() {
-            // Text log entries must be in time order for the columns.
-            let mut order: Vec<usize> = (0..steps.len()).collect();
-            order.sort_by_key(|&i| steps[i]);
+        if !log.is_empty() {
             rec.send_columns(
                 EVENTS_ENTITY,
                 [
-                    TimeColumn::new_sequence("step", order.iter().map(|&i| steps[i])),
-                    TimeColumn::new_duration_secs("sim_time", order.iter().map(|&i| times[i])),
+                    TimeColumn::new_sequence("step", log.iter().map(|e| e.step as i64)),
+                    TimeColumn::new_duration_secs("sim_time", log.iter().map(|e| e.time_s)),
                 ],
                 TextLog::update_fields()
-                    .with_many_text(order.iter().map(|&i| texts[i].clone()))
-                    .with_many_level(order.iter().map(|&i| levels[i].clone()))
+                    .with_many_text(log.iter().map(|e| e.text.clone()))
+                    .with_many_level(log.iter().map(|e| {
+                        rerun::components::TextLogLevel::from(if e.is_loss {
+                            "WARN"
+                        } else {
+                            "INFO"
+                        })
+                    }))
                     .columns_of_unit_batches()
                     .map_err(se)?,
             )
@@ -561,13 +469,9 @@ impl RrdRecorder {
         .map_err(e)?;
         rec.flush_blocking().map_err(|x| rr_err(&p, x))?;
         drop(rec);
-        if let Some(file) = self.file.take() {
-            self.written = Some(match t {
-                // A failed run keeps what it computed, under a name that says so.
-                Termination::Diverged { .. } => file.commit_as_failed()?,
-                _ => file.commit()?,
-            });
-        }
+        // A failed run keeps what it computed, under a name that says so.
+        self.file
+            .finish(matches!(t, Termination::Diverged { .. }))?;
         Ok(())
     }
 }
@@ -583,7 +487,7 @@ impl Observer for RrdRecorder {
     fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
         self.plane_every = (info.total_steps + 1).div_ceil(MAX_PLANE_FRAMES).max(1);
         if let Some(rec) = self.rec.as_ref() {
-            self.log_statics(rec, info)?;
+            self.log_statics(rec)?;
         }
         Ok(())
     }
@@ -592,25 +496,18 @@ impl Observer for RrdRecorder {
         let b = &mut self.block;
         b.steps.push(s.index as i64);
         b.times_s.push(s.time_s);
-        let values = [
-            s.contact.force_n,
-            s.pitch_interference_m,
-            s.relative_velocity_m_per_s,
-            s.state.pinion_lateral_m,
-            s.state.wheel_lateral_m,
-            s.state.pinion_torsion_m,
-            s.state.wheel_torsion_m,
-            s.pinion_bearing_force_n,
-        ];
-        for (k, v) in values.iter().enumerate() {
-            b.scalars[k].push(v * SCALAR_TRACES[k].3);
+        for (k, v) in TraceRow::from_sample(s)
+            .scalars_in_trace_units()
+            .into_iter()
+            .enumerate()
+        {
+            b.scalars[k].push(v);
         }
         if let Some(delta) = s.interference_m {
             b.interference_um
                 .extend(delta.iter().map(|&d| (d * 1e6) as f32));
             let slices = self.contact.slices;
-            for (j, line) in delta.chunks(slices).enumerate() {
-                let touching = line.iter().any(|&d| d > 0.0);
+            for (j, touching) in lines_in_contact(delta, slices).enumerate() {
                 if self.line_state[j] != Some(touching) {
                     self.line_state[j] = Some(touching);
                     let c = &mut self.line_changes[j];

@@ -5,6 +5,60 @@ use serde::{Deserialize, Serialize};
 
 use crate::sim::Sample;
 
+/// The scalar traces every recording carries, in this order: entity path
+/// (MCAP topic), series name, colour, and the factor from SI to the unit in
+/// the name.
+pub const SCALAR_TRACES: [(&str, &str, [u8; 3], f64); 8] = [
+    (
+        "/mesh/contact_force_n",
+        "contact force (N)",
+        [220, 50, 47],
+        1.0,
+    ),
+    (
+        "/mesh/pitch_interference_um",
+        "pitch-point interference (µm)",
+        [38, 139, 210],
+        1e6,
+    ),
+    (
+        "/mesh/relative_velocity_mm_per_s",
+        "relative velocity (mm/s)",
+        [133, 153, 0],
+        1e3,
+    ),
+    (
+        "/pinion/lateral_um",
+        "pinion lateral (µm)",
+        [203, 75, 22],
+        1e6,
+    ),
+    (
+        "/wheel/lateral_um",
+        "wheel lateral (µm)",
+        [108, 113, 196],
+        1e6,
+    ),
+    (
+        "/pinion/torsion_um",
+        "pinion torsion × base radius (µm)",
+        [181, 137, 0],
+        1e6,
+    ),
+    (
+        "/wheel/torsion_um",
+        "wheel torsion × base radius (µm)",
+        [42, 161, 152],
+        1e6,
+    ),
+    (
+        "/pinion/bearing_force_n",
+        "pinion bearing force (N)",
+        [211, 54, 130],
+        1.0,
+    ),
+];
+
 /// The scalar state of the pair at instant `step` (time `step·dt`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct TraceRow {
@@ -68,4 +122,52 @@ impl TraceRow {
             mesh_shift_m: s.mesh_shift_m,
         }
     }
+}
+
+impl TraceRow {
+    /// The scalar traces in SI units, in [`SCALAR_TRACES`] order.
+    pub fn scalars_si(&self) -> [f64; 8] {
+        [
+            self.contact_force_n,
+            self.pitch_interference_m,
+            self.relative_velocity_m_per_s,
+            self.pinion_lateral_m,
+            self.wheel_lateral_m,
+            self.pinion_torsion_m,
+            self.wheel_torsion_m,
+            self.pinion_bearing_force_n,
+        ]
+    }
+
+    /// The scalar traces in the units their names carry (N, µm, mm/s).
+    pub fn scalars_in_trace_units(&self) -> [f64; 8] {
+        let mut v = self.scalars_si();
+        for (x, trace) in v.iter_mut().zip(SCALAR_TRACES) {
+            *x *= trace.3;
+        }
+        v
+    }
+
+    /// Sets trace `k` ([`SCALAR_TRACES`] order) from a value in its unit.
+    pub fn set_scalar_in_trace_units(&mut self, k: usize, value: f64) {
+        let si = value / SCALAR_TRACES[k].3;
+        match k {
+            0 => self.contact_force_n = si,
+            1 => self.pitch_interference_m = si,
+            2 => self.relative_velocity_m_per_s = si,
+            3 => self.pinion_lateral_m = si,
+            4 => self.wheel_lateral_m = si,
+            5 => self.pinion_torsion_m = si,
+            6 => self.wheel_torsion_m = si,
+            _ => self.pinion_bearing_force_n = si,
+        }
+    }
+}
+
+/// Whether each contact line has a slice in contact, from the signed local
+/// interference (line-major, `slices` per line).
+pub fn lines_in_contact(interference_m: &[f64], slices: usize) -> impl Iterator<Item = bool> + '_ {
+    interference_m
+        .chunks(slices)
+        .map(|line| line.iter().any(|&d| d > 0.0))
 }

@@ -60,3 +60,12 @@ pub fn numbers_csv(path: &Path, skip_header: bool) -> Vec<Vec<f64>> {
         })
         .collect()
 }
+
+/// Runs the `gearbounce` binary in the repository root.
+pub fn run_cli(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_gearbounce"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
