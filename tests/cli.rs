@@ -147,3 +147,36 @@ fn a_missing_config_file_is_named() {
     assert!(!ok);
     assert!(err.contains("configs/nope.toml"), "{err}");
 }
+
+#[test]
+fn modes_prints_the_books_numbers() {
+    let (ok, out, err) = gearbounce(&["modes", "configs/smith-helical.toml"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("1460.0"), "full-contact top mode: {out}");
+    assert!(
+        out.contains("the book's rule (a tenth of it) 68.5 µs"),
+        "{out}"
+    );
+    assert!(out.contains("within the book's rule"), "{out}");
+    assert!(out.contains("receptance model"), "{out}");
+}
+
+#[test]
+fn check_step_reports_the_change_at_half_the_step() {
+    let (ok, out, _) = gearbounce(&[
+        "run",
+        "configs/smith-helical.toml",
+        "--no-rrd",
+        "--no-mcap",
+        "--check-step",
+    ]);
+    assert!(ok);
+    assert!(
+        out.contains("check at half the time step (0.000025 s)"),
+        "{out}"
+    );
+    assert!(
+        out.contains("peak contact force 18006.7 N -> 18008.0 N"),
+        "{out}"
+    );
+}

@@ -1,6 +1,7 @@
 //! The command line: argument definitions and one function per command.
 //! This is the application edge: errors become `anyhow` with context here.
 
+mod modes;
 mod run;
 mod sweep;
 
@@ -29,6 +30,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Sweep the mesh frequency at one or several loads.
     Sweep(sweep::SweepArgs),
+    /// Linear analysis: natural frequencies, step advice, receptances, static TE.
+    Modes(modes::ModesArgs),
 }
 
 /// The design to use: a config file, the book's two prompts, and overrides.
@@ -163,5 +166,6 @@ pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run(a) => run::run(&a),
         Command::Sweep(a) => sweep::sweep(&a),
+        Command::Modes(a) => modes::modes(&a),
     }
 }

@@ -36,6 +36,10 @@ pub struct RunArgs {
     /// stepping scheme (the run will probably diverge).
     #[arg(long)]
     pub allow_unstable_step: bool,
+    /// Repeat the run at half the time step and report the change in peak
+    /// force and pinion bearing force (the book's convergence check).
+    #[arg(long)]
+    pub check_step: bool,
     /// Print the equivalent interference (µm, rounded) of every line and
     /// slice used by integration step STEP (1-based, as the book counts).
     #[arg(long, value_name = "STEP")]
@@ -186,6 +190,26 @@ pub fn run(args: &RunArgs) -> Result<()> {
     }
     if let Some(path) = csv.as_ref().and_then(|c| c.written_path()) {
         println!("trace: {}", path.display());
+    }
+    if args.check_step {
+        let mut half = design.clone();
+        half.run.time_step_s /= 2.0;
+        let fine = Simulation::new(&half).run(&mut gearbounce::sim::NoObserver, Some(&stop))?;
+        let (a, b) = (&outcome.summary, &fine.summary);
+        let change = |x: f64, y: f64| 100.0 * (y - x) / x.abs().max(f64::MIN_POSITIVE);
+        println!("check at half the time step ({} s):", half.run.time_step_s);
+        println!(
+            "  peak contact force {:.1} N -> {:.1} N ({:+.2} %)",
+            a.max_contact_force_n,
+            b.max_contact_force_n,
+            change(a.max_contact_force_n, b.max_contact_force_n)
+        );
+        println!(
+            "  pinion bearing force p-p {:.2} N -> {:.2} N ({:+.2} %)",
+            a.pinion_bearing_force_pp_n,
+            b.pinion_bearing_force_pp_n,
+            change(a.pinion_bearing_force_pp_n, b.pinion_bearing_force_pp_n)
+        );
     }
     if let Some(p) = pattern {
         if let Some(values) = p.captured {

@@ -22,14 +22,11 @@ pub fn stable_step_limit_s(design: &Design) -> f64 {
 
 /// The book's step advice (s): a tenth of the shortest natural period in
 /// full contact, taken as the stiffest mesh position of the cycle at the
-/// static load (book case: about 1390 Hz, a 72 µs step; the book quotes
+/// static load (book case: about 1460 Hz, a 68 µs step; the book quotes
 /// "of the order of 1600 Hz" and chose 50 µs).
 pub fn book_rule_step_s(design: &Design) -> f64 {
     let contact = ContactModel::new(&design.mesh);
-    let k = mesh_stiffness_over_cycle(design, 200)
-        .iter()
-        .map(|p| p.0)
-        .fold(0.0, f64::max);
+    let k = full_contact_stiffness_n_per_m(design);
     let c = k / contact.tooth_stiffness_n_per_m2 * contact.tooth_damping_n_s_per_m2;
     let top = LinearSystem::new(design, k, c)
         .modes()
@@ -37,6 +34,15 @@ pub fn book_rule_step_s(design: &Design) -> f64 {
         .map(|m| m.angular_frequency_rad_per_s)
         .unwrap_or(0.0);
     0.1 * 2.0 * std::f64::consts::PI / top
+}
+
+/// Mesh stiffness in full contact (N/m): the stiffest of 200 mesh positions
+/// over one cycle at the static load.
+pub fn full_contact_stiffness_n_per_m(design: &Design) -> f64 {
+    mesh_stiffness_over_cycle(design, 200)
+        .iter()
+        .map(|p| p.0)
+        .fold(0.0, f64::max)
 }
 
 /// The linear system with every modelled slice in contact.

@@ -1,0 +1,145 @@
+//! `gearbounce modes`: the linear analysis of a design — matrices, natural
+//! frequencies, mode shapes, damping, step advice, the receptance model and
+//! the static transmission error.
+
+use anyhow::Result;
+use clap::Args;
+
+use gearbounce::linear::receptance::{
+    force_per_te, mean_stiffness_and_te_harmonic, static_transmission_error,
+};
+use gearbounce::linear::{full_contact_system, LinearSystem, ModeAnalysis};
+use gearbounce::model::ContactModel;
+
+use super::DesignArgs;
+
+/// Arguments of `gearbounce modes`.
+#[derive(Debug, Args)]
+pub struct ModesArgs {
+    /// The design and load (the load sets the static mesh stiffness).
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// Mesh positions over one cycle for the static transmission error.
+    #[arg(long, default_value_t = 50)]
+    pub positions: usize,
+}
+
+fn print_analysis(a: &ModeAnalysis, system: &LinearSystem) {
+    println!(
+        "\n{}: mesh stiffness {:.4e} N/m, mesh damping {:.4e} N·s/m",
+        a.case, a.mesh_stiffness_n_per_m, a.mesh_damping_n_s_per_m
+    );
+    println!(
+        "  stiffness matrix (N/m), coordinates [yp, yw, rθp, rθw]:{:.4e}",
+        system.stiffness_n_per_m
+    );
+    println!("  damping matrix (N·s/m):{:.4e}", system.damping_n_s_per_m);
+    println!("  mode  frequency (Hz)  damping ratio  shape [yp, yw, rθp, rθw]");
+    for (i, m) in a.modes.iter().enumerate() {
+        println!(
+            "  {:>4}  {:>14.1}  {:>13.4}  [{:+.3}, {:+.3}, {:+.3}, {:+.3}]",
+            i + 1,
+            m.natural_frequency_hz,
+            m.damping_ratio,
+            m.shape[0],
+            m.shape[1],
+            m.shape[2],
+            m.shape[3]
+        );
+    }
+    println!(
+        "  shortest period {:.1} µs; the book's rule (a tenth of it) {:.1} µs; semi-implicit Euler stable below {:.1} µs",
+        a.shortest_period_s * 1e6,
+        a.book_rule_step_s * 1e6,
+        a.stability_limit_s * 1e6
+    );
+    println!(
+        "  damping check: mesh damping × highest natural frequency / mesh stiffness = {:.3} (the book wants about 0.1 or less)",
+        a.damping_check
+    );
+}
+
+/// Runs the command.
+pub fn modes(args: &ModesArgs) -> Result<()> {
+    let (design, _) = args.design.load()?;
+    if args.positions < 2 {
+        anyhow::bail!(
+            "--positions {}: at least 2 mesh positions are needed",
+            args.positions
+        );
+    }
+    let contact = ContactModel::new(&design.mesh);
+    let damping_per_stiffness = contact.tooth_damping_n_s_per_m2 / contact.tooth_stiffness_n_per_m2;
+    let points = static_transmission_error(&design, args.positions);
+    let (mean_k, te1) = mean_stiffness_and_te_harmonic(&points);
+    let max_k = gearbounce::linear::full_contact_stiffness_n_per_m(&design);
+    println!(
+        "{} at {} N: masses (kg) [yp, yw, rθp, rθw] = {:?}",
+        design.name,
+        design.run.mean_load_n,
+        LinearSystem::new(&design, 0.0, 0.0)
+            .mass_kg
+            .diagonal()
+            .as_slice()
+    );
+    let all = full_contact_system(&design);
+    for (case, k, system) in [
+        ("mean mesh stiffness at the static load", mean_k, None),
+        (
+            "full contact: stiffest of 200 mesh positions at the static load",
+            max_k,
+            None,
+        ),
+        (
+            "every modelled slice in contact (the stability bound)",
+            all.mesh_stiffness_n_per_m,
+            Some(all.clone()),
+        ),
+    ] {
+        let c = system
+            .as_ref()
+            .map_or(k * damping_per_stiffness, |s| s.mesh_damping_n_s_per_m);
+        let system = system.unwrap_or_else(|| LinearSystem::new(&design, k, c));
+        print_analysis(&ModeAnalysis::new(&design, case, k, c), &system);
+    }
+    println!(
+        "\ntime step {:.1} µs: {}",
+        design.run.time_step_s * 1e6,
+        if design.run.time_step_s <= gearbounce::linear::book_rule_step_s(&design) {
+            "within the book's rule"
+        } else {
+            "longer than the book's rule: check by halving it (run --check-step)"
+        }
+    );
+    println!(
+        "\nstatic transmission error under {} N over one mesh cycle:",
+        design.run.mean_load_n
+    );
+    println!("  mesh fraction  TE (µm)  mesh stiffness (N/m)  slices in contact");
+    for p in &points {
+        println!(
+            "  {:>13.3}  {:>7.3}  {:>20.4e}  {:>17}",
+            p.mesh_fraction,
+            p.transmission_error_m * 1e6,
+            p.mesh_stiffness_n_per_m,
+            p.slices_in_contact
+        );
+    }
+    println!("  first mesh harmonic of the TE: {:.3} µm", te1 * 1e6);
+    println!(
+        "\nreceptance model (section 5.1), mean mesh stiffness: dynamic mesh force per µm of TE"
+    );
+    println!("  frequency (Hz)  N/µm     phase (deg)  predicted force at the mesh frequency (N)");
+    let c = mean_k * damping_per_stiffness;
+    for f in (1..=40).map(|i| i as f64 * 50.0) {
+        let h = force_per_te(&design, f, mean_k, c);
+        println!(
+            "  {:>14.0}  {:>7.3}  {:>11.1}  {:>10.1}",
+            f,
+            h.norm() * 1e-6,
+            h.arg().to_degrees(),
+            h.norm() * te1
+        );
+    }
+    Ok(())
+}
