@@ -150,7 +150,7 @@ fn a_missing_config_file_is_named() {
 
 #[test]
 fn modes_prints_the_books_numbers() {
-    let (ok, out, err) = gearbounce(&["modes", "configs/smith-helical.toml"]);
+    let (ok, out, err) = gearbounce(&["modes", "configs/smith-helical.toml", "--no-rrd"]);
     assert!(ok, "{err}");
     assert!(out.contains("1460.0"), "full-contact top mode: {out}");
     assert!(

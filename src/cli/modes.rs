@@ -11,7 +11,7 @@ use gearbounce::linear::receptance::{
 use gearbounce::linear::{full_contact_system, LinearSystem, ModeAnalysis};
 use gearbounce::model::ContactModel;
 
-use super::DesignArgs;
+use super::{DesignArgs, RrdOutput};
 
 /// Arguments of `gearbounce modes`.
 #[derive(Debug, Args)]
@@ -22,6 +22,9 @@ pub struct ModesArgs {
     /// Mesh positions over one cycle for the static transmission error.
     #[arg(long, default_value_t = 50)]
     pub positions: usize,
+    /// The recording (default: recordings/<variant>-<load>N-modes.rrd).
+    #[command(flatten)]
+    pub rrd: RrdOutput,
 }
 
 fn print_analysis(a: &ModeAnalysis, system: &LinearSystem) {
@@ -140,6 +143,29 @@ pub fn modes(args: &ModesArgs) -> Result<()> {
             h.arg().to_degrees(),
             h.norm() * te1
         );
+    }
+    let name = format!(
+        "{}-{}N-modes.rrd",
+        design.name,
+        gearbounce::config::trim_number(design.run.mean_load_n)
+    );
+    if let Some(path) = args.rrd.path(name) {
+        // A finer frequency grid for the recorded curve.
+        let fine: Vec<(f64, f64)> = (1..=400)
+            .map(|i| {
+                let f = i as f64 * 5.0;
+                (f, force_per_te(&design, f, mean_k, c).norm() * 1e-6)
+            })
+            .collect();
+        let written = gearbounce::record::linear_rrd::write_linear(
+            &path,
+            &design.name,
+            &points,
+            contact.lines,
+            contact.slices,
+            &fine,
+        )?;
+        println!("\nrecording: {}", written.display());
     }
     Ok(())
 }

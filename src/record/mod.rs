@@ -6,6 +6,7 @@
 pub mod atomic;
 pub mod csv;
 pub mod events;
+pub mod linear_rrd;
 pub mod mcap;
 pub mod memory;
 pub mod rrd;

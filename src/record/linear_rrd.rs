@@ -1,0 +1,132 @@
+//! Rerun recording of the linear analysis, for teaching: the static
+//! transmission error, mesh stiffness and slice loads over one mesh cycle
+//! (timeline `mesh_position`), and the receptance model's dynamic mesh force
+//! per µm of transmission error against frequency (timeline `frequency_hz`).
+
+use std::path::{Path, PathBuf};
+
+use rerun::blueprint::{Blueprint, Horizontal, TensorView, TimeSeriesView, Vertical};
+use rerun::external::re_sdk_types::datatypes::TensorBuffer;
+use rerun::{Scalars, SeriesLines, Tensor, TensorData, TimeColumn};
+
+use super::{PartialFile, RecordError};
+use crate::linear::receptance::StaticPoint;
+
+fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
+    RecordError::Rerun {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Writes the recording: `points` over one mesh cycle (line-major slice
+/// loads of `lines` × `slices`), and `(frequency Hz, N/µm)` pairs.
+pub fn write_linear(
+    path: &Path,
+    variant: &str,
+    points: &[StaticPoint],
+    lines: usize,
+    slices: usize,
+    receptance: &[(f64, f64)],
+) -> Result<PathBuf, RecordError> {
+    let file = PartialFile::new(path)?;
+    let blueprint = Blueprint::new(Vertical::new([
+        Horizontal::new([
+            TimeSeriesView::new("Static transmission error (µm) over one mesh cycle")
+                .with_contents(["/static/transmission_error_um"])
+                .into(),
+            TimeSeriesView::new("Mesh stiffness (N/µm) over one mesh cycle")
+                .with_contents(["/static/mesh_stiffness_n_per_um"])
+                .into(),
+        ])
+        .into(),
+        Horizontal::new([
+            TensorView::new("Slice loads (N): lines × slices")
+                .with_origin("/static/slice_load_n")
+                .into(),
+            TimeSeriesView::new("Dynamic mesh force per µm of TE (N/µm), against frequency")
+                .with_contents(["/receptance/force_per_te_n_per_um"])
+                .into(),
+        ])
+        .into(),
+    ]));
+    let rec = rerun::RecordingStreamBuilder::new("gearbounce")
+        .recording_name(format!("{variant} linear analysis"))
+        .enabled(true)
+        .with_default_blueprint(blueprint)
+        .save(file.temp_path())
+        .map_err(|e| err(path, e))?;
+    rec.set_log_time_enabled(false);
+    let e = |x: rerun::RecordingStreamError| err(path, x);
+    let se = |x: rerun::SerializationError| err(path, x);
+    let positions = || {
+        [TimeColumn::new_sequence(
+            "mesh_position",
+            1..=points.len() as i64,
+        )]
+    };
+    for (entity, name, values) in [
+        (
+            "/static/transmission_error_um",
+            "static TE (µm)",
+            points
+                .iter()
+                .map(|p| p.transmission_error_m * 1e6)
+                .collect::<Vec<_>>(),
+        ),
+        (
+            "/static/mesh_stiffness_n_per_um",
+            "mesh stiffness (N/µm)",
+            points
+                .iter()
+                .map(|p| p.mesh_stiffness_n_per_m * 1e-6)
+                .collect(),
+        ),
+    ] {
+        rec.log_static(entity, &SeriesLines::new().with_names([name]))
+            .map_err(e)?;
+        rec.send_columns(
+            entity,
+            positions(),
+            Scalars::new(values).columns_of_unit_batches().map_err(se)?,
+        )
+        .map_err(e)?;
+    }
+    let tensors: Vec<TensorData> = points
+        .iter()
+        .map(|p| {
+            let loads: Vec<f32> = p.slice_load_n.iter().map(|&x| x as f32).collect();
+            TensorData::new(
+                vec![lines as u64, slices as u64],
+                TensorBuffer::F32(loads.into()),
+            )
+            .with_dim_names(["line", "slice"])
+        })
+        .collect();
+    rec.send_columns(
+        "/static/slice_load_n",
+        positions(),
+        Tensor::update_fields()
+            .with_many_data(tensors)
+            .columns_of_unit_batches()
+            .map_err(se)?,
+    )
+    .map_err(e)?;
+    let entity = "/receptance/force_per_te_n_per_um";
+    rec.log_static(entity, &SeriesLines::new().with_names(["|F/TE| (N/µm)"]))
+        .map_err(e)?;
+    rec.send_columns(
+        entity,
+        [TimeColumn::new_sequence(
+            "frequency_hz",
+            receptance.iter().map(|r| r.0.round() as i64),
+        )],
+        Scalars::new(receptance.iter().map(|r| r.1))
+            .columns_of_unit_batches()
+            .map_err(se)?,
+    )
+    .map_err(e)?;
+    rec.flush_blocking().map_err(|x| err(path, x))?;
+    drop(rec);
+    file.commit()
+}
