@@ -14,7 +14,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::config::{Design, Phase};
 use crate::model::State;
@@ -26,7 +26,7 @@ pub const SETTLE_TOLERANCE: f64 = 0.01;
 pub const MAX_BLOCKS: u32 = 10;
 
 /// Direction of a continuation sweep.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, PartialOrd, Ord)]
 #[serde(rename_all = "lowercase")]
 pub enum Direction {
     /// Rising frequency.
@@ -99,7 +99,7 @@ pub enum SweepError {
 }
 
 /// One point of a sweep.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepPoint {
     /// Mesh frequency asked for (Hz).
     pub mesh_frequency_hz: f64,

@@ -1,6 +1,8 @@
 //! Recordings read back from disk, for inspecting and comparing archived
 //! runs without re-simulating: `.rrd` through `rerun::dataframe`.
 
+pub mod compare;
+pub mod mcap;
 pub mod rrd;
 
 use std::path::{Path, PathBuf};
@@ -82,6 +84,56 @@ pub struct ArchivedRun {
     pub interference_um: Vec<Vec<f32>>,
     /// Event log entries.
     pub log: Vec<LogEntry>,
+}
+
+/// A sweep as read back from a recording.
+#[derive(Debug, Clone)]
+pub struct ArchivedSweep {
+    /// Variant name.
+    pub variant: String,
+    /// gearbounce version that wrote it.
+    pub gearbounce_version: String,
+    /// The config that produced it (TOML).
+    pub config_toml: String,
+    /// The points, in sweep order.
+    pub points: Vec<crate::sweep::SweepPoint>,
+}
+
+/// A recording of either kind.
+#[derive(Debug, Clone)]
+pub enum Archived {
+    /// One run.
+    Run(Box<ArchivedRun>),
+    /// A sweep.
+    Sweep(ArchivedSweep),
+}
+
+impl Archived {
+    /// The run, if this is one.
+    pub fn as_run(&self) -> Option<&ArchivedRun> {
+        match self {
+            Archived::Run(r) => Some(r),
+            Archived::Sweep(_) => None,
+        }
+    }
+
+    /// The sweep, if this is one.
+    pub fn as_sweep(&self) -> Option<&ArchivedSweep> {
+        match self {
+            Archived::Sweep(s) => Some(s),
+            Archived::Run(_) => None,
+        }
+    }
+}
+
+/// Reads any gearbounce recording: `.mcap` through the `mcap` crate,
+/// anything else as `.rrd` through `rerun::dataframe`.
+pub fn open(path: &Path) -> Result<Archived, ArchiveError> {
+    if path.extension().is_some_and(|e| e == "mcap") {
+        Ok(Archived::Run(Box::new(mcap::read_run(path)?)))
+    } else {
+        rrd::read(path)
+    }
 }
 
 /// Accepts recordings of the same major.minor version as this build.

@@ -13,7 +13,7 @@ use rerun::external::arrow::array::{
 use rerun::external::arrow::datatypes::Float64Type;
 use rerun::external::arrow::record_batch::RecordBatch;
 
-use super::{ArchiveError, ArchivedRun, LogEntry};
+use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry};
 use crate::record::rrd::{CONFIG_ENTITY, EVENTS_ENTITY, INTERFERENCE_ENTITY};
 use crate::record::trace::SCALAR_TRACES;
 use crate::record::TraceRow;
@@ -129,8 +129,19 @@ fn static_scalars(engine: &Engine, entity: &str) -> Vec<(String, f64)> {
     out
 }
 
-/// Reads a run recording.
+/// Reads a run recording (an error for a sweep).
 pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
+    match read(path)? {
+        Archived::Run(r) => Ok(*r),
+        Archived::Sweep(_) => Err(ArchiveError::NotGearbounce {
+            path: path.to_path_buf(),
+            why: "it is a sweep recording, not a run".to_string(),
+        }),
+    }
+}
+
+/// Reads a run or sweep recording.
+pub fn read(path: &Path) -> Result<Archived, ArchiveError> {
     let engine = open(path)?;
     let not_ours = |why: &str| ArchiveError::NotGearbounce {
         path: path.to_path_buf(),
@@ -142,6 +153,20 @@ pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
     let kind = take("kind").ok_or_else(|| not_ours("it has no gearbounce properties"))?;
     let version = take("gearbounce_version").unwrap_or_default();
     super::check_version(path, &version)?;
+    if kind == "sweep" {
+        let points = take("points_json").ok_or_else(|| not_ours("a sweep without points"))?;
+        return Ok(Archived::Sweep(ArchivedSweep {
+            variant: take("variant").unwrap_or_default(),
+            gearbounce_version: version,
+            config_toml: static_texts(&engine, CONFIG_ENTITY)
+                .remove("text")
+                .unwrap_or_default(),
+            points: serde_json::from_str(&points).map_err(|e| ArchiveError::Unreadable {
+                path: path.to_path_buf(),
+                message: format!("sweep points: {e}"),
+            })?,
+        }));
+    }
     let summary_json = take("summary_json").ok_or_else(|| not_ours("it has no summary"))?;
     let summary: RunSummary =
         serde_json::from_str(&summary_json).map_err(|e| ArchiveError::Unreadable {
@@ -247,7 +272,7 @@ pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
     let status = take("status").unwrap_or_default();
     let variant = take("variant").unwrap_or_default();
     let rerun_version = take("rerun_version").unwrap_or_default();
-    Ok(ArchivedRun {
+    Ok(Archived::Run(Box::new(ArchivedRun {
         kind,
         status,
         variant,
@@ -260,5 +285,5 @@ pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
         interference_shape: shape,
         interference_um: interference_um.into_values().collect(),
         log,
-    })
+    })))
 }

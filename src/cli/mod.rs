@@ -1,6 +1,7 @@
 //! The command line: argument definitions and one function per command.
 //! This is the application edge: errors become `anyhow` with context here.
 
+mod archive;
 mod modes;
 mod run;
 mod sweep;
@@ -32,6 +33,10 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Linear analysis: natural frequencies, step advice, receptances, static TE.
     Modes(modes::ModesArgs),
+    /// Describe a recording: what it is, its figures and its events.
+    Inspect(archive::InspectArgs),
+    /// Compare recordings of design variants, from the files alone.
+    Compare(archive::CompareArgs),
 }
 
 /// The design to use: a config file, the book's two prompts, and overrides.
@@ -167,5 +172,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Run(a) => run::run(&a),
         Command::Sweep(a) => sweep::sweep(&a),
         Command::Modes(a) => modes::modes(&a),
+        Command::Inspect(a) => archive::inspect(&a),
+        Command::Compare(a) => archive::compare_files(&a),
     }
 }

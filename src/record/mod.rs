@@ -9,6 +9,7 @@ pub mod events;
 pub mod linear_rrd;
 pub mod mcap;
 pub mod memory;
+pub mod overlay_rrd;
 pub mod rrd;
 pub mod sweep_rrd;
 pub mod trace;

@@ -1,0 +1,439 @@
+//! Comparison of archived recordings, from the files alone: design
+//! parameters that differ, summary figures against the first file, trace
+//! differences on a common time base, matched events, and for sweeps the
+//! curves at common frequencies and where the bounce ranges lie.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use serde::Serialize;
+
+use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep};
+use crate::sweep::Direction;
+
+/// A labelled recording.
+#[derive(Debug, Clone)]
+pub struct Labelled {
+    /// Label (file name without folder).
+    pub label: String,
+    /// The file.
+    pub path: PathBuf,
+    /// Its contents.
+    pub archived: Archived,
+}
+
+/// One design key that differs between files.
+#[derive(Debug, Clone, Serialize)]
+pub struct DesignDifference {
+    /// Dotted key.
+    pub key: String,
+    /// Value in each file, in order (`—` where absent).
+    pub values: Vec<String>,
+}
+
+/// One summary figure across files.
+#[derive(Debug, Clone, Serialize)]
+pub struct FigureRow {
+    /// Figure name (with unit).
+    pub name: String,
+    /// Value per file.
+    pub values: Vec<f64>,
+    /// Change against the first file per file.
+    pub change: Vec<f64>,
+    /// Change in percent against the first file per file.
+    pub change_percent: Vec<f64>,
+}
+
+/// Difference of one trace against the first file.
+#[derive(Debug, Clone, Serialize)]
+pub struct TraceDifference {
+    /// File compared with the first.
+    pub label: String,
+    /// Quantity.
+    pub quantity: String,
+    /// RMS difference (unit of the quantity).
+    pub rms: f64,
+    /// Largest absolute difference.
+    pub max_abs: f64,
+    /// When the largest difference happens (s).
+    pub at_time_s: f64,
+}
+
+/// Events of one file matched to the first by order.
+#[derive(Debug, Clone, Serialize)]
+pub struct EventMatch {
+    /// File compared with the first.
+    pub label: String,
+    /// Event number (1-based).
+    pub event: usize,
+    /// Start in the first file (s), if it has this event.
+    pub first_start_s: Option<f64>,
+    /// Start in this file (s), if it has this event.
+    pub start_s: Option<f64>,
+    /// Peak force after impact in the first file (N).
+    pub first_peak_force_n: Option<f64>,
+    /// Peak force after impact in this file (N).
+    pub peak_force_n: Option<f64>,
+}
+
+/// A sweep quantity at one common frequency.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepRow {
+    /// Load (N).
+    pub mean_load_n: f64,
+    /// Direction.
+    pub direction: Direction,
+    /// Frequency (Hz).
+    pub mesh_frequency_hz: f64,
+    /// Dynamic factor per file.
+    pub dynamic_factor: Vec<f64>,
+    /// Share of time out of contact per file.
+    pub loss_of_contact_fraction: Vec<f64>,
+}
+
+/// A frequency range in which the pair bounces.
+#[derive(Debug, Clone, Serialize)]
+pub struct BounceRange {
+    /// File.
+    pub label: String,
+    /// Load (N).
+    pub mean_load_n: f64,
+    /// Direction.
+    pub direction: Direction,
+    /// First bouncing frequency (Hz).
+    pub from_hz: f64,
+    /// Last bouncing frequency (Hz).
+    pub to_hz: f64,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct Comparison {
+    /// `run` or `sweep`.
+    pub kind: String,
+    /// File labels, in order.
+    pub files: Vec<String>,
+    /// Design keys that differ.
+    pub design_differences: Vec<DesignDifference>,
+    /// Summary figures (runs).
+    pub figures: Vec<FigureRow>,
+    /// Trace differences (runs on the same time base).
+    pub traces: Vec<TraceDifference>,
+    /// Files not on the first file's time base.
+    pub different_time_base: Vec<String>,
+    /// Events matched by order (runs).
+    pub events: Vec<EventMatch>,
+    /// Curves at common frequencies (sweeps).
+    pub sweep_rows: Vec<SweepRow>,
+    /// Bounce ranges (sweeps).
+    pub bounce_ranges: Vec<BounceRange>,
+}
+
+/// Why files cannot be compared.
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    /// A file could not be read.
+    #[error(transparent)]
+    Archive(#[from] ArchiveError),
+    /// Fewer than two files.
+    #[error("compare needs at least two recordings")]
+    TooFew,
+    /// A run against a sweep.
+    #[error(
+        "{run} is a run and {sweep} is a sweep: compare runs with runs and sweeps with sweeps"
+    )]
+    Mixed {
+        /// A run file.
+        run: PathBuf,
+        /// A sweep file.
+        sweep: PathBuf,
+    },
+}
+
+/// Reads the files (never re-simulating).
+pub fn load(paths: &[PathBuf]) -> Result<Vec<Labelled>, CompareError> {
+    if paths.len() < 2 {
+        return Err(CompareError::TooFew);
+    }
+    paths
+        .iter()
+        .map(|p| {
+            Ok(Labelled {
+                label: p.file_name().map_or_else(
+                    || p.display().to_string(),
+                    |n| n.to_string_lossy().into_owned(),
+                ),
+                path: p.clone(),
+                archived: super::open(p)?,
+            })
+        })
+        .collect()
+}
+
+fn flatten_config(text: &str) -> BTreeMap<String, String> {
+    let mut out = BTreeMap::new();
+    if let Ok(t) = text.parse::<toml::Table>() {
+        for (k, v) in &t {
+            match v {
+                toml::Value::Table(inner) => {
+                    for (k2, v2) in inner {
+                        out.insert(format!("{k}.{k2}"), v2.to_string());
+                    }
+                }
+                other => {
+                    out.insert(k.clone(), other.to_string());
+                }
+            }
+        }
+    }
+    out.remove("description");
+    out
+}
+
+fn design_differences(configs: &[&str]) -> Vec<DesignDifference> {
+    let maps: Vec<BTreeMap<String, String>> = configs.iter().map(|c| flatten_config(c)).collect();
+    let mut keys: Vec<&String> = maps.iter().flat_map(|m| m.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    keys.into_iter()
+        .filter_map(|k| {
+            let values: Vec<String> = maps
+                .iter()
+                .map(|m| m.get(k).cloned().unwrap_or_else(|| "—".into()))
+                .collect();
+            values
+                .iter()
+                .any(|v| v != &values[0])
+                .then(|| DesignDifference {
+                    key: k.clone(),
+                    values,
+                })
+        })
+        .collect()
+}
+
+fn figure(name: &str, values: Vec<f64>) -> FigureRow {
+    let base = values[0];
+    FigureRow {
+        name: name.to_string(),
+        change: values.iter().map(|v| v - base).collect(),
+        change_percent: values
+            .iter()
+            .map(|v| {
+                if base != 0.0 {
+                    100.0 * (v - base) / base.abs()
+                } else if *v == base {
+                    0.0
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect(),
+        values,
+    }
+}
+
+fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
+    let runs: Vec<&ArchivedRun> = files.iter().map(|f| f.1).collect();
+    let s = |f: fn(&ArchivedRun) -> f64| runs.iter().map(|r| f(r)).collect::<Vec<_>>();
+    let figures = vec![
+        figure(
+            "peak contact force after settling (N)",
+            s(|r| r.summary.max_contact_force_n),
+        ),
+        figure("dynamic factor (–)", s(|r| r.summary.dynamic_factor)),
+        figure(
+            "time out of contact (%)",
+            s(|r| 100.0 * r.summary.loss_of_contact_fraction),
+        ),
+        figure(
+            "loss-of-contact events",
+            s(|r| r.summary.loss_of_contact_events as f64),
+        ),
+        figure(
+            "pinion bearing force peak to peak (N)",
+            s(|r| r.summary.pinion_bearing_force_pp_n),
+        ),
+        figure("steps", s(|r| r.summary.steps as f64)),
+    ];
+    let first = runs[0];
+    let mut traces = Vec::new();
+    let mut different = Vec::new();
+    let mut events = Vec::new();
+    for &(label, r) in &files[1..] {
+        let same_base =
+            r.summary.time_step_s == first.summary.time_step_s && r.rows.len() == first.rows.len();
+        if !same_base {
+            different.push(label.to_string());
+        } else {
+            for (quantity, get) in [
+                (
+                    "contact force (N)",
+                    (|t: &crate::record::TraceRow| t.contact_force_n)
+                        as fn(&crate::record::TraceRow) -> f64,
+                ),
+                ("pinion lateral displacement (µm)", |t| {
+                    t.pinion_lateral_m * 1e6
+                }),
+            ] {
+                let mut sum = 0.0;
+                let (mut max_abs, mut at) = (0.0f64, 0.0);
+                for (a, b) in first.rows.iter().zip(&r.rows) {
+                    let d = get(b) - get(a);
+                    sum += d * d;
+                    if d.abs() > max_abs {
+                        max_abs = d.abs();
+                        at = a.time_s;
+                    }
+                }
+                traces.push(TraceDifference {
+                    label: label.to_string(),
+                    quantity: quantity.to_string(),
+                    rms: (sum / first.rows.len().max(1) as f64).sqrt(),
+                    max_abs,
+                    at_time_s: at,
+                });
+            }
+        }
+        let n = first.summary.events.len().max(r.summary.events.len());
+        for i in 0..n {
+            let (a, b) = (first.summary.events.get(i), r.summary.events.get(i));
+            events.push(EventMatch {
+                label: label.to_string(),
+                event: i + 1,
+                first_start_s: a.map(|e| e.start_time_s),
+                start_s: b.map(|e| e.start_time_s),
+                first_peak_force_n: a.and_then(|e| e.peak_force_after_impact_n),
+                peak_force_n: b.and_then(|e| e.peak_force_after_impact_n),
+            });
+        }
+    }
+    Comparison {
+        kind: "run".into(),
+        files: files.iter().map(|f| f.0.to_string()).collect(),
+        design_differences: design_differences(
+            &runs
+                .iter()
+                .map(|r| r.config_toml.as_str())
+                .collect::<Vec<_>>(),
+        ),
+        figures,
+        traces,
+        different_time_base: different,
+        events,
+        sweep_rows: Vec::new(),
+        bounce_ranges: Vec::new(),
+    }
+}
+
+fn compare_sweeps(files: &[(&str, &ArchivedSweep)]) -> Comparison {
+    let first = files[0].1;
+    let mut rows = Vec::new();
+    for p in &first.points {
+        let matches: Vec<_> = files
+            .iter()
+            .map(|(_, s)| {
+                s.points.iter().find(|q| {
+                    q.mean_load_n == p.mean_load_n
+                        && q.direction == p.direction
+                        && q.mesh_frequency_hz == p.mesh_frequency_hz
+                })
+            })
+            .collect();
+        if matches.iter().all(|m| m.is_some()) {
+            let m: Vec<_> = matches.into_iter().flatten().collect();
+            rows.push(SweepRow {
+                mean_load_n: p.mean_load_n,
+                direction: p.direction,
+                mesh_frequency_hz: p.mesh_frequency_hz,
+                dynamic_factor: m.iter().map(|q| q.dynamic_factor).collect(),
+                loss_of_contact_fraction: m.iter().map(|q| q.loss_of_contact_fraction).collect(),
+            });
+        }
+    }
+    let mut ranges = Vec::new();
+    for (label, s) in files {
+        let mut curves: BTreeMap<(i64, Direction), Vec<&crate::sweep::SweepPoint>> =
+            BTreeMap::new();
+        for p in &s.points {
+            curves
+                .entry((p.mean_load_n.to_bits() as i64, p.direction))
+                .or_default()
+                .push(p);
+        }
+        for (_, mut curve) in curves {
+            curve.sort_by(|a, b| a.mesh_frequency_hz.total_cmp(&b.mesh_frequency_hz));
+            let mut open: Option<(f64, f64)> = None;
+            for p in &curve {
+                let bouncing = p.loss_of_contact_fraction > 0.0;
+                open = match (open, bouncing) {
+                    (None, true) => Some((p.mesh_frequency_hz, p.mesh_frequency_hz)),
+                    (Some((a, _)), true) => Some((a, p.mesh_frequency_hz)),
+                    (Some((a, b)), false) => {
+                        ranges.push(BounceRange {
+                            label: label.to_string(),
+                            mean_load_n: p.mean_load_n,
+                            direction: p.direction,
+                            from_hz: a,
+                            to_hz: b,
+                        });
+                        None
+                    }
+                    (None, false) => None,
+                };
+            }
+            if let (Some((a, b)), Some(p)) = (open, curve.last()) {
+                ranges.push(BounceRange {
+                    label: label.to_string(),
+                    mean_load_n: p.mean_load_n,
+                    direction: p.direction,
+                    from_hz: a,
+                    to_hz: b,
+                });
+            }
+        }
+    }
+    Comparison {
+        kind: "sweep".into(),
+        files: files.iter().map(|f| f.0.to_string()).collect(),
+        design_differences: design_differences(
+            &files
+                .iter()
+                .map(|f| f.1.config_toml.as_str())
+                .collect::<Vec<_>>(),
+        ),
+        figures: Vec::new(),
+        traces: Vec::new(),
+        different_time_base: Vec::new(),
+        events: Vec::new(),
+        sweep_rows: rows,
+        bounce_ranges: ranges,
+    }
+}
+
+/// Compares loaded recordings: all runs or all sweeps.
+pub fn compare(files: &[Labelled]) -> Result<Comparison, CompareError> {
+    let runs: Vec<(&str, &ArchivedRun)> = files
+        .iter()
+        .filter_map(|f| Some((f.label.as_str(), f.archived.as_run()?)))
+        .collect();
+    let sweeps: Vec<(&str, &ArchivedSweep)> = files
+        .iter()
+        .filter_map(|f| Some((f.label.as_str(), f.archived.as_sweep()?)))
+        .collect();
+    let path_of = |pred: fn(&Archived) -> bool| {
+        files
+            .iter()
+            .find(|f| pred(&f.archived))
+            .map(|f| f.path.clone())
+            .unwrap_or_default()
+    };
+    match (runs.len(), sweeps.len()) {
+        (_, 0) => Ok(compare_runs(&runs)),
+        (0, _) => Ok(compare_sweeps(&sweeps)),
+        _ => Err(CompareError::Mixed {
+            run: path_of(|a| a.as_run().is_some()),
+            sweep: path_of(|a| a.as_sweep().is_some()),
+        }),
+    }
+}

@@ -1,0 +1,285 @@
+//! `gearbounce inspect` and `gearbounce compare`: archived recordings read
+//! back from the files alone.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+
+use gearbounce::archive::compare::{compare, load, Comparison};
+use gearbounce::archive::{self, Archived, ArchivedRun};
+
+/// Arguments of `gearbounce inspect`.
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    /// A `.rrd` or `.mcap` recording (a run or a sweep).
+    pub file: PathBuf,
+    /// Print the lines × slices interference (µm) at the impact of event N (1-based).
+    #[arg(long, value_name = "N")]
+    pub event: Option<usize>,
+}
+
+/// Arguments of `gearbounce compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Two or more recordings: all runs or all sweeps (`.rrd` or `.mcap`).
+    #[arg(required = true, num_args = 2..)]
+    pub files: Vec<PathBuf>,
+    /// Print the comparison as JSON instead of tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write a recording with the runs overlaid in the same plots.
+    #[arg(long, value_name = "OUT")]
+    pub rrd: Option<PathBuf>,
+}
+
+fn design_value(run: &ArchivedRun, key: &str) -> f64 {
+    run.design
+        .iter()
+        .find(|(k, _)| k == key)
+        .map_or(f64::NAN, |(_, v)| *v)
+}
+
+/// Runs `inspect`.
+pub fn inspect(args: &InspectArgs) -> Result<()> {
+    match archive::open(&args.file)? {
+        Archived::Sweep(s) => {
+            if args.event.is_some() {
+                anyhow::bail!(
+                    "{}: --event applies to run recordings; this is a sweep",
+                    args.file.display()
+                );
+            }
+            println!(
+                "{}: gearbounce sweep recording of {} (gearbounce {})",
+                args.file.display(),
+                s.variant,
+                s.gearbounce_version
+            );
+            println!("  {} points", s.points.len());
+            println!("  frequency (Hz)  load (N)  direction  peak force (N)  dynamic factor  out of contact  events  settled");
+            for p in &s.points {
+                println!(
+                    "  {:>14.2}  {:>8.0}  {:>9}  {:>14.1}  {:>14.3}  {:>13.1} %  {:>6}  {}",
+                    p.mesh_frequency_hz,
+                    p.mean_load_n,
+                    p.direction.as_str(),
+                    p.max_contact_force_n,
+                    p.dynamic_factor,
+                    100.0 * p.loss_of_contact_fraction,
+                    p.loss_of_contact_events,
+                    p.settled
+                );
+            }
+        }
+        Archived::Run(r) => {
+            let s = &r.summary;
+            println!(
+                "{}: gearbounce {} recording, {}",
+                args.file.display(),
+                r.kind,
+                r.status
+            );
+            println!(
+                "  variant {} at {} N, {} Hz (simulated {:.3} Hz); written by gearbounce {}{}",
+                r.variant,
+                design_value(&r, "run_mean_load_n"),
+                design_value(&r, "run_mesh_frequency_hz"),
+                s.simulated_frequency_hz,
+                r.gearbounce_version,
+                if r.rerun_version.is_empty() {
+                    String::new()
+                } else {
+                    format!(" with rerun {}", r.rerun_version)
+                }
+            );
+            println!(
+                "  {} steps of {} s ({} instants recorded)",
+                s.steps,
+                s.time_step_s,
+                r.rows.len()
+            );
+            println!(
+                "  peak contact force after settling: {:.1} N",
+                s.max_contact_force_n
+            );
+            println!("  dynamic factor: {:.3}", s.dynamic_factor);
+            println!(
+                "  time out of contact: {:.1} %",
+                100.0 * s.loss_of_contact_fraction
+            );
+            println!(
+                "  pinion bearing force, peak to peak: {:.2} N",
+                s.pinion_bearing_force_pp_n
+            );
+            println!("  loss-of-contact events: {}", s.loss_of_contact_events);
+            if !s.events.is_empty() {
+                println!("     #  start (ms)  duration (ms)  deepest separation (µm)  impact velocity (mm/s)  peak force after impact (N)");
+                for (i, e) in s.events.iter().enumerate() {
+                    println!(
+                        "  {:>4}  {:>10.3}  {:>13.3}  {:>23.2}  {:>22}  {:>27}",
+                        i + 1,
+                        e.start_time_s * 1e3,
+                        e.duration_s * 1e3,
+                        e.deepest_separation_m * 1e6,
+                        e.impact_velocity_m_per_s
+                            .map_or("(open)".to_string(), |v| format!("{:.1}", v * 1e3)),
+                        e.peak_force_after_impact_n
+                            .map_or("(open)".to_string(), |f| format!("{f:.0}"))
+                    );
+                }
+            }
+            if let Some(n) = args.event {
+                let ev = n
+                    .checked_sub(1)
+                    .and_then(|i| s.events.get(i))
+                    .ok_or_else(|| {
+                        anyhow::anyhow!("--event {n}: the run has events 1 to {}", s.events.len())
+                    })?;
+                let at = ev.impact_index.ok_or_else(|| {
+                    anyhow::anyhow!("--event {n}: contact never returned, so there is no impact")
+                })?;
+                let pattern = r.interference_um.get(at as usize).ok_or_else(|| {
+                    anyhow::anyhow!("--event {n}: the recording has no interference at step {at}")
+                })?;
+                println!(
+                    "\nsigned interference (µm, negative is a gap) at the impact of event {n}, step {at} (t = {:.3} ms): one row per contact line, one column per slice",
+                    at as f64 * s.time_step_s * 1e3
+                );
+                for line in pattern.chunks(r.interference_shape.1.max(1)) {
+                    let row: Vec<String> = line.iter().map(|v| format!("{v:.1}")).collect();
+                    println!("{}", row.join(","));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn print_comparison(c: &Comparison) {
+    println!(
+        "comparing {} {} recordings (changes against the first):",
+        c.files.len(),
+        c.kind
+    );
+    for (i, f) in c.files.iter().enumerate() {
+        println!("  [{}] {f}", i + 1);
+    }
+    println!("\ndesign parameters that differ:");
+    if c.design_differences.is_empty() {
+        println!("  none");
+    }
+    for d in &c.design_differences {
+        println!("  {:<40} {}", d.key, d.values.join("  |  "));
+    }
+    if !c.figures.is_empty() {
+        println!("\nsummary figures:");
+        for f in &c.figures {
+            let cells: Vec<String> = f
+                .values
+                .iter()
+                .enumerate()
+                .map(|(i, v)| {
+                    if i == 0 {
+                        format!("{v:.3}")
+                    } else {
+                        format!(
+                            "{v:.3} ({:+.3}, {:+.2} %)",
+                            f.change[i], f.change_percent[i]
+                        )
+                    }
+                })
+                .collect();
+            println!("  {:<40} {}", f.name, cells.join("  |  "));
+        }
+    }
+    if !c.traces.is_empty() {
+        println!("\ntrace differences against [1] (same time base):");
+        for t in &c.traces {
+            println!(
+                "  {:<24} {:<34} RMS {:.6e}, max {:.6e} at t = {:.3} ms",
+                t.label,
+                t.quantity,
+                t.rms,
+                t.max_abs,
+                t.at_time_s * 1e3
+            );
+        }
+    }
+    for f in &c.different_time_base {
+        println!("  {f}: not on the first file's time base (step or length differs); traces not compared");
+    }
+    if !c.events.is_empty() {
+        println!(
+            "\nloss-of-contact events matched by order (start ms / peak force after impact N):"
+        );
+        let show = |v: Option<f64>, scale: f64| {
+            v.map_or("—".to_string(), |x| format!("{:.3}", x * scale))
+        };
+        for e in &c.events {
+            println!(
+                "  {:<24} #{:<3} [1] {} / {}   this {} / {}",
+                e.label,
+                e.event,
+                show(e.first_start_s, 1e3),
+                show(e.first_peak_force_n, 1.0),
+                show(e.start_s, 1e3),
+                show(e.peak_force_n, 1.0)
+            );
+        }
+    }
+    if !c.sweep_rows.is_empty() {
+        println!("\ncurves at common frequencies (dynamic factor; share out of contact):");
+        for r in &c.sweep_rows {
+            let cells: Vec<String> = r
+                .dynamic_factor
+                .iter()
+                .zip(&r.loss_of_contact_fraction)
+                .map(|(d, l)| format!("{d:.3}; {:.1} %", 100.0 * l))
+                .collect();
+            println!(
+                "  {:>8.0} N {:>4} {:>9.2} Hz  {}",
+                r.mean_load_n,
+                r.direction.as_str(),
+                r.mesh_frequency_hz,
+                cells.join("  |  ")
+            );
+        }
+        println!("\nbounce ranges (any time out of contact):");
+        for b in &c.bounce_ranges {
+            println!(
+                "  {:<24} {:>8.0} N {:>4}: {:.2} to {:.2} Hz",
+                b.label,
+                b.mean_load_n,
+                b.direction.as_str(),
+                b.from_hz,
+                b.to_hz
+            );
+        }
+    }
+}
+
+/// Runs `compare`.
+pub fn compare_files(args: &CompareArgs) -> Result<()> {
+    let files = load(&args.files)?;
+    let c = compare(&files)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&c)?);
+    } else {
+        print_comparison(&c);
+    }
+    if let Some(out) = &args.rrd {
+        let runs: Vec<(&str, &ArchivedRun)> = files
+            .iter()
+            .filter_map(|f| Some((f.label.as_str(), f.archived.as_run()?)))
+            .collect();
+        if runs.len() != files.len() {
+            anyhow::bail!("--rrd overlays runs; sweeps are compared in the tables only");
+        }
+        let written = gearbounce::record::overlay_rrd::write_overlay(out, &runs)?;
+        if !args.json {
+            println!("\noverlay recording: {}", written.display());
+        }
+    }
+    Ok(())
+}
