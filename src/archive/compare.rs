@@ -164,7 +164,7 @@ pub fn load(paths: &[PathBuf]) -> Result<Vec<Labelled>, CompareError> {
                     |n| n.to_string_lossy().into_owned(),
                 ),
                 path: p.clone(),
-                archived: super::open(p)?,
+                archived: super::open_with(p, super::ReadOptions::TRACES)?,
             })
         })
         .collect()

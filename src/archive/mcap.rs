@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::{ArchiveError, ArchivedRun, LogEntry};
+use super::{ArchiveError, ArchivedRun, LogEntry, ReadOptions};
 use crate::record::mcap::{CdrReader, EVENTS_TOPIC, INTERFERENCE_TOPIC, SUMMARY_TOPIC};
 use crate::record::trace::SCALAR_TRACES;
 use crate::record::TraceRow;
@@ -13,6 +13,11 @@ use crate::sim::RunSummary;
 
 /// Reads a run recording.
 pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
+    read_run_with(path, ReadOptions::ALL)
+}
+
+/// [`read_run`], reading only what `options` asks for.
+pub fn read_run_with(path: &Path, options: ReadOptions) -> Result<ArchivedRun, ArchiveError> {
     if !path.exists() {
         return Err(ArchiveError::Missing(path.to_path_buf()));
     }
@@ -86,7 +91,7 @@ pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
             rows.entry(m.log_time)
                 .or_default()
                 .set_scalar_in_trace_units(k, v);
-        } else if topic == INTERFERENCE_TOPIC {
+        } else if topic == INTERFERENCE_TOPIC && options.interference {
             let dims = r.layout().ok_or_else(malformed)?;
             if let [(_, l), (_, s)] = dims.as_slice() {
                 shape = (*l as usize, *s as usize);

@@ -126,13 +126,34 @@ impl Archived {
     }
 }
 
+/// What to read of a recording besides its properties, summary and traces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// Also read every step's interference array (the largest part).
+    pub interference: bool,
+}
+
+impl ReadOptions {
+    /// Everything.
+    pub const ALL: ReadOptions = ReadOptions { interference: true };
+    /// Everything but the interference arrays (enough to compare).
+    pub const TRACES: ReadOptions = ReadOptions {
+        interference: false,
+    };
+}
+
 /// Reads any gearbounce recording: `.mcap` through the `mcap` crate,
 /// anything else as `.rrd` through `rerun::dataframe`.
 pub fn open(path: &Path) -> Result<Archived, ArchiveError> {
+    open_with(path, ReadOptions::ALL)
+}
+
+/// [`open`], reading only what `options` asks for.
+pub fn open_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
     if path.extension().is_some_and(|e| e == "mcap") {
-        Ok(Archived::Run(Box::new(mcap::read_run(path)?)))
+        Ok(Archived::Run(Box::new(mcap::read_run_with(path, options)?)))
     } else {
-        rrd::read(path)
+        rrd::read_with(path, options)
     }
 }
 

@@ -13,7 +13,7 @@ use rerun::external::arrow::array::{
 use rerun::external::arrow::datatypes::Float64Type;
 use rerun::external::arrow::record_batch::RecordBatch;
 
-use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry};
+use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
 use crate::record::rrd::{CONFIG_ENTITY, EVENTS_ENTITY, INTERFERENCE_ENTITY};
 use crate::record::trace::SCALAR_TRACES;
 use crate::record::TraceRow;
@@ -142,6 +142,11 @@ pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
 
 /// Reads a run or sweep recording.
 pub fn read(path: &Path) -> Result<Archived, ArchiveError> {
+    read_with(path, ReadOptions::ALL)
+}
+
+/// [`read`], reading only what `options` asks for.
+pub fn read_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
     let engine = open(path)?;
     let not_ours = |why: &str| ArchiveError::NotGearbounce {
         path: path.to_path_buf(),
@@ -196,7 +201,12 @@ pub fn read(path: &Path) -> Result<Archived, ArchiveError> {
     // Interference tensors.
     let mut interference_um: BTreeMap<i64, Vec<f32>> = BTreeMap::new();
     let mut shape = (0usize, 0usize);
-    for b in query(&engine, INTERFERENCE_ENTITY, true) {
+    let tensors = if options.interference {
+        query(&engine, INTERFERENCE_ENTITY, true)
+    } else {
+        Vec::new()
+    };
+    for b in tensors {
         let steps = steps_of(&b);
         let Some(c) = column(&b, ":Tensor:data") else {
             continue;
