@@ -248,3 +248,35 @@ fn sweeps_compare_by_frequency_with_bounce_ranges() {
     let ranges = v["bounce_ranges"].as_array().expect("ranges");
     assert!(ranges.iter().any(|r| r["label"] == "a.rrd"));
 }
+
+#[test]
+fn the_manifest_reader_equals_the_dataframe_reader() {
+    use gearbounce::archive::{rrd, ReadOptions};
+    let f = recordings();
+    let (ok, _, err) = out(&[
+        "sweep",
+        "configs/smith-helical.toml",
+        "--from",
+        "500",
+        "--to",
+        "700",
+        "--rrd",
+        &f.path("sweep.rrd"),
+    ]);
+    assert!(ok, "{err}");
+    for name in ["book.rrd", "relief40.rrd", "sweep.rrd"] {
+        let path = std::path::PathBuf::from(f.path(name));
+        for options in [ReadOptions::ALL, ReadOptions::TRACES] {
+            let fast = rrd::read_with(&path, options).expect("manifest read");
+            let reference = rrd::read_with_dataframe(&path, options).expect("dataframe read");
+            assert!(fast == reference, "{name}: the two readers differ");
+            if let Some(run) = fast.as_run() {
+                assert_eq!(run.rows.len(), 501, "{name}");
+                assert!(!run.log.is_empty(), "{name}");
+                assert!(!run.design.is_empty() && !run.config_toml.is_empty());
+                let tensors = if options.interference { 501 } else { 0 };
+                assert_eq!(run.interference_um.len(), tensors, "{name}");
+            }
+        }
+    }
+}

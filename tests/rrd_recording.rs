@@ -1,9 +1,10 @@
 //! The `.rrd` written by `gearbounce run`, read back with rerun::dataframe
-//! (no re-simulation) and checked against the CSV trace of the same run.
+//! (no re-simulation) and checked against the CSV trace and the `.mcap` of
+//! the same run.
 
 mod common;
 
-use gearbounce::archive::rrd::read_run;
+use gearbounce::archive::{mcap, rrd, ReadOptions};
 use gearbounce::record::csv::read_trace;
 
 use common::run_cli as run;
@@ -12,10 +13,12 @@ fn check_case(extra: &[&str], name: &str) {
     let dir = tempfile::tempdir().expect("tempdir");
     let rrd = dir.path().join(format!("{name}.rrd"));
     let csv = dir.path().join(format!("{name}.csv"));
+    let mcap_path = dir.path().join(format!("{name}.mcap"));
     let mut args = vec![
         "run",
         "configs/smith-helical.toml",
-        "--no-mcap",
+        "--mcap",
+        mcap_path.to_str().expect("path"),
         "--rrd",
         rrd.to_str().expect("path"),
         "--csv",
@@ -29,7 +32,11 @@ fn check_case(extra: &[&str], name: &str) {
         String::from_utf8_lossy(&out.stderr)
     );
     let trace = read_trace(&csv).expect("csv");
-    let archived = read_run(&rrd).expect("rrd reads back");
+    let archived = rrd::read_with_dataframe(&rrd, ReadOptions::ALL)
+        .expect("rrd reads back")
+        .as_run()
+        .expect("a run")
+        .clone();
     assert_eq!(archived.kind, "run");
     assert_eq!(archived.status, "complete");
     assert_eq!(archived.rows.len(), trace.len(), "one row per instant");
@@ -52,6 +59,27 @@ fn check_case(extra: &[&str], name: &str) {
     for arr in &archived.interference_um {
         assert_eq!(arr.len(), lines * slices);
     }
+    // The .rrd keeps the interference as half floats, the .mcap as f32:
+    // they agree to the half-float rounding (11 significant bits).
+    let reference = mcap::read_run(&mcap_path).expect("mcap reads back");
+    assert_eq!(reference.interference_shape, (lines, slices));
+    assert_eq!(
+        reference.interference_um.len(),
+        archived.interference_um.len()
+    );
+    let mut worst = 0.0f32;
+    for (a, b) in archived
+        .interference_um
+        .iter()
+        .zip(&reference.interference_um)
+    {
+        for (x, y) in a.iter().zip(b) {
+            let tolerance = y.abs() * 2f32.powi(-11) + 1e-6;
+            assert!((x - y).abs() <= tolerance, "{x} vs {y} µm");
+            worst = worst.max((x - y).abs());
+        }
+    }
+    assert!(worst > 0.0, "the arrays were compared");
     let losses = archived.log.iter().filter(|e| e.level == "WARN").count();
     assert_eq!(losses, archived.summary.loss_of_contact_events);
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -99,7 +127,7 @@ fn heavy_load_recording_has_no_events() {
         rrd.to_str().expect("p"),
     ]);
     assert!(out.status.success());
-    let a = read_run(&rrd).expect("reads");
+    let a = rrd::read_run(&rrd).expect("reads");
     assert_eq!(a.summary.loss_of_contact_events, 0);
     assert!(a.log.is_empty());
 }

@@ -150,13 +150,15 @@ pub enum CompareError {
     },
 }
 
-/// Reads the files (never re-simulating).
+/// Reads the files (never re-simulating), in parallel; the first error in
+/// argument order is the one reported.
 pub fn load(paths: &[PathBuf]) -> Result<Vec<Labelled>, CompareError> {
+    use rayon::prelude::*;
     if paths.len() < 2 {
         return Err(CompareError::TooFew);
     }
     paths
-        .iter()
+        .par_iter()
         .map(|p| {
             Ok(Labelled {
                 label: p.file_name().map_or_else(

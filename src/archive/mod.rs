@@ -1,5 +1,6 @@
 //! Recordings read back from disk, for inspecting and comparing archived
-//! runs without re-simulating: `.rrd` through `rerun::dataframe`.
+//! runs without re-simulating: `.rrd` through its chunk manifest (or
+//! `rerun::dataframe`), `.mcap` through the `mcap` crate.
 
 pub mod compare;
 pub mod mcap;
@@ -58,7 +59,7 @@ pub struct LogEntry {
 }
 
 /// A run as read back from a recording.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ArchivedRun {
     /// `run` (or `sweep`).
     pub kind: String,
@@ -72,7 +73,7 @@ pub struct ArchivedRun {
     pub rerun_version: String,
     /// The config that produced it (TOML).
     pub config_toml: String,
-    /// Design parameters, flattened keys.
+    /// Design parameters, flattened keys, sorted by key.
     pub design: Vec<(String, f64)>,
     /// Summary figures and events.
     pub summary: RunSummary,
@@ -87,7 +88,7 @@ pub struct ArchivedRun {
 }
 
 /// A sweep as read back from a recording.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ArchivedSweep {
     /// Variant name.
     pub variant: String,
@@ -100,7 +101,7 @@ pub struct ArchivedSweep {
 }
 
 /// A recording of either kind.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Archived {
     /// One run.
     Run(Box<ArchivedRun>),

@@ -17,6 +17,9 @@ pub struct InspectArgs {
     /// Print the lines × slices interference (µm) at the impact of event N (1-based).
     #[arg(long, value_name = "N")]
     pub event: Option<usize>,
+    /// Print what each entity costs on disk (`.rrd` only), per step and in all.
+    #[arg(long)]
+    pub sizes: bool,
 }
 
 /// Arguments of `gearbounce compare`.
@@ -40,8 +43,64 @@ fn design_value(run: &ArchivedRun, key: &str) -> f64 {
         .map_or(f64::NAN, |(_, v)| *v)
 }
 
+/// Prints the disk cost of each entity of an `.rrd`, and of the scalar
+/// traces plus the interference array together.
+fn print_sizes(file: &std::path::Path) -> Result<()> {
+    use gearbounce::record::rrd::INTERFERENCE_ENTITY;
+    use gearbounce::record::trace::SCALAR_TRACES;
+    if file.extension().is_some_and(|e| e == "mcap") {
+        anyhow::bail!(
+            "{}: --sizes reads the chunk manifest of an .rrd; an .mcap mixes channels in its chunks",
+            file.display()
+        );
+    }
+    let sizes = archive::rrd::entity_sizes(file)?;
+    let total: u64 = std::fs::metadata(file)?.len();
+    let steps = sizes
+        .iter()
+        .find(|e| e.entity == SCALAR_TRACES[0].0)
+        .map_or(0, |e| e.rows);
+    let per_step = |b: u64| {
+        if steps == 0 {
+            "-".to_string()
+        } else {
+            format!("{:.1}", b as f64 / steps as f64)
+        }
+    };
+    println!("{}: {} bytes, {} steps", file.display(), total, steps);
+    println!("  entity                                   chunks      rows  bytes on disk  B/step  uncompressed");
+    for e in &sizes {
+        println!(
+            "  {:<38} {:>7} {:>9} {:>14} {:>7} {:>13}",
+            e.entity,
+            e.chunks,
+            e.rows,
+            e.bytes_on_disk,
+            per_step(e.bytes_on_disk),
+            e.bytes_uncompressed
+        );
+    }
+    let core: u64 = sizes
+        .iter()
+        .filter(|e| {
+            e.entity == INTERFERENCE_ENTITY || SCALAR_TRACES.iter().any(|t| t.0 == e.entity)
+        })
+        .map(|e| e.bytes_on_disk)
+        .sum();
+    println!(
+        "  scalar traces + interference: {} bytes, {} B/step; whole file {} B/step",
+        core,
+        per_step(core),
+        per_step(total)
+    );
+    Ok(())
+}
+
 /// Runs `inspect`.
 pub fn inspect(args: &InspectArgs) -> Result<()> {
+    if args.sizes {
+        return print_sizes(&args.file);
+    }
     match archive::open(&args.file)? {
         Archived::Sweep(s) => {
             if args.event.is_some() {

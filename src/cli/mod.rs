@@ -146,6 +146,15 @@ pub fn check_step(design: &Design, allow_unstable: bool) -> Result<()> {
     Ok(())
 }
 
+/// A run stopped by Ctrl-C after finishing its files; the process exits
+/// with status 130, as an interrupted command does.
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted after {steps_taken} steps; the files hold what was computed and say so")]
+pub struct Interrupted {
+    /// Steps computed before the interruption.
+    pub steps_taken: u64,
+}
+
 /// Set by Ctrl-C; long runs poll it and finish their files early.
 pub fn interrupt_flag() -> Arc<AtomicBool> {
     static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();

@@ -191,6 +191,9 @@ pub fn run(args: &RunArgs) -> Result<()> {
     if let Some(path) = csv.as_ref().and_then(|c| c.written_path()) {
         println!("trace: {}", path.display());
     }
+    if let Termination::Interrupted { steps_taken } = outcome.termination {
+        return Err(super::Interrupted { steps_taken }.into());
+    }
     if args.check_step {
         let mut half = design.clone();
         half.run.time_step_s /= 2.0;

@@ -19,10 +19,19 @@ use rerun::blueprint::{
     Blueprint, Horizontal, StateTimelineView, Tabs, TensorView, TextDocumentView, TextLogView,
     TimeSeriesView, Vertical,
 };
+use std::sync::Arc;
+
+use half::slice::HalfFloatSliceExt as _;
+use rerun::external::arrow::array::{
+    Array as _, ArrayRef, FixedSizeListArray, Float32Array, ListArray, UInt32Array,
+};
+use rerun::external::arrow::buffer::OffsetBuffer;
+use rerun::external::arrow::datatypes::{DataType, Field};
 use rerun::external::re_sdk_types::datatypes::TensorBuffer;
+use rerun::Loggable as _;
 use rerun::{
-    AnyValues, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines, SeriesPoints,
-    StateChange, Tensor, TensorData, TextDocument, TextLog, TimeColumn,
+    AnyValues, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SerializedComponentColumn,
+    SeriesLines, SeriesPoints, StateChange, Tensor, TensorData, TextDocument, TextLog, TimeColumn,
 };
 
 use super::trace::{lines_in_contact, TraceRow, SCALAR_TRACES};
@@ -57,6 +66,8 @@ pub struct RecordingMeta {
     pub design_values: Vec<(String, f64)>,
 }
 
+/// One block of instants, buffered before it is sent as columns. Its
+/// vectors are kept between blocks so their memory is reused.
 #[derive(Default)]
 struct Block {
     steps: Vec<i64>,
@@ -65,10 +76,32 @@ struct Block {
     interference_um: Vec<f32>,
     plane_steps: Vec<i64>,
     plane_times_s: Vec<f64>,
-    plane_positions: Vec<[f32; 2]>,
+    /// Slice points on the plane, x and y interleaved (mm).
+    plane_xy: Vec<f32>,
+    /// Point radii (mm).
     plane_radii: Vec<f32>,
-    plane_colors: Vec<Color>,
-    line_strips: Vec<Vec<[f32; 2]>>,
+    /// Point colours, packed RGBA.
+    plane_colors: Vec<u32>,
+    /// Contact-line ends on the plane, x0 y0 x1 y1 per line (mm).
+    line_xy: Vec<f32>,
+}
+
+impl Block {
+    /// Empties the block, keeping its capacity.
+    fn clear(&mut self) {
+        self.steps.clear();
+        self.times_s.clear();
+        for s in &mut self.scalars {
+            s.clear();
+        }
+        self.interference_um.clear();
+        self.plane_steps.clear();
+        self.plane_times_s.clear();
+        self.plane_xy.clear();
+        self.plane_radii.clear();
+        self.plane_colors.clear();
+        self.line_xy.clear();
+    }
 }
 
 /// Writes a run to an `.rrd` file, renamed into place when finished.
@@ -88,6 +121,156 @@ fn rr_err(path: &Path, e: impl std::fmt::Display) -> RecordError {
         path: path.to_path_buf(),
         message: e.to_string(),
     }
+}
+
+/// A column of `n` batches of `per` values each.
+fn batches(
+    values: ArrayRef,
+    per: usize,
+    n: usize,
+    descriptor: rerun::ComponentDescriptor,
+) -> Result<SerializedComponentColumn, String> {
+    let item = Field::new_list_field(values.data_type().clone(), true);
+    let list = ListArray::try_new(
+        Arc::new(item),
+        OffsetBuffer::from_lengths(std::iter::repeat_n(per, n)),
+        values,
+        None,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(SerializedComponentColumn::new(list, descriptor))
+}
+
+/// 2-D points (x, y interleaved) as rerun's `Vec2D` array.
+fn vec2_array(xy: Vec<f32>) -> Result<ArrayRef, RecordError> {
+    let bad = |m: String| RecordError::Rerun {
+        path: std::path::PathBuf::new(),
+        message: m,
+    };
+    let DataType::FixedSizeList(item, 2) = rerun::datatypes::Vec2D::arrow_datatype() else {
+        return Err(bad("Vec2D is not a pair".into()));
+    };
+    let a = FixedSizeListArray::try_new(item, 2, Arc::new(Float32Array::from(xy)), None)
+        .map_err(|e| bad(e.to_string()))?;
+    Ok(Arc::new(a))
+}
+
+/// The `Scalars:scalars` column of one value per instant, built straight
+/// from the values; `unit_offsets` gives every instant a batch of one.
+fn scalar_column(
+    values: &[f64],
+    unit_offsets: &OffsetBuffer<i32>,
+) -> Result<SerializedComponentColumn, String> {
+    use rerun::external::arrow::array::Float64Array;
+    let item = Field::new_list_field(DataType::Float64, true);
+    let list = ListArray::try_new(
+        std::sync::Arc::new(item),
+        unit_offsets.clone(),
+        std::sync::Arc::new(Float64Array::from(values.to_vec())),
+        None,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(SerializedComponentColumn::new(
+        list,
+        Scalars::descriptor_scalars(),
+    ))
+}
+
+/// The `Tensor:data` column of `n` instants of a lines × slices array,
+/// built as arrow arrays in one go: the shape and dimension names repeated
+/// from a one-row template, the values (line-major, `n · lines · slices` of
+/// them, µm) stored as half floats: 11 significant bits, 0.008 µm steps at
+/// 10 µm and 0.03 µm at 50 µm, which halves the largest part of the file.
+fn tensor_column(
+    lines: usize,
+    slices: usize,
+    values: Vec<f32>,
+    n: usize,
+) -> Result<SerializedComponentColumn, String> {
+    use rerun::external::arrow::array::{
+        new_empty_array, AsArray as _, Float16Array, StructArray, UnionArray,
+    };
+    let per = lines * slices;
+    let mut halves = vec![half::f16::ZERO; values.len()];
+    halves.convert_from_f32_slice(&values);
+    let mut values = Some(halves);
+    let template = TensorData::new(
+        vec![lines as u64, slices as u64],
+        TensorBuffer::F16(vec![half::f16::ZERO; per].into()),
+    )
+    .with_dim_names(["line", "slice"]);
+    let mut one = Tensor::update_fields()
+        .with_many_data([template])
+        .columns_of_unit_batches()
+        .map_err(|e| e.to_string())?;
+    let one = one.next().ok_or("no tensor column")?;
+    let row = one
+        .list_array
+        .values()
+        .as_struct_opt()
+        .ok_or("tensor data is not a struct")?
+        .clone();
+    let (fields, columns, _) = row.into_parts();
+    let zeros = UInt32Array::from(vec![0u32; n]);
+    let take = |a: &ArrayRef| {
+        rerun::external::arrow::compute::take(a.as_ref(), &zeros, None).map_err(|e| e.to_string())
+    };
+    let mut repeated: Vec<ArrayRef> = Vec::with_capacity(columns.len());
+    for (i, c) in columns.iter().enumerate() {
+        if i + 1 < columns.len() {
+            repeated.push(take(c)?);
+            continue;
+        }
+        // The value buffer: a dense union whose F16 child holds every instant.
+        let u = c
+            .as_any()
+            .downcast_ref::<UnionArray>()
+            .ok_or("tensor buffer is not a union")?;
+        let f16_id = u.type_id(0);
+        let rerun::external::arrow::datatypes::DataType::Union(union_fields, _) = u.data_type()
+        else {
+            return Err("tensor buffer is not a union".into());
+        };
+        let mut children: Vec<ArrayRef> = Vec::new();
+        for (id, field) in union_fields.iter() {
+            if id == f16_id {
+                let rerun::external::arrow::datatypes::DataType::List(item) = field.data_type()
+                else {
+                    return Err("tensor F16 buffer is not a list".into());
+                };
+                let list = ListArray::try_new(
+                    item.clone(),
+                    OffsetBuffer::from_lengths(std::iter::repeat_n(per, n)),
+                    Arc::new(Float16Array::from(values.take().unwrap_or_default())),
+                    None,
+                )
+                .map_err(|e| e.to_string())?;
+                children.push(Arc::new(list));
+            } else {
+                children.push(new_empty_array(field.data_type()));
+            }
+        }
+        let union = UnionArray::try_new(
+            union_fields.clone(),
+            vec![f16_id; n].into(),
+            Some((0..n as i32).collect()),
+            children,
+        )
+        .map_err(|e| e.to_string())?;
+        repeated.push(Arc::new(union));
+    }
+    let data = StructArray::try_new(fields, repeated, None).map_err(|e| e.to_string())?;
+    let rerun::external::arrow::datatypes::DataType::List(item) = one.list_array.data_type() else {
+        return Err("tensor column is not a list".into());
+    };
+    let list = ListArray::try_new(
+        item.clone(),
+        OffsetBuffer::from_lengths(std::iter::repeat_n(1, n)),
+        Arc::new(data),
+        None,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(SerializedComponentColumn::new(list, one.descriptor))
 }
 
 /// The default layout: force and displacement plots, the interference
@@ -254,49 +437,36 @@ impl RrdRecorder {
         let Some(rec) = self.rec.as_ref() else {
             return Ok(());
         };
-        let b = std::mem::take(&mut self.block);
-        if b.steps.is_empty() {
+        if self.block.steps.is_empty() {
             return Ok(());
         }
-        let e = |x: rerun::RecordingStreamError| rr_err(&p, x);
-        let se = |x: rerun::SerializationError| rr_err(&p, x);
-        let n = b.steps.len();
-        let times = || {
-            [
-                TimeColumn::new_sequence("step", b.steps.iter().copied()),
-                TimeColumn::new_duration_secs("sim_time", b.times_s.iter().copied()),
-            ]
-        };
-        for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
-            rec.send_columns(
-                *entity,
-                times(),
-                Scalars::new(b.scalars[k].iter().copied())
-                    .columns_of_unit_batches()
-                    .map_err(se)?,
-            )
-            .map_err(e)?;
-        }
+        // The interference values go to arrow as one buffer, sliced per
+        // instant without copying.
         let per = self.contact.slices * self.contact.lines;
-        if b.interference_um.len() == n * per {
-            let shape = [self.contact.lines as u64, self.contact.slices as u64];
-            let tensors: Vec<TensorData> = b
-                .interference_um
-                .chunks(per)
-                .map(|c| {
-                    TensorData::new(shape.to_vec(), TensorBuffer::F32(c.to_vec().into()))
-                        .with_dim_names(["line", "slice"])
-                })
-                .collect();
-            rec.send_columns(
-                INTERFERENCE_ENTITY,
-                times(),
-                Tensor::update_fields()
-                    .with_many_data(tensors)
-                    .columns_of_unit_batches()
-                    .map_err(se)?,
-            )
-            .map_err(e)?;
+        let values = std::mem::replace(
+            &mut self.block.interference_um,
+            Vec::with_capacity(BLOCK * per),
+        );
+        let b = &self.block;
+        let e = |x: rerun::RecordingStreamError| rr_err(&p, x);
+        let n = b.steps.len();
+        // One pair of time columns and one offsets buffer per block, shared
+        // (reference-counted) by every entity's chunk.
+        let time_columns = [
+            TimeColumn::new_sequence("step", b.steps.iter().copied()),
+            TimeColumn::new_duration_secs("sim_time", b.times_s.iter().copied()),
+        ];
+        let times = || time_columns.clone();
+        let unit_offsets = OffsetBuffer::<i32>::from_lengths(std::iter::repeat_n(1, n));
+        for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
+            let column = scalar_column(&b.scalars[k], &unit_offsets).map_err(|x| rr_err(&p, x))?;
+            rec.send_columns(*entity, times(), [column]).map_err(e)?;
+        }
+        if values.len() == n * per {
+            let column = tensor_column(self.contact.lines, self.contact.slices, values, n)
+                .map_err(|x| rr_err(&p, x))?;
+            rec.send_columns(INTERFERENCE_ENTITY, times(), [column])
+                .map_err(e)?;
         }
         if !b.plane_steps.is_empty() {
             let frames = b.plane_steps.len();
@@ -306,28 +476,58 @@ impl RrdRecorder {
                     TimeColumn::new_duration_secs("sim_time", b.plane_times_s.iter().copied()),
                 ]
             };
+            let lines = self.contact.lines;
+            let column =
+                |r: Result<SerializedComponentColumn, String>| r.map_err(|x| rr_err(&p, x));
             rec.send_columns(
                 "/contact/plane/slices",
                 plane_times(),
-                Points2D::update_fields()
-                    .with_positions(b.plane_positions.iter().copied())
-                    .with_radii(b.plane_radii.iter().copied())
-                    .with_colors(b.plane_colors.iter().copied())
-                    .columns(std::iter::repeat_n(per, frames))
-                    .map_err(se)?,
+                [
+                    column(batches(
+                        vec2_array(b.plane_xy.clone())?,
+                        per,
+                        frames,
+                        Points2D::descriptor_positions(),
+                    ))?,
+                    column(batches(
+                        Arc::new(Float32Array::from(b.plane_radii.clone())),
+                        per,
+                        frames,
+                        Points2D::descriptor_radii(),
+                    ))?,
+                    column(batches(
+                        Arc::new(UInt32Array::from(b.plane_colors.clone())),
+                        per,
+                        frames,
+                        Points2D::descriptor_colors(),
+                    ))?,
+                ],
             )
             .map_err(e)?;
-            let lines = self.contact.lines;
+            let ends = vec2_array(b.line_xy.clone())?;
+            let DataType::List(item) = rerun::components::LineStrip2D::arrow_datatype() else {
+                return Err(rr_err(&p, "line strips are not lists"));
+            };
+            let strips = ListArray::try_new(
+                item,
+                OffsetBuffer::from_lengths(std::iter::repeat_n(2, lines * frames)),
+                ends,
+                None,
+            )
+            .map_err(|x| rr_err(&p, x))?;
             rec.send_columns(
                 "/contact/plane/lines",
                 plane_times(),
-                LineStrips2D::update_fields()
-                    .with_strips(b.line_strips.iter().cloned())
-                    .columns(std::iter::repeat_n(lines, frames))
-                    .map_err(se)?,
+                [column(batches(
+                    Arc::new(strips),
+                    lines,
+                    frames,
+                    LineStrips2D::descriptor_strips(),
+                ))?],
             )
             .map_err(e)?;
         }
+        self.block.clear();
         Ok(())
     }
 
@@ -486,6 +686,14 @@ impl Observer for RrdRecorder {
 
     fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
         self.plane_every = (info.total_steps + 1).div_ceil(MAX_PLANE_FRAMES).max(1);
+        let per = self.contact.slices * self.contact.lines;
+        let b = &mut self.block;
+        b.steps.reserve(BLOCK);
+        b.times_s.reserve(BLOCK);
+        for s in &mut b.scalars {
+            s.reserve(BLOCK);
+        }
+        b.interference_um.reserve(BLOCK * per);
         if let Some(rec) = self.rec.as_ref() {
             self.log_statics(rec)?;
         }
@@ -525,7 +733,7 @@ impl Observer for RrdRecorder {
                     for (i, &d) in line.iter().enumerate() {
                         let x_mm = self.contact.slice_offset[i] * self.contact.slice_width_m * 1e3;
                         let y_mm = self.contact.position_m(j, i, s.mesh_shift_m) * 1e3;
-                        b.plane_positions.push([x_mm as f32, y_mm as f32]);
+                        b.plane_xy.extend([x_mm as f32, y_mm as f32]);
                         let load_n = per_slice_n
                             * self
                                 .contact
@@ -535,14 +743,18 @@ impl Observer for RrdRecorder {
                             b.plane_radii
                                 .push((0.4 + 2.0 * (load_n / 1000.0).clamp(0.0, 1.5)) as f32);
                             let heat = (load_n / 1000.0).clamp(0.0, 1.0);
-                            b.plane_colors.push(Color::from_rgb(
-                                (120.0 + 135.0 * heat) as u8,
-                                (200.0 * (1.0 - heat)) as u8,
-                                (60.0 * (1.0 - heat)) as u8,
-                            ));
+                            b.plane_colors.push(
+                                Color::from_rgb(
+                                    (120.0 + 135.0 * heat) as u8,
+                                    (200.0 * (1.0 - heat)) as u8,
+                                    (60.0 * (1.0 - heat)) as u8,
+                                )
+                                .0
+                                 .0,
+                            );
                         } else {
                             b.plane_radii.push(0.3);
-                            b.plane_colors.push(Color::from_rgb(170, 170, 170));
+                            b.plane_colors.push(Color::from_rgb(170, 170, 170).0 .0);
                         }
                     }
                 }
@@ -551,8 +763,8 @@ impl Observer for RrdRecorder {
                     let y0 = self.contact.position_m(j, 0, s.mesh_shift_m) * 1e3;
                     let y1 = self.contact.position_m(j, slices - 1, s.mesh_shift_m) * 1e3;
                     let x = half * self.contact.slice_width_m * 1e3;
-                    b.line_strips
-                        .push(vec![[-x as f32, y0 as f32], [x as f32, y1 as f32]]);
+                    b.line_xy
+                        .extend([-x as f32, y0 as f32, x as f32, y1 as f32]);
                 }
             }
         }
