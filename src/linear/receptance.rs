@@ -13,28 +13,49 @@ use crate::model::{ContactModel, Pair};
 
 /// Pitch-point interference (m) at which the static contact force (no
 /// velocity) carries `load_n` (N) with the contact lines at `mesh_shift_m`
-/// (m): the static transmission error under load. Found by bisection; the
-/// force grows monotonically with interference.
+/// (m): the static transmission error under load. The force grows
+/// piecewise linearly with interference (each slice adds its stiffness once
+/// it touches), so Newton steps from above the root land on it in a few
+/// iterations; a bracket keeps every step safe and falls back to bisection.
 pub fn static_interference_m(contact: &ContactModel, load_n: f64, mesh_shift_m: f64) -> f64 {
-    let force = |ccp: f64| contact.evaluate(ccp, 0.0, mesh_shift_m, None).force_n;
+    let mut relief = vec![0.0; contact.slices * contact.lines];
+    let mut gap = vec![0.0; contact.lines];
+    contact.relief_pattern(mesh_shift_m, &mut relief, &mut gap);
+    let slice_stiffness_n_per_m = contact.tooth_stiffness_n_per_m2 * contact.slice_width_m;
+    let eval = |ccp: f64| contact.evaluate_relieved(ccp, 0.0, &relief, &gap, None);
     let mut lo = -1e-3;
     let mut hi = 1e-6;
-    while force(hi) < load_n && hi < 1.0 {
+    while eval(hi).force_n < load_n && hi < 1.0 {
         lo = hi;
         hi *= 2.0;
     }
+    // Newton from the upper end: on a convex, piecewise-linear force the
+    // iterates stay above the root and stop on it.
+    let mut x = hi;
     for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if force(mid) < load_n {
-            lo = mid;
+        let f = eval(x);
+        let residual_n = f.force_n - load_n;
+        if residual_n == 0.0 || hi - lo <= 1e-18 {
+            return x;
+        }
+        if residual_n > 0.0 {
+            hi = x;
         } else {
-            hi = mid;
+            lo = x;
         }
-        if hi - lo <= 1e-18 {
-            break;
+        let slope_n_per_m = slice_stiffness_n_per_m * f64::from(f.slices_in_contact);
+        let newton = x - residual_n / slope_n_per_m;
+        let next = if slope_n_per_m > 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if next == x {
+            return x;
         }
+        x = next;
     }
-    0.5 * (lo + hi)
+    x
 }
 
 /// One mesh position of the static transmission error.
