@@ -14,3 +14,5 @@ trap 'rm -rf "$out"' EXIT
 ./target/release/gearbounce run configs/smith-helical.toml --rrd "$out/book.rrd" --mcap "$out/book.mcap" --csv "$out/book.csv" >/dev/null
 "$venv/bin/rerun" rrd verify "$out/book.rrd"
 "$venv/bin/python" scripts/check_mcap.py "$out/book.mcap" "$out/book.csv" "$venv/bin/rerun"
+./target/release/gearbounce sweep configs/smith-helical.toml --direction both --start previous --loads 3000,6000 --from 500 --to 1500 --step 100 --no-rrd --mcap "$out/sweep.mcap" --csv "$out/sweep.csv" >/dev/null
+"$venv/bin/python" scripts/check_sweep_mcap.py "$out/sweep.mcap" "$out/sweep.csv"

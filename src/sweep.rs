@@ -18,7 +18,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{Design, Phase};
 use crate::model::State;
-use crate::sim::{NoObserver, RunSummary, SimError, Simulation};
+use crate::record::TraceRow;
+use crate::sim::{
+    NoObserver, Observer, ObserverError, RunInfo, RunSummary, Sample, SimError, Simulation,
+    Termination,
+};
 
 /// Relative agreement of successive blocks that counts as settled.
 pub const SETTLE_TOLERANCE: f64 = 0.01;
@@ -231,12 +235,65 @@ fn close(a: &RunSummary, b: &RunSummary, load_n: f64) -> bool {
 
 /// Runs one point from `start` (None: the static start); returns the point
 /// and the state it ended in.
+/// Every instant of one sweep point, kept when a sweep is asked for its
+/// detail: the scalar state and the interference of every slice.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PointRecord {
+    /// One row per instant, steps counted from the point's start.
+    pub rows: Vec<TraceRow>,
+    /// Contact lines of the interference arrays.
+    pub lines: usize,
+    /// Slices per line.
+    pub slices: usize,
+    /// Signed local interference per instant (µm, lines × slices, line-major),
+    /// all instants one after another.
+    pub interference_um: Vec<f32>,
+}
+
+/// Collects a point's instants over its settling blocks.
+struct PointRecorder<'a> {
+    record: &'a mut PointRecord,
+    /// Steps run in earlier blocks.
+    offset: u64,
+}
+
+impl Observer for PointRecorder<'_> {
+    fn wants_interference(&self) -> bool {
+        true
+    }
+    fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
+        self.record.lines = info.contact_lines;
+        self.record.slices = info.slices;
+        self.record.rows.reserve(info.total_steps as usize + 1);
+        Ok(())
+    }
+    fn sample(&mut self, s: &Sample<'_>) -> Result<(), ObserverError> {
+        // A later block starts from the instant the one before ended on.
+        if self.offset > 0 && s.index == 0 {
+            return Ok(());
+        }
+        let mut row = TraceRow::from_sample(s);
+        row.step += self.offset;
+        self.record.rows.push(row);
+        if let Some(d) = s.interference_m {
+            self.record
+                .interference_um
+                .extend(d.iter().map(|&x| (x * 1e6) as f32));
+        }
+        Ok(())
+    }
+    fn finish(&mut self, _t: Termination, _summary: &RunSummary) -> Result<(), ObserverError> {
+        Ok(())
+    }
+}
+
 fn run_point(
     base: &Design,
     load_n: f64,
     frequency_hz: f64,
     direction: Direction,
     start: Option<State>,
+    mut record: Option<&mut PointRecord>,
 ) -> Result<(SweepPoint, State), SweepError> {
     let wrap = |source| SweepError::Sim {
         load_n,
@@ -246,9 +303,19 @@ fn run_point(
     let first = point_design(base, load_n, frequency_hz, None)?;
     let sim = Simulation::new(&first);
     let state0 = start.unwrap_or_else(|| sim.pair.static_start());
-    let outcome = sim
-        .run_from(state0, 0, &mut NoObserver, None)
-        .map_err(wrap)?;
+    let run_block =
+        |sim: &Simulation, state: State, offset: u64, record: &mut Option<&mut PointRecord>| {
+            match record.as_deref_mut() {
+                Some(r) => sim.run_from(
+                    state,
+                    offset,
+                    &mut PointRecorder { record: r, offset },
+                    None,
+                ),
+                None => sim.run_from(state, offset, &mut NoObserver, None),
+            }
+        };
+    let outcome = run_block(&sim, state0, 0, &mut record).map_err(wrap)?;
     let mut summary = outcome.summary;
     let mut state = outcome.final_state;
     let mut steps = sim.total_steps;
@@ -258,9 +325,7 @@ fn run_point(
         let more = Simulation::new(&point_design(base, load_n, frequency_hz, Some(0.0))?);
         settled = false;
         for _ in 1..MAX_BLOCKS {
-            let next = more
-                .run_from(state, steps, &mut NoObserver, None)
-                .map_err(wrap)?;
+            let next = run_block(&more, state, steps, &mut record).map_err(wrap)?;
             steps += more.total_steps;
             state = next.final_state;
             let done = close(&summary, &next.summary, load_n);
@@ -300,6 +365,18 @@ pub fn run_sweep(
     stop: Option<&AtomicBool>,
     on_point: &(dyn Fn() + Sync),
 ) -> Result<Vec<SweepPoint>, SweepError> {
+    Ok(run_sweep_with(base, plan, stop, on_point, false)?.0)
+}
+
+/// [`run_sweep`], also keeping every point's instants when `detail` is set
+/// (the records are in the same order as the points; empty otherwise).
+pub fn run_sweep_with(
+    base: &Design,
+    plan: &SweepPlan,
+    stop: Option<&AtomicBool>,
+    on_point: &(dyn Fn() + Sync),
+    detail: bool,
+) -> Result<(Vec<SweepPoint>, Vec<PointRecord>), SweepError> {
     plan.check()?;
     let mut chains: Vec<(f64, Direction)> = Vec::new();
     for &l in &plan.loads_n {
@@ -315,19 +392,25 @@ pub fn run_sweep(
         f
     };
     let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
-    let results: Vec<Result<Vec<SweepPoint>, SweepError>> = match plan.start {
+    type Done = (SweepPoint, Option<PointRecord>);
+    let point = |l: f64, f: f64, d: Direction, start: Option<State>| {
+        let mut record = detail.then(PointRecord::default);
+        let (p, state) = run_point(base, l, f, d, start, record.as_mut())?;
+        Ok::<_, SweepError>(((p, record), state))
+    };
+    let results: Vec<Result<Vec<Done>, SweepError>> = match plan.start {
         Start::Static => {
             let jobs: Vec<(f64, Direction, f64)> = chains
                 .iter()
                 .flat_map(|&(l, d)| ordered(d).into_iter().map(move |f| (l, d, f)))
                 .collect();
-            let points: Result<Vec<SweepPoint>, SweepError> = jobs
+            let points: Result<Vec<Done>, SweepError> = jobs
                 .par_iter()
                 .map(|&(l, d, f)| {
                     if stopped() {
                         return Err(SweepError::Interrupted);
                     }
-                    let p = run_point(base, l, f, d, None).map(|r| r.0);
+                    let p = point(l, f, d, None).map(|r| r.0);
                     on_point();
                     p
                 })
@@ -343,7 +426,7 @@ pub fn run_sweep(
                     if stopped() {
                         return Err(SweepError::Interrupted);
                     }
-                    let (p, s) = run_point(base, l, f, d, state)?;
+                    let (p, s) = point(l, f, d, state)?;
                     state = Some(s);
                     out.push(p);
                     on_point();
@@ -352,11 +435,15 @@ pub fn run_sweep(
             })
             .collect(),
     };
-    let mut all = Vec::with_capacity(plan.len());
+    let mut points = Vec::with_capacity(plan.len());
+    let mut records = Vec::new();
     for r in results {
-        all.extend(r?);
+        for (p, record) in r? {
+            points.push(p);
+            records.extend(record);
+        }
     }
-    Ok(all)
+    Ok((points, records))
 }
 
 /// Where a direction's curve crosses `threshold` of dynamic factor: the

@@ -180,3 +180,27 @@ fn check_step_reports_the_change_at_half_the_step() {
         "{out}"
     );
 }
+
+/// Output piped into a reader that goes away (`| head`) ends the process
+/// quietly instead of panicking on the failed print.
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gearbounce"))
+        .current_dir(common::root())
+        .args([
+            "sweep",
+            "configs/smith-helical.toml",
+            "--no-rrd",
+            "--no-mcap",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("binary starts");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("binary ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

@@ -1,11 +1,12 @@
 //! Reads a gearbounce `.mcap` recording back with the `mcap` crate: the
 //! design metadata, the config attachment, the final summary, the scalar
-//! traces, the interference arrays and the event log. Never re-simulates.
+//! traces, the interference arrays and the event log of a run, or the
+//! points of a sweep. Never re-simulates.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::{ArchiveError, ArchivedRun, LogEntry, ReadOptions};
+use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
 use crate::record::mcap::{CdrReader, EVENTS_TOPIC, INTERFERENCE_TOPIC, SUMMARY_TOPIC};
 use crate::record::trace::SCALAR_TRACES;
 use crate::record::TraceRow;
@@ -18,6 +19,17 @@ pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
 
 /// [`read_run`], reading only what `options` asks for.
 pub fn read_run_with(path: &Path, options: ReadOptions) -> Result<ArchivedRun, ArchiveError> {
+    match read_with(path, options)? {
+        Archived::Run(r) => Ok(*r),
+        Archived::Sweep(_) => Err(ArchiveError::NotGearbounce {
+            path: path.to_path_buf(),
+            why: "it is a sweep recording, not a run".to_string(),
+        }),
+    }
+}
+
+/// Reads a run or sweep `.mcap`, reading only what `options` asks for.
+pub fn read_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
     if !path.exists() {
         return Err(ArchiveError::Missing(path.to_path_buf()));
     }
@@ -112,6 +124,15 @@ pub fn read_run_with(path: &Path, options: ReadOptions) -> Result<ArchivedRun, A
         &summary_json.ok_or_else(|| not_ours("it has no gearbounce summary message"))?,
     )
     .map_err(|e| bad(format!("summary: {e}")))?;
+    if json["kind"].as_str() == Some("sweep") {
+        return Ok(Archived::Sweep(ArchivedSweep {
+            variant,
+            gearbounce_version: version,
+            config_toml,
+            points: serde_json::from_value(json["points"].clone())
+                .map_err(|e| bad(format!("sweep points: {e}")))?,
+        }));
+    }
     let run_summary: RunSummary = serde_json::from_value(json["summary"].clone())
         .map_err(|e| bad(format!("summary: {e}")))?;
     let dt_ns = run_summary.time_step_s * 1e9;
@@ -124,7 +145,7 @@ pub fn read_run_with(path: &Path, options: ReadOptions) -> Result<ArchivedRun, A
             row
         })
         .collect();
-    Ok(ArchivedRun {
+    Ok(Archived::Run(Box::new(ArchivedRun {
         kind: json["kind"].as_str().unwrap_or("run").to_string(),
         status: json["status"].as_str().unwrap_or_default().to_string(),
         variant,
@@ -144,5 +165,5 @@ pub fn read_run_with(path: &Path, options: ReadOptions) -> Result<ArchivedRun, A
                 text,
             })
             .collect(),
-    })
+    })))
 }

@@ -152,7 +152,7 @@ pub fn open(path: &Path) -> Result<Archived, ArchiveError> {
 /// [`open`], reading only what `options` asks for.
 pub fn open_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
     if path.extension().is_some_and(|e| e == "mcap") {
-        Ok(Archived::Run(Box::new(mcap::read_run_with(path, options)?)))
+        mcap::read_with(path, options)
     } else {
         rrd::read_with(path, options)
     }

@@ -73,6 +73,15 @@ const DESIGN_ENTITY: &str = "/__properties/design";
 
 impl Source {
     fn open(path: &Path, options: ReadOptions) -> Result<Source, ArchiveError> {
+        let wanted: Vec<String> = wanted_entities(options)
+            .into_iter()
+            .map(str::to_string)
+            .collect();
+        Source::open_entities(path, &wanted)
+    }
+
+    /// Decodes only the chunks of the `wanted` entities (the manifest path).
+    fn open_entities(path: &Path, wanted: &[String]) -> Result<Source, ArchiveError> {
         if !path.exists() {
             return Err(ArchiveError::Missing(path.to_path_buf()));
         }
@@ -82,12 +91,11 @@ impl Source {
         let Some(manifest) = recording_manifest(&bytes) else {
             return Ok(Source::Engine(Box::new(open_engine(path)?)));
         };
-        let wanted = wanted_entities(options);
         let ids: Vec<ChunkId> = manifest
             .col_chunk_entity_path_raw()
             .iter()
             .zip(manifest.col_chunk_ids())
-            .filter(|(e, _)| e.is_some_and(|e| wanted.contains(&e)))
+            .filter(|(e, _)| e.is_some_and(|e| wanted.iter().any(|w| w == e)))
             .map(|(_, id)| *id)
             .collect();
         let bytes = Bytes::from(bytes);
@@ -364,6 +372,29 @@ pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
 /// Reads a run or sweep recording.
 pub fn read(path: &Path) -> Result<Archived, ArchiveError> {
     read_with(path, ReadOptions::ALL)
+}
+
+/// The scalar traces of one point of a sweep written with `--detail`, whose
+/// entities sit under `prefix` (`/detail/3000N/up/800Hz`), one row per
+/// instant; an empty list when the sweep holds no such point.
+pub fn read_point_trace(path: &Path, prefix: &str) -> Result<Vec<TraceRow>, ArchiveError> {
+    let wanted: Vec<String> = SCALAR_TRACES
+        .iter()
+        .map(|t| format!("{prefix}{}", t.0))
+        .collect();
+    let source = Source::open_entities(path, &wanted)?;
+    let mut rows: BTreeMap<i64, TraceRow> = BTreeMap::new();
+    for (k, entity) in wanted.iter().enumerate() {
+        for (steps, list) in source.temporal(entity, ":Scalars:scalars") {
+            for (s, v) in steps.iter().zip(first_f64(&list)) {
+                let Some(v) = v else { continue };
+                let row = rows.entry(*s).or_default();
+                row.step = *s as u64;
+                row.set_scalar_in_trace_units(k, v);
+            }
+        }
+    }
+    Ok(rows.into_values().collect())
 }
 
 /// [`read`], reading only what `options` asks for.

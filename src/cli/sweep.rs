@@ -7,10 +7,11 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 
 use gearbounce::config;
+use gearbounce::record::sweep_mcap::write_sweep_mcap;
 use gearbounce::record::sweep_rrd::write_sweep;
-use gearbounce::sweep::{run_sweep, Direction, Start, SweepPlan, CSV_COLUMNS};
+use gearbounce::sweep::{run_sweep_with, Direction, Start, SweepPlan, CSV_COLUMNS};
 
-use super::{DesignArgs, RrdOutput};
+use super::{DesignArgs, McapOutput, RrdOutput};
 
 /// Which directions to sweep.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -62,9 +63,16 @@ pub struct SweepArgs {
     /// Write the points to this CSV.
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
+    /// Also store every point's instants (scalar traces and interference)
+    /// in the sweep's `.rrd`, under /detail/<load>N/<direction>/<frequency>Hz.
+    #[arg(long)]
+    pub detail: bool,
     /// The sweep recording (default: recordings/<variant>-sweep.rrd).
     #[command(flatten)]
     pub rrd: RrdOutput,
+    /// The sweep's MCAP recording (default: recordings/<variant>-sweep.mcap).
+    #[command(flatten)]
+    pub mcap: McapOutput,
 }
 
 /// Runs the command.
@@ -102,7 +110,11 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     }
     let started = std::time::Instant::now();
     let stop = super::interrupt_flag();
-    let points = run_sweep(&design, &plan, Some(&stop), &|| bar.inc(1))?;
+    let detail = args.detail && !args.rrd.no_rrd;
+    if args.detail && args.rrd.no_rrd {
+        eprintln!("warning: --detail goes into the sweep's .rrd, and --no-rrd writes none");
+    }
+    let (points, details) = run_sweep_with(&design, &plan, Some(&stop), &|| bar.inc(1), detail)?;
     bar.finish_and_clear();
     let elapsed = started.elapsed();
     println!(
@@ -137,6 +149,19 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
             &path,
             &design.name,
             &config::to_toml(&file),
+            &points,
+            &details,
+            &loads,
+            &frequencies,
+        )?;
+        println!("recording: {}", written.display());
+    }
+    if let Some(path) = args.mcap.path(format!("{}-sweep.mcap", design.name)) {
+        let written = write_sweep_mcap(
+            &path,
+            &design.name,
+            &config::to_toml(&file),
+            &config::numeric_values(&file),
             &points,
             &loads,
             &frequencies,

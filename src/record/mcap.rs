@@ -40,7 +40,7 @@ const SEPARATOR: &str =
 const LAYOUT: &str = "MultiArrayDimension[] dim\nuint32 data_offset\n";
 const DIMENSION: &str = "string label\nuint32 size\nuint32 stride\n";
 
-fn multi_array_schema(element: &str) -> String {
+pub(crate) fn multi_array_schema(element: &str) -> String {
     format!(
         "std_msgs/MultiArrayLayout layout\n{element}[] data\n{SEPARATOR}MSG: std_msgs/MultiArrayLayout\n{LAYOUT}{SEPARATOR}MSG: std_msgs/MultiArrayDimension\n{DIMENSION}"
     )
@@ -79,6 +79,11 @@ impl Cdr {
     /// An `int32`.
     pub fn i32(&mut self, v: i32) {
         self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    /// A `float64`.
+    pub fn f64(&mut self, v: f64) {
+        self.align(8);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
     /// A `string`: length with the terminating NUL, bytes, NUL.

@@ -11,6 +11,7 @@ pub mod mcap;
 pub mod memory;
 pub mod overlay_rrd;
 pub mod rrd;
+pub mod sweep_mcap;
 pub mod sweep_rrd;
 pub mod trace;
 

@@ -157,7 +157,7 @@ fn vec2_array(xy: Vec<f32>) -> Result<ArrayRef, RecordError> {
 
 /// The `Scalars:scalars` column of one value per instant, built straight
 /// from the values; `unit_offsets` gives every instant a batch of one.
-fn scalar_column(
+pub(crate) fn scalar_column(
     values: &[f64],
     unit_offsets: &OffsetBuffer<i32>,
 ) -> Result<SerializedComponentColumn, String> {
@@ -181,7 +181,7 @@ fn scalar_column(
 /// from a one-row template, the values (line-major, `n · lines · slices` of
 /// them, µm) stored as half floats: 11 significant bits, 0.008 µm steps at
 /// 10 µm and 0.03 µm at 50 µm, which halves the largest part of the file.
-fn tensor_column(
+pub(crate) fn tensor_column(
     lines: usize,
     slices: usize,
     values: Vec<f32>,

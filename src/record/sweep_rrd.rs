@@ -1,7 +1,10 @@
 //! Rerun recording of a sweep: the curves against mesh frequency (one per
 //! load and direction, on a `mesh_frequency_hz` timeline in whole Hz), and
 //! for several loads, maps of loads × frequencies coloured by dynamic factor
-//! and by share of time out of contact.
+//! and by share of time out of contact. With the points' detail, every
+//! point's instants too, on the `step` and `sim_time` timelines under
+//! `/detail/<load>N/<direction>/<frequency>Hz/` (the run recording's scalar
+//! entities and `contact/interference_um`).
 
 use std::path::{Path, PathBuf};
 
@@ -10,7 +13,62 @@ use rerun::external::re_sdk_types::datatypes::TensorBuffer;
 use rerun::{AnyValues, Color, Scalars, SeriesLines, Tensor, TensorData, TextDocument, TimeColumn};
 
 use super::{PartialFile, RecordError};
-use crate::sweep::{Direction, SweepPoint};
+use crate::record::trace::SCALAR_TRACES;
+use crate::sweep::{Direction, PointRecord, SweepPoint};
+
+/// Where a point's detail goes: `/detail/3000N/up/800Hz`.
+pub fn detail_prefix(p: &SweepPoint) -> String {
+    format!(
+        "/detail/{}N/{}/{}Hz",
+        crate::config::trim_number(p.mean_load_n),
+        p.direction.as_str(),
+        crate::config::trim_number(p.mesh_frequency_hz)
+    )
+}
+
+/// Instants per chunk of a point's detail.
+const DETAIL_BLOCK: usize = 4096;
+
+/// Writes one point's instants under its prefix.
+fn write_detail(
+    rec: &rerun::RecordingStream,
+    path: &Path,
+    p: &SweepPoint,
+    r: &PointRecord,
+) -> Result<(), RecordError> {
+    let prefix = detail_prefix(p);
+    let per = r.lines * r.slices;
+    for (b, rows) in r.rows.chunks(DETAIL_BLOCK).enumerate() {
+        let n = rows.len();
+        let times = [
+            TimeColumn::new_sequence("step", rows.iter().map(|x| x.step as i64)),
+            TimeColumn::new_duration_secs("sim_time", rows.iter().map(|x| x.time_s)),
+        ];
+        let offsets = rerun::external::arrow::buffer::OffsetBuffer::<i32>::from_lengths(
+            std::iter::repeat_n(1, n),
+        );
+        let scalars: Vec<[f64; 8]> = rows.iter().map(|x| x.scalars_in_trace_units()).collect();
+        for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
+            let values: Vec<f64> = scalars.iter().map(|v| v[k]).collect();
+            let column = super::rrd::scalar_column(&values, &offsets).map_err(|x| err(path, x))?;
+            rec.send_columns(format!("{prefix}{entity}"), times.clone(), [column])
+                .map_err(|x| err(path, x))?;
+        }
+        let start = b * DETAIL_BLOCK * per;
+        if per > 0 && r.interference_um.len() >= start + n * per {
+            let values = r.interference_um[start..start + n * per].to_vec();
+            let column = super::rrd::tensor_column(r.lines, r.slices, values, n)
+                .map_err(|x| err(path, x))?;
+            rec.send_columns(
+                format!("{prefix}{}", super::rrd::INTERFERENCE_ENTITY),
+                times,
+                [column],
+            )
+            .map_err(|x| err(path, x))?;
+        }
+    }
+    Ok(())
+}
 
 /// The curves: field, entity leaf, plot title, scale.
 const CURVES: [(&str, &str); 4] = [
@@ -42,12 +100,14 @@ fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
     }
 }
 
-/// Writes the sweep recording; returns where it went.
+/// Writes the sweep recording, with every point's instants when `details`
+/// holds them (in the order of `points`); returns where it went.
 pub fn write_sweep(
     path: &Path,
     variant: &str,
     config_toml: &str,
     points: &[SweepPoint],
+    details: &[PointRecord],
     loads_n: &[f64],
     frequencies_hz: &[f64],
 ) -> Result<PathBuf, RecordError> {
@@ -75,6 +135,16 @@ pub fn write_sweep(
                     .with_origin("/map/loss_of_contact_fraction")
                     .into(),
             ])
+            .into(),
+        );
+    }
+    if !details.is_empty() {
+        rows.push(
+            rerun::blueprint::Tabs::new([TimeSeriesView::new(
+                "Every point's instants (switch the timeline to sim_time)",
+            )
+            .with_contents(["/detail/**"])
+            .into()])
             .into(),
         );
     }
@@ -173,6 +243,9 @@ pub fn write_sweep(
                 .map_err(e)?;
         }
     }
+    for (p, r) in points.iter().zip(details) {
+        write_detail(&rec, path, p, r)?;
+    }
     let text = |s: &str| [rerun::components::Text::from(s)];
     rec.send_property(
         "gearbounce",
@@ -181,6 +254,14 @@ pub fn write_sweep(
             .with_component::<rerun::components::Text>("status", text("complete"))
             .with_component::<rerun::components::Text>("variant", text(variant))
             .with_component::<rerun::components::Text>("gearbounce_version", text(crate::VERSION))
+            .with_component::<rerun::components::Text>(
+                "detail",
+                text(if details.is_empty() {
+                    "none"
+                } else {
+                    "every point"
+                }),
+            )
             .with_component::<rerun::components::Text>(
                 "points_json",
                 text(&serde_json::to_string(points).unwrap_or_default()),

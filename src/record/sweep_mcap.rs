@@ -1,0 +1,204 @@
+//! MCAP recording of a sweep, for Foxglove: one topic per load and
+//! direction (`/sweep/3000N/up`) carrying a `gearbounce_msgs/msg/SweepPoint`
+//! per point, logged at a time in seconds equal to its mesh frequency in Hz
+//! so that a plot against time reads as a plot against frequency; for
+//! several loads the load × frequency maps as `Float32MultiArray`s; the
+//! design as metadata, the config as an attachment, and every point as JSON
+//! on `/gearbounce/summary` (which `inspect` and `compare` read back).
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, Compression, WriteOptions};
+
+use super::mcap::{multi_array_schema, Cdr, SUMMARY_TOPIC};
+use super::{PartialFile, RecordError};
+use crate::sweep::{Direction, SweepPoint};
+
+/// The per-point message definition.
+const POINT_SCHEMA: &str = "float64 mesh_frequency_hz\nfloat64 mean_load_n\nstring direction\nfloat64 max_contact_force_n\nfloat64 dynamic_factor\nfloat64 pinion_bearing_force_pp_n\nfloat64 loss_of_contact_fraction\nuint32 loss_of_contact_events\nbool settled\nuint32 meshes_run\n";
+
+/// Name of the per-point message type.
+pub const POINT_TYPE: &str = "gearbounce_msgs/msg/SweepPoint";
+
+fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
+    RecordError::Rerun {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// The CDR encoding of one point.
+fn encode(p: &SweepPoint) -> Cdr {
+    let mut c = Cdr::new();
+    c.f64(p.mesh_frequency_hz);
+    c.f64(p.mean_load_n);
+    c.string(p.direction.as_str());
+    c.f64(p.max_contact_force_n);
+    c.f64(p.dynamic_factor);
+    c.f64(p.pinion_bearing_force_pp_n);
+    c.f64(p.loss_of_contact_fraction);
+    c.u32(p.loss_of_contact_events as u32);
+    c.u8(u8::from(p.settled));
+    c.u32(p.meshes_run as u32);
+    c
+}
+
+/// Writes the sweep's `.mcap`; returns where it went.
+pub fn write_sweep_mcap(
+    path: &Path,
+    variant: &str,
+    config_toml: &str,
+    design_values: &[(String, f64)],
+    points: &[SweepPoint],
+    loads_n: &[f64],
+    frequencies_hz: &[f64],
+) -> Result<PathBuf, RecordError> {
+    let file = PartialFile::new(path)?;
+    let f = File::create(file.temp_path()).map_err(|source| RecordError::Io {
+        path: file.temp_path().to_path_buf(),
+        source,
+    })?;
+    let e = |x: mcap::McapError| err(path, x);
+    let mut w = WriteOptions::new()
+        .compression(Some(Compression::Zstd))
+        .profile("ros2")
+        .library(format!("gearbounce {}", crate::VERSION))
+        .create(BufWriter::new(f))
+        .map_err(e)?;
+    let point_schema = w
+        .add_schema(POINT_TYPE, "ros2msg", POINT_SCHEMA.as_bytes())
+        .map_err(e)?;
+    let string_schema = w
+        .add_schema("std_msgs/msg/String", "ros2msg", b"string data\n")
+        .map_err(e)?;
+    let none = BTreeMap::new();
+    let mut sequence = 0u32;
+    let mut put = |w: &mut mcap::Writer<BufWriter<File>>,
+                   channel: u16,
+                   time_ns: u64,
+                   data: &[u8]|
+     -> Result<(), RecordError> {
+        sequence += 1;
+        w.write_to_known_channel(
+            &MessageHeader {
+                channel_id: channel,
+                sequence,
+                log_time: time_ns,
+                publish_time: time_ns,
+            },
+            data,
+        )
+        .map_err(|x| err(path, x))
+    };
+    for &load in loads_n {
+        for dir in [Direction::Up, Direction::Down] {
+            let curve: Vec<&SweepPoint> = points
+                .iter()
+                .filter(|p| p.mean_load_n == load && p.direction == dir)
+                .collect();
+            if curve.is_empty() {
+                continue;
+            }
+            let topic = format!(
+                "/sweep/{}N/{}",
+                crate::config::trim_number(load),
+                dir.as_str()
+            );
+            let channel = w
+                .add_channel(point_schema, &topic, "cdr", &none)
+                .map_err(e)?;
+            for p in curve {
+                let time_ns = (p.mesh_frequency_hz * 1e9).round() as u64;
+                put(&mut w, channel, time_ns, encode(p).bytes())?;
+            }
+        }
+    }
+    if loads_n.len() > 1 {
+        let f32_schema = w
+            .add_schema(
+                "std_msgs/msg/Float32MultiArray",
+                "ros2msg",
+                multi_array_schema("float32").as_bytes(),
+            )
+            .map_err(e)?;
+        let up_only = points.iter().any(|p| p.direction == Direction::Up);
+        for (name, pick) in [
+            (
+                "dynamic_factor",
+                (|p: &SweepPoint| p.dynamic_factor) as fn(&SweepPoint) -> f64,
+            ),
+            ("loss_of_contact_fraction", |p: &SweepPoint| {
+                p.loss_of_contact_fraction
+            }),
+        ] {
+            let mut grid = vec![f32::NAN; loads_n.len() * frequencies_hz.len()];
+            for p in points
+                .iter()
+                .filter(|p| !up_only || p.direction == Direction::Up)
+            {
+                let li = loads_n.iter().position(|&l| l == p.mean_load_n);
+                let fi = frequencies_hz
+                    .iter()
+                    .position(|&f| f == p.mesh_frequency_hz);
+                if let (Some(li), Some(fi)) = (li, fi) {
+                    grid[li * frequencies_hz.len() + fi] = pick(p) as f32;
+                }
+            }
+            let channel = w
+                .add_channel(f32_schema, &format!("/map/{name}"), "cdr", &none)
+                .map_err(e)?;
+            let mut c = Cdr::new();
+            c.layout(&[
+                ("load", loads_n.len() as u32),
+                ("frequency", frequencies_hz.len() as u32),
+            ]);
+            c.f32s(&grid);
+            put(&mut w, channel, 0, c.bytes())?;
+        }
+    }
+    let mut design = BTreeMap::new();
+    design.insert("variant".to_string(), variant.to_string());
+    design.insert("gearbounce_version".to_string(), crate::VERSION.to_string());
+    for (k, v) in design_values {
+        design.insert(k.clone(), format!("{v:?}"));
+    }
+    w.write_metadata(&Metadata {
+        name: "design".to_string(),
+        metadata: design,
+    })
+    .map_err(e)?;
+    w.attach(&Attachment {
+        log_time: 0,
+        create_time: 0,
+        name: "config.toml".to_string(),
+        media_type: "application/toml".to_string(),
+        data: std::borrow::Cow::Borrowed(config_toml.as_bytes()),
+    })
+    .map_err(e)?;
+    let json = serde_json::json!({
+        "kind": "sweep",
+        "status": "complete",
+        "variant": variant,
+        "gearbounce_version": crate::VERSION,
+        "points": points,
+    });
+    let summary = w
+        .add_channel(string_schema, SUMMARY_TOPIC, "cdr", &none)
+        .map_err(e)?;
+    let mut c = Cdr::new();
+    c.string(&json.to_string());
+    put(&mut w, summary, 0, c.bytes())?;
+    w.finish().map_err(e)?;
+    let inner = w.into_inner();
+    let f = inner.into_inner().map_err(|x| err(path, x.error()))?;
+    f.sync_all().map_err(|source| RecordError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    drop(f);
+    file.commit()
+}
