@@ -144,7 +144,7 @@ impl ReadOptions {
 }
 
 /// Reads any gearbounce recording: `.mcap` through the `mcap` crate,
-/// anything else as `.rrd` through `rerun::dataframe`.
+/// anything else as `.rrd` (its chunk manifest, or `rerun::dataframe`).
 pub fn open(path: &Path) -> Result<Archived, ArchiveError> {
     open_with(path, ReadOptions::ALL)
 }

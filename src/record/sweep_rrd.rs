@@ -126,16 +126,17 @@ pub fn write_sweep(
         Horizontal::new([views.remove(0), views.remove(0)]).into(),
     ];
     if maps {
+        // Each map gets the full width: a few loads by many frequencies is a
+        // wide, short picture.
         rows.push(
-            Horizontal::new([
-                TensorView::new("Dynamic factor: loads (rows) × frequencies")
-                    .with_origin("/map/dynamic_factor")
-                    .into(),
-                TensorView::new("Share of time out of contact: loads × frequencies")
-                    .with_origin("/map/loss_of_contact_fraction")
-                    .into(),
-            ])
-            .into(),
+            TensorView::new("Dynamic factor (1 to 4): loads (rows, lightest on top) × frequencies")
+                .with_origin("/map/dynamic_factor")
+                .into(),
+        );
+        rows.push(
+            TensorView::new("Share of time out of contact (0 to 1): loads × frequencies")
+                .with_origin("/map/loss_of_contact_fraction")
+                .into(),
         );
     }
     if !details.is_empty() {
@@ -239,8 +240,15 @@ pub fn write_sweep(
                 TensorBuffer::F32(grid.into()),
             )
             .with_dim_names(["load", "frequency"]);
-            rec.log_static(format!("/map/{name}"), &Tensor::new(data))
-                .map_err(e)?;
+            // Colour range: a dynamic factor of 4 and more saturates, so the
+            // onset of bouncing stands out.
+            let range = if k == 2 { (1.0, 4.0) } else { (0.0, 1.0) };
+            rec.log_static(
+                format!("/map/{name}"),
+                &Tensor::new(data)
+                    .with_value_range(rerun::components::ValueRange::new(range.0, range.1)),
+            )
+            .map_err(e)?;
         }
     }
     for (p, r) in points.iter().zip(details) {
