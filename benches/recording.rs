@@ -37,8 +37,8 @@ fn record(c: &mut Criterion) {
                 config_toml: toml.clone(),
                 design_values: Vec::new(),
             };
-            let mut rec = RrdRecorder::new(&out, meta, ContactModel::new(&design.mesh))
-                .expect("recorder");
+            let mut rec =
+                RrdRecorder::new(&out, meta, ContactModel::new(&design.mesh)).expect("recorder");
             black_box(sim.run(&mut rec, None).expect("run"))
         })
     });
