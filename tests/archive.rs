@@ -180,6 +180,7 @@ fn files_that_cannot_be_compared_get_clear_errors() {
     let (ok, _, err) = out(&[
         "sweep",
         "configs/smith-helical.toml",
+        "--no-mcap",
         "--from",
         "500",
         "--to",
@@ -228,6 +229,7 @@ fn sweeps_compare_by_frequency_with_bounce_ranges() {
         let (ok, _, err) = out(&[
             "sweep",
             "configs/smith-helical.toml",
+            "--no-mcap",
             "--set",
             &format!("run.mean_load_n={load}"),
             "--rrd",
@@ -256,6 +258,7 @@ fn the_manifest_reader_equals_the_dataframe_reader() {
     let (ok, _, err) = out(&[
         "sweep",
         "configs/smith-helical.toml",
+        "--no-mcap",
         "--from",
         "500",
         "--to",

@@ -36,9 +36,11 @@ fn ctrl_c_finishes_the_files_and_marks_them_interrupted() {
         .spawn()
         .expect("binary starts");
     // Wait until the recordings are being written, then let it run a little.
-    let partial = dir.path().join("long.rrd.partial");
     let started = Instant::now();
-    while !partial.exists() {
+    while !common::partial_files(dir.path())
+        .iter()
+        .any(|n| n.starts_with("long.rrd."))
+    {
         assert!(
             started.elapsed() < Duration::from_secs(30),
             "no recording started"
@@ -55,9 +57,8 @@ fn ctrl_c_finishes_the_files_and_marks_them_interrupted() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("interrupted after"), "{stderr}");
-    for name in ["long.rrd.partial", "long.mcap.partial", "long.csv.partial"] {
-        assert!(!dir.path().join(name).exists(), "{name} left behind");
-    }
+    let left = common::partial_files(dir.path());
+    assert!(left.is_empty(), "left behind: {left:?}");
     let mut steps = Vec::new();
     for path in [&rrd, &mcap] {
         let Archived::Run(run) = archive::open_with(path, ReadOptions::ALL).expect("reads back")

@@ -26,7 +26,7 @@ fn mcap_decodes_and_matches_the_csv() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(!dir.path().join("book.mcap.partial").exists());
+    assert!(common::partial_files(dir.path()).is_empty());
     let bytes = std::fs::read(&mcap_path).expect("mcap");
     let summary = mcap::Summary::read(&bytes)
         .expect("summary")

@@ -88,7 +88,7 @@ fn check_case(extra: &[&str], name: &str) {
         "{stdout}"
     );
     assert!(archived.config_toml.contains("mean_load_n"));
-    assert!(!dir.path().join(format!("{name}.rrd.partial")).exists());
+    assert!(common::partial_files(dir.path()).is_empty());
 }
 
 #[test]
@@ -161,5 +161,5 @@ fn a_diverged_run_leaves_no_finished_looking_file() {
         dir.path().join("bad.failed.rrd").exists(),
         "kept as .failed"
     );
-    assert!(!dir.path().join("bad.rrd.partial").exists());
+    assert!(common::partial_files(dir.path()).is_empty());
 }

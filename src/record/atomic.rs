@@ -30,7 +30,8 @@ impl PartialFile {
             .file_name()
             .map(|n| n.to_os_string())
             .unwrap_or_else(|| "recording".into());
-        name.push(".partial");
+        // The process id keeps two runs writing the same output apart.
+        name.push(format!(".{}.partial", std::process::id()));
         Ok(PartialFile {
             final_path: final_path.to_path_buf(),
             temp_path: final_path.with_file_name(name),

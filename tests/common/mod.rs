@@ -69,3 +69,16 @@ pub fn run_cli(args: &[&str]) -> std::process::Output {
         .output()
         .expect("binary runs")
 }
+
+/// Names of the unfinished (`*.partial`) files in a folder.
+pub fn partial_files(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .map(|entries| {
+            entries
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.ends_with(".partial"))
+                .collect()
+        })
+        .unwrap_or_default()
+}
