@@ -56,6 +56,22 @@ fn recordings() -> Files {
     f
 }
 
+/// A five-point sweep of the book's pair written to `name`.
+fn small_sweep(f: &Files, name: &str) {
+    let (ok, _, err) = out(&[
+        "sweep",
+        "configs/smith-helical.toml",
+        "--no-mcap",
+        "--from",
+        "500",
+        "--to",
+        "700",
+        "--rrd",
+        &f.path(name),
+    ]);
+    assert!(ok, "{err}");
+}
+
 #[test]
 fn rrd_and_mcap_of_the_same_run_compare_equal() {
     let f = recordings();
@@ -177,18 +193,7 @@ fn files_that_cannot_be_compared_get_clear_errors() {
     let (ok, _, err) = out(&["inspect", &f.path("ov.rrd")]);
     assert!(!ok && err.contains("not a gearbounce recording"), "{err}");
     // A run with a sweep.
-    let (ok, _, err) = out(&[
-        "sweep",
-        "configs/smith-helical.toml",
-        "--no-mcap",
-        "--from",
-        "500",
-        "--to",
-        "700",
-        "--rrd",
-        &f.path("sweep.rrd"),
-    ]);
-    assert!(ok, "{err}");
+    small_sweep(&f, "sweep.rrd");
     let (ok, _, err) = out(&["compare", &f.path("book.rrd"), &f.path("sweep.rrd")]);
     assert!(
         !ok && err.contains("is a run and") && err.contains("is a sweep"),
@@ -255,18 +260,7 @@ fn sweeps_compare_by_frequency_with_bounce_ranges() {
 fn the_manifest_reader_equals_the_dataframe_reader() {
     use gearbounce::archive::{rrd, ReadOptions};
     let f = recordings();
-    let (ok, _, err) = out(&[
-        "sweep",
-        "configs/smith-helical.toml",
-        "--no-mcap",
-        "--from",
-        "500",
-        "--to",
-        "700",
-        "--rrd",
-        &f.path("sweep.rrd"),
-    ]);
-    assert!(ok, "{err}");
+    small_sweep(&f, "sweep.rrd");
     for name in ["book.rrd", "relief40.rrd", "sweep.rrd"] {
         let path = std::path::PathBuf::from(f.path(name));
         for options in [ReadOptions::ALL, ReadOptions::TRACES] {

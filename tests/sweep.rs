@@ -188,6 +188,8 @@ fn sweep_files_hold_the_points_and_the_detail_of_each() {
         panic!("both are sweeps");
     };
     assert_eq!(a.points, b.points);
+    assert!(a.detail, "the .rrd says it holds every point's instants");
+    assert!(!b.detail, "the .mcap holds the points only");
     assert_eq!(a.points.len(), 3);
     let csv = std::fs::read_to_string(path("s.csv")).expect("csv");
     let rows: Vec<Vec<&str>> = csv

@@ -131,6 +131,7 @@ pub fn read_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveE
             config_toml,
             points: serde_json::from_value(json["points"].clone())
                 .map_err(|e| bad(format!("sweep points: {e}")))?,
+            detail: false,
         }));
     }
     let run_summary: RunSummary = serde_json::from_value(json["summary"].clone())

@@ -98,6 +98,9 @@ pub struct ArchivedSweep {
     pub config_toml: String,
     /// The points, in sweep order.
     pub points: Vec<crate::sweep::SweepPoint>,
+    /// Whether every point's instants are stored too (`sweep --detail`),
+    /// under `/detail/<load>N/<direction>/<frequency>Hz`.
+    pub detail: bool,
 }
 
 /// A recording of either kind.

@@ -433,6 +433,7 @@ fn read_from(path: &Path, source: Source, options: ReadOptions) -> Result<Archiv
             config_toml,
             points: serde_json::from_str(&points)
                 .map_err(|e| unreadable(path, format!("sweep points: {e}")))?,
+            detail: take("detail").is_some_and(|d| d == "every point"),
         }));
     }
     let summary_json = take("summary_json").ok_or_else(|| not_ours("it has no summary"))?;

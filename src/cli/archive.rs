@@ -116,6 +116,11 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
                 s.gearbounce_version
             );
             println!("  {} points", s.points.len());
+            if s.detail {
+                println!(
+                    "  every point's instants are stored too, under /detail/<load>N/<direction>/<frequency>Hz (sim_time timeline)"
+                );
+            }
             println!("  frequency (Hz)  load (N)  direction  peak force (N)  dynamic factor  out of contact  events  settled");
             for p in &s.points {
                 println!(

@@ -229,6 +229,67 @@ fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
     }
 }
 
+/// The file writer every gearbounce `.mcap` uses: ROS 2 profile, zstd
+/// chunks, written to `temp_path` (the final path is `path`, for messages).
+pub(crate) fn open_writer(
+    temp_path: &Path,
+    path: &Path,
+) -> Result<Writer<BufWriter<File>>, RecordError> {
+    let f = File::create(temp_path).map_err(|source| RecordError::Io {
+        path: temp_path.to_path_buf(),
+        source,
+    })?;
+    WriteOptions::new()
+        .compression(Some(Compression::Zstd))
+        .profile("ros2")
+        .library(format!("gearbounce {}", crate::VERSION))
+        .create(BufWriter::with_capacity(1 << 20, f))
+        .map_err(|x| err(path, x))
+}
+
+/// Stores the design parameters (a `design` metadata record, with the
+/// variant and version) and the config (the `config.toml` attachment).
+pub(crate) fn write_design(
+    w: &mut Writer<BufWriter<File>>,
+    path: &Path,
+    variant: &str,
+    design_values: &[(String, f64)],
+    config_toml: &str,
+) -> Result<(), RecordError> {
+    let mut design = BTreeMap::new();
+    design.insert("variant".to_string(), variant.to_string());
+    design.insert("gearbounce_version".to_string(), crate::VERSION.to_string());
+    for (k, v) in design_values {
+        design.insert(k.clone(), format!("{v:?}"));
+    }
+    w.write_metadata(&Metadata {
+        name: "design".to_string(),
+        metadata: design,
+    })
+    .map_err(|x| err(path, x))?;
+    w.attach(&Attachment {
+        log_time: 0,
+        create_time: 0,
+        name: "config.toml".to_string(),
+        media_type: "application/toml".to_string(),
+        data: std::borrow::Cow::Borrowed(config_toml.as_bytes()),
+    })
+    .map_err(|x| err(path, x))
+}
+
+/// Writes the summary section and syncs the file to disk.
+pub(crate) fn close_writer(mut w: Writer<BufWriter<File>>, path: &Path) -> Result<(), RecordError> {
+    w.finish().map_err(|x| err(path, x))?;
+    let f = w
+        .into_inner()
+        .into_inner()
+        .map_err(|x| err(path, x.error()))?;
+    f.sync_all().map_err(|source| RecordError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
 impl McapRecorder {
     /// Prepares to write `path`; stores the design in a metadata record and
     /// the config as an attachment.
@@ -239,17 +300,8 @@ impl McapRecorder {
         slices: usize,
     ) -> Result<Self, RecordError> {
         let file = OutputFile::new(path)?;
-        let f = File::create(file.temp_path()).map_err(|source| RecordError::Io {
-            path: file.temp_path().to_path_buf(),
-            source,
-        })?;
         let e = |x: mcap::McapError| err(path, x);
-        let mut w = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
-            .profile("ros2")
-            .library(format!("gearbounce {}", crate::VERSION))
-            .create(BufWriter::with_capacity(1 << 20, f))
-            .map_err(e)?;
+        let mut w = open_writer(file.temp_path(), path)?;
         let f64_schema = w
             .add_schema(
                 "std_msgs/msg/Float64MultiArray",
@@ -292,25 +344,13 @@ impl McapRecorder {
                 .add_channel(string_schema, SUMMARY_TOPIC, "cdr", &none)
                 .map_err(e)?,
         };
-        let mut design = BTreeMap::new();
-        design.insert("variant".to_string(), meta.variant.clone());
-        design.insert("gearbounce_version".to_string(), crate::VERSION.to_string());
-        for (k, v) in &meta.design_values {
-            design.insert(k.clone(), format!("{v:?}"));
-        }
-        w.write_metadata(&Metadata {
-            name: "design".to_string(),
-            metadata: design,
-        })
-        .map_err(e)?;
-        w.attach(&Attachment {
-            log_time: 0,
-            create_time: 0,
-            name: "config.toml".to_string(),
-            media_type: "application/toml".to_string(),
-            data: std::borrow::Cow::Borrowed(meta.config_toml.as_bytes()),
-        })
-        .map_err(e)?;
+        write_design(
+            &mut w,
+            path,
+            &meta.variant,
+            &meta.design_values,
+            &meta.config_toml,
+        )?;
         Ok(McapRecorder {
             file,
             writer: Some(w),
@@ -425,14 +465,8 @@ impl Observer for McapRecorder {
         c.string(&json.to_string());
         let end_ns = (summary.steps as f64 * summary.time_step_s * 1e9).round() as u64;
         self.put(self.channels.summary, end_ns, c.bytes())?;
-        if let Some(mut w) = self.writer.take() {
-            w.finish().map_err(|x| err(&p, x))?;
-            let inner = w.into_inner();
-            let f = inner.into_inner().map_err(|x| err(&p, x.error()))?;
-            f.sync_all().map_err(|source| RecordError::Io {
-                path: p.clone(),
-                source,
-            })?;
+        if let Some(w) = self.writer.take() {
+            close_writer(w, &p)?;
         }
         // A failed run keeps what it computed, under a name that says so.
         self.file

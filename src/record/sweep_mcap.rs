@@ -11,10 +11,11 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Attachment, Compression, WriteOptions};
+use mcap::records::MessageHeader;
 
-use super::mcap::{multi_array_schema, Cdr, SUMMARY_TOPIC};
+use super::mcap::{
+    close_writer, multi_array_schema, open_writer, write_design, Cdr, SUMMARY_TOPIC,
+};
 use super::{PartialFile, RecordError};
 use crate::sweep::{Direction, SweepPoint};
 
@@ -58,17 +59,8 @@ pub fn write_sweep_mcap(
     frequencies_hz: &[f64],
 ) -> Result<PathBuf, RecordError> {
     let file = PartialFile::new(path)?;
-    let f = File::create(file.temp_path()).map_err(|source| RecordError::Io {
-        path: file.temp_path().to_path_buf(),
-        source,
-    })?;
     let e = |x: mcap::McapError| err(path, x);
-    let mut w = WriteOptions::new()
-        .compression(Some(Compression::Zstd))
-        .profile("ros2")
-        .library(format!("gearbounce {}", crate::VERSION))
-        .create(BufWriter::new(f))
-        .map_err(e)?;
+    let mut w = open_writer(file.temp_path(), path)?;
     let point_schema = w
         .add_schema(POINT_TYPE, "ros2msg", POINT_SCHEMA.as_bytes())
         .map_err(e)?;
@@ -160,25 +152,7 @@ pub fn write_sweep_mcap(
             put(&mut w, channel, 0, c.bytes())?;
         }
     }
-    let mut design = BTreeMap::new();
-    design.insert("variant".to_string(), variant.to_string());
-    design.insert("gearbounce_version".to_string(), crate::VERSION.to_string());
-    for (k, v) in design_values {
-        design.insert(k.clone(), format!("{v:?}"));
-    }
-    w.write_metadata(&Metadata {
-        name: "design".to_string(),
-        metadata: design,
-    })
-    .map_err(e)?;
-    w.attach(&Attachment {
-        log_time: 0,
-        create_time: 0,
-        name: "config.toml".to_string(),
-        media_type: "application/toml".to_string(),
-        data: std::borrow::Cow::Borrowed(config_toml.as_bytes()),
-    })
-    .map_err(e)?;
+    write_design(&mut w, path, variant, design_values, config_toml)?;
     let json = serde_json::json!({
         "kind": "sweep",
         "status": "complete",
@@ -192,13 +166,6 @@ pub fn write_sweep_mcap(
     let mut c = Cdr::new();
     c.string(&json.to_string());
     put(&mut w, summary, 0, c.bytes())?;
-    w.finish().map_err(e)?;
-    let inner = w.into_inner();
-    let f = inner.into_inner().map_err(|x| err(path, x.error()))?;
-    f.sync_all().map_err(|source| RecordError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    drop(f);
+    close_writer(w, path)?;
     file.commit()
 }
