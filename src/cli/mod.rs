@@ -94,7 +94,8 @@ pub struct RrdOutput {
 /// Where to write the MCAP recording, if anywhere.
 #[derive(Debug, Args, Clone)]
 pub struct McapOutput {
-    /// Write the MCAP recording here (default: beside the .rrd, same name).
+    /// Write the MCAP recording here (default: beside the .rrd given with
+    /// --rrd, same name; else under recordings/).
     #[arg(long, value_name = "PATH", conflicts_with = "no_mcap")]
     pub mcap: Option<PathBuf>,
     /// Do not write an MCAP recording.
@@ -120,8 +121,14 @@ impl RrdOutput {
 }
 
 impl McapOutput {
-    /// The path to write, `recordings/<default_name>` unless told otherwise.
-    pub fn path(&self, default_name: String) -> Option<PathBuf> {
+    /// The path to write: the one given; else beside an `.rrd` given with
+    /// `--rrd`, with the same name; else `recordings/<default_name>`.
+    pub fn path(&self, rrd: &RrdOutput, default_name: String) -> Option<PathBuf> {
+        if self.mcap.is_none() && !self.no_mcap {
+            if let Some(r) = &rrd.rrd {
+                return Some(r.with_extension("mcap"));
+            }
+        }
         output_path(&self.mcap, self.no_mcap, default_name)
     }
 }

@@ -138,7 +138,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         Some(path) => Some(RrdRecorder::new(&path, meta.clone(), sim.contact.clone())?),
         None => None,
     };
-    let mut mcap = match args.mcap.path(format!("{stem}.mcap")) {
+    let mut mcap = match args.mcap.path(&args.rrd, format!("{stem}.mcap")) {
         Some(path) => Some(McapRecorder::new(
             &path,
             &meta,

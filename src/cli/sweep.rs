@@ -70,7 +70,8 @@ pub struct SweepArgs {
     /// The sweep recording (default: recordings/<variant>-sweep.rrd).
     #[command(flatten)]
     pub rrd: RrdOutput,
-    /// The sweep's MCAP recording (default: recordings/<variant>-sweep.mcap).
+    /// The sweep's MCAP recording (default: beside the .rrd, else
+    /// recordings/<variant>-sweep.mcap).
     #[command(flatten)]
     pub mcap: McapOutput,
 }
@@ -156,7 +157,10 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         )?;
         println!("recording: {}", written.display());
     }
-    if let Some(path) = args.mcap.path(format!("{}-sweep.mcap", design.name)) {
+    if let Some(path) = args
+        .mcap
+        .path(&args.rrd, format!("{}-sweep.mcap", design.name))
+    {
         let written = write_sweep_mcap(
             &path,
             &design.name,
