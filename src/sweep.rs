@@ -100,6 +100,9 @@ pub enum SweepError {
     /// Stopped by Ctrl-C.
     #[error("the sweep was interrupted")]
     Interrupted,
+    /// A point's detail could not be written.
+    #[error("writing a point's detail: {0}")]
+    Detail(String),
 }
 
 /// One point of a sweep.
@@ -365,18 +368,22 @@ pub fn run_sweep(
     stop: Option<&AtomicBool>,
     on_point: &(dyn Fn() + Sync),
 ) -> Result<Vec<SweepPoint>, SweepError> {
-    Ok(run_sweep_with(base, plan, stop, on_point, false)?.0)
+    run_sweep_with(base, plan, stop, on_point, None)
 }
 
-/// [`run_sweep`], also keeping every point's instants when `detail` is set
-/// (the records are in the same order as the points; empty otherwise).
+/// Takes each point's instants as soon as the point is done (from any of
+/// the sweep's threads); an error stops the sweep.
+pub type DetailSink<'a> = &'a (dyn Fn(&SweepPoint, &PointRecord) -> Result<(), String> + Sync);
+
+/// [`run_sweep`], also handing every point's instants to `detail` when
+/// given.
 pub fn run_sweep_with(
     base: &Design,
     plan: &SweepPlan,
     stop: Option<&AtomicBool>,
     on_point: &(dyn Fn() + Sync),
-    detail: bool,
-) -> Result<(Vec<SweepPoint>, Vec<PointRecord>), SweepError> {
+    detail: Option<DetailSink<'_>>,
+) -> Result<Vec<SweepPoint>, SweepError> {
     plan.check()?;
     let mut chains: Vec<(f64, Direction)> = Vec::new();
     for &l in &plan.loads_n {
@@ -392,11 +399,14 @@ pub fn run_sweep_with(
         f
     };
     let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
-    type Done = (SweepPoint, Option<PointRecord>);
+    type Done = SweepPoint;
     let point = |l: f64, f: f64, d: Direction, start: Option<State>| {
-        let mut record = detail.then(PointRecord::default);
+        let mut record = detail.map(|_| PointRecord::default());
         let (p, state) = run_point(base, l, f, d, start, record.as_mut())?;
-        Ok::<_, SweepError>(((p, record), state))
+        if let (Some(sink), Some(r)) = (detail, &record) {
+            sink(&p, r).map_err(SweepError::Detail)?;
+        }
+        Ok::<_, SweepError>((p, state))
     };
     let results: Vec<Result<Vec<Done>, SweepError>> = match plan.start {
         Start::Static => {
@@ -436,14 +446,10 @@ pub fn run_sweep_with(
             .collect(),
     };
     let mut points = Vec::with_capacity(plan.len());
-    let mut records = Vec::new();
     for r in results {
-        for (p, record) in r? {
-            points.push(p);
-            records.extend(record);
-        }
+        points.extend(r?);
     }
-    Ok((points, records))
+    Ok(points)
 }
 
 /// Where a direction's curve crosses `threshold` of dynamic factor: the

@@ -8,7 +8,7 @@ use clap::{Args, ValueEnum};
 
 use gearbounce::config;
 use gearbounce::record::sweep_mcap::write_sweep_mcap;
-use gearbounce::record::sweep_rrd::write_sweep;
+use gearbounce::record::sweep_rrd::SweepRecording;
 use gearbounce::sweep::{run_sweep_with, Direction, Start, SweepPlan, CSV_COLUMNS};
 
 use super::{DesignArgs, McapOutput, RrdOutput};
@@ -111,11 +111,32 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     }
     let started = std::time::Instant::now();
     let stop = super::interrupt_flag();
-    let detail = args.detail && !args.rrd.no_rrd;
     if args.detail && args.rrd.no_rrd {
         eprintln!("warning: --detail goes into the sweep's .rrd, and --no-rrd writes none");
     }
-    let (points, details) = run_sweep_with(&design, &plan, Some(&stop), &|| bar.inc(1), detail)?;
+    // The recording is opened first so that each point's detail is written
+    // as soon as the point is done, not held in memory for the whole sweep.
+    let recording = match args.rrd.path(format!("{}-sweep.rrd", design.name)) {
+        Some(path) => Some(SweepRecording::create(
+            &path,
+            &design.name,
+            &config::to_toml(&file),
+            &loads,
+            args.detail,
+        )?),
+        None => None,
+    };
+    let write_detail = |p: &gearbounce::sweep::SweepPoint,
+                        r: &gearbounce::sweep::PointRecord|
+     -> Result<(), String> {
+        match &recording {
+            Some(rec) => rec.write_point(p, r).map_err(|e| e.to_string()),
+            None => Ok(()),
+        }
+    };
+    let detail: Option<gearbounce::sweep::DetailSink> = (args.detail && recording.is_some())
+        .then_some(&write_detail as gearbounce::sweep::DetailSink);
+    let points = run_sweep_with(&design, &plan, Some(&stop), &|| bar.inc(1), detail)?;
     bar.finish_and_clear();
     let elapsed = started.elapsed();
     println!(
@@ -145,16 +166,8 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         drop(f);
         println!("points: {}", part.commit()?.display());
     }
-    if let Some(path) = args.rrd.path(format!("{}-sweep.rrd", design.name)) {
-        let written = write_sweep(
-            &path,
-            &design.name,
-            &config::to_toml(&file),
-            &points,
-            &details,
-            &loads,
-            &frequencies,
-        )?;
+    if let Some(rec) = recording {
+        let written = rec.finish(&points, &loads, &frequencies)?;
         println!("recording: {}", written.display());
     }
     if let Some(path) = args

@@ -100,183 +100,228 @@ fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
     }
 }
 
-/// Writes the sweep recording, with every point's instants when `details`
-/// holds them (in the order of `points`); returns where it went.
-pub fn write_sweep(
-    path: &Path,
-    variant: &str,
-    config_toml: &str,
-    points: &[SweepPoint],
-    details: &[PointRecord],
-    loads_n: &[f64],
-    frequencies_hz: &[f64],
-) -> Result<PathBuf, RecordError> {
-    let file = PartialFile::new(path)?;
-    let mut views: Vec<rerun::blueprint::ContainerLike> = CURVES
-        .iter()
-        .map(|(leaf, title)| {
-            TimeSeriesView::new(*title)
-                .with_contents([format!("/sweep/{leaf}/**")])
-                .into()
-        })
-        .collect();
-    let maps = loads_n.len() > 1;
-    let mut rows = vec![
-        Horizontal::new([views.remove(0), views.remove(0)]).into(),
-        Horizontal::new([views.remove(0), views.remove(0)]).into(),
-    ];
-    if maps {
-        // Each map gets the full width: a few loads by many frequencies is a
-        // wide, short picture.
-        rows.push(
-            TensorView::new("Dynamic factor (1 to 4): loads (rows, lightest on top) × frequencies")
+/// A sweep recording being written: created before the points run, so
+/// that each point's detail can be written (from any thread) as soon as
+/// the point is done, and finished with the curves and maps once all are.
+pub struct SweepRecording {
+    /// Declared before `file`: the stream is closed before an unfinished
+    /// file is removed.
+    rec: rerun::RecordingStream,
+    file: PartialFile,
+    path: PathBuf,
+    variant: String,
+    detail: bool,
+}
+
+impl SweepRecording {
+    /// Starts `path` with its viewer layout (maps for several loads, a
+    /// detail view when `detail`) and the config.
+    pub fn create(
+        path: &Path,
+        variant: &str,
+        config_toml: &str,
+        loads_n: &[f64],
+        detail: bool,
+    ) -> Result<SweepRecording, RecordError> {
+        let file = PartialFile::new(path)?;
+        let mut views: Vec<rerun::blueprint::ContainerLike> = CURVES
+            .iter()
+            .map(|(leaf, title)| {
+                TimeSeriesView::new(*title)
+                    .with_contents([format!("/sweep/{leaf}/**")])
+                    .into()
+            })
+            .collect();
+        let maps = loads_n.len() > 1;
+        let mut rows = vec![
+            Horizontal::new([views.remove(0), views.remove(0)]).into(),
+            Horizontal::new([views.remove(0), views.remove(0)]).into(),
+        ];
+        if maps {
+            // Each map gets the full width: a few loads by many frequencies is a
+            // wide, short picture.
+            rows.push(
+                TensorView::new(
+                    "Dynamic factor (1 to 4): loads (rows, lightest on top) × frequencies",
+                )
                 .with_origin("/map/dynamic_factor")
                 .into(),
-        );
-        rows.push(
-            TensorView::new("Share of time out of contact (0 to 1): loads × frequencies")
-                .with_origin("/map/loss_of_contact_fraction")
+            );
+            rows.push(
+                TensorView::new("Share of time out of contact (0 to 1): loads × frequencies")
+                    .with_origin("/map/loss_of_contact_fraction")
+                    .into(),
+            );
+        }
+        if detail {
+            rows.push(
+                rerun::blueprint::Tabs::new([TimeSeriesView::new(
+                    "Every point's instants (switch the timeline to sim_time)",
+                )
+                .with_contents(["/detail/**"])
+                .into()])
                 .into(),
-        );
-    }
-    if !details.is_empty() {
-        rows.push(
-            rerun::blueprint::Tabs::new([TimeSeriesView::new(
-                "Every point's instants (switch the timeline to sim_time)",
-            )
-            .with_contents(["/detail/**"])
-            .into()])
-            .into(),
-        );
-    }
-    let rec = rerun::RecordingStreamBuilder::new("gearbounce")
-        .recording_name(format!("{variant} sweep"))
-        .enabled(true)
-        .with_default_blueprint(Blueprint::new(Vertical::new(rows)))
-        .save(file.temp_path())
-        .map_err(|e| err(path, e))?;
-    rec.set_log_time_enabled(false);
-    let e = |x: rerun::RecordingStreamError| err(path, x);
-    let se = |x: rerun::SerializationError| err(path, x);
-    rec.log_static("/config", &TextDocument::new(config_toml))
-        .map_err(e)?;
-    let palette = [
-        [220, 50, 47],
-        [38, 139, 210],
-        [133, 153, 0],
-        [203, 75, 22],
-        [108, 113, 196],
-        [42, 161, 152],
-    ];
-    for (li, &load) in loads_n.iter().enumerate() {
-        for dir in [Direction::Up, Direction::Down] {
-            let mut curve: Vec<&SweepPoint> = points
-                .iter()
-                .filter(|p| p.mean_load_n == load && p.direction == dir)
-                .collect();
-            if curve.is_empty() {
-                continue;
-            }
-            curve.sort_by(|a, b| a.mesh_frequency_hz.total_cmp(&b.mesh_frequency_hz));
-            let rgb = palette[li % palette.len()];
-            let shade = |c: u8| {
-                if dir == Direction::Up {
-                    c
-                } else {
-                    (c as u16 * 6 / 10) as u8
-                }
-            };
-            for (k, (leaf, _)) in CURVES.iter().enumerate() {
-                let entity = format!(
-                    "/sweep/{leaf}/{}N/{}",
-                    crate::config::trim_number(load),
-                    dir.as_str()
-                );
-                rec.log_static(
-                    entity.as_str(),
-                    &SeriesLines::new()
-                        .with_names([format!(
-                            "{} N {}",
-                            crate::config::trim_number(load),
-                            dir.as_str()
-                        )])
-                        .with_colors([Color::from_rgb(
-                            shade(rgb[0]),
-                            shade(rgb[1]),
-                            shade(rgb[2]),
-                        )]),
-                )
-                .map_err(e)?;
-                rec.send_columns(
-                    entity.as_str(),
-                    [TimeColumn::new_sequence(
-                        "mesh_frequency_hz",
-                        curve.iter().map(|p| p.mesh_frequency_hz.round() as i64),
-                    )],
-                    Scalars::new(curve.iter().map(|p| value(p, k)))
-                        .columns_of_unit_batches()
-                        .map_err(se)?,
-                )
-                .map_err(e)?;
-            }
+            );
         }
+        let rec = rerun::RecordingStreamBuilder::new("gearbounce")
+            .recording_name(format!("{variant} sweep"))
+            .enabled(true)
+            .with_default_blueprint(Blueprint::new(Vertical::new(rows)))
+            .save(file.temp_path())
+            .map_err(|e| err(path, e))?;
+        rec.set_log_time_enabled(false);
+        rec.log_static("/config", &TextDocument::new(config_toml))
+            .map_err(|x| err(path, x))?;
+        Ok(SweepRecording {
+            rec,
+            file,
+            path: path.to_path_buf(),
+            variant: variant.to_string(),
+            detail,
+        })
     }
-    if maps {
-        for (name, k) in [("dynamic_factor", 2usize), ("loss_of_contact_fraction", 3)] {
-            let mut grid = vec![f32::NAN; loads_n.len() * frequencies_hz.len()];
-            for p in points.iter().filter(|p| {
-                p.direction == Direction::Up || !points.iter().any(|q| q.direction == Direction::Up)
-            }) {
-                let li = loads_n.iter().position(|&l| l == p.mean_load_n);
-                let fi = frequencies_hz
+
+    /// Writes one point's instants under its `/detail/...` prefix.
+    pub fn write_point(&self, p: &SweepPoint, r: &PointRecord) -> Result<(), RecordError> {
+        write_detail(&self.rec, &self.path, p, r)
+    }
+
+    /// Writes the curves, the maps and the properties, and renames the
+    /// file into place; returns where it went.
+    pub fn finish(
+        self,
+        points: &[SweepPoint],
+        loads_n: &[f64],
+        frequencies_hz: &[f64],
+    ) -> Result<PathBuf, RecordError> {
+        let SweepRecording {
+            rec,
+            file,
+            path,
+            variant,
+            detail,
+        } = self;
+        let path = path.as_path();
+        let variant = variant.as_str();
+        let e = |x: rerun::RecordingStreamError| err(path, x);
+        let se = |x: rerun::SerializationError| err(path, x);
+        let maps = loads_n.len() > 1;
+        let palette = [
+            [220, 50, 47],
+            [38, 139, 210],
+            [133, 153, 0],
+            [203, 75, 22],
+            [108, 113, 196],
+            [42, 161, 152],
+        ];
+        for (li, &load) in loads_n.iter().enumerate() {
+            for dir in [Direction::Up, Direction::Down] {
+                let mut curve: Vec<&SweepPoint> = points
                     .iter()
-                    .position(|&f| f == p.mesh_frequency_hz);
-                if let (Some(li), Some(fi)) = (li, fi) {
-                    grid[li * frequencies_hz.len() + fi] = value(p, k) as f32;
+                    .filter(|p| p.mean_load_n == load && p.direction == dir)
+                    .collect();
+                if curve.is_empty() {
+                    continue;
+                }
+                curve.sort_by(|a, b| a.mesh_frequency_hz.total_cmp(&b.mesh_frequency_hz));
+                let rgb = palette[li % palette.len()];
+                let shade = |c: u8| {
+                    if dir == Direction::Up {
+                        c
+                    } else {
+                        (c as u16 * 6 / 10) as u8
+                    }
+                };
+                for (k, (leaf, _)) in CURVES.iter().enumerate() {
+                    let entity = format!(
+                        "/sweep/{leaf}/{}N/{}",
+                        crate::config::trim_number(load),
+                        dir.as_str()
+                    );
+                    rec.log_static(
+                        entity.as_str(),
+                        &SeriesLines::new()
+                            .with_names([format!(
+                                "{} N {}",
+                                crate::config::trim_number(load),
+                                dir.as_str()
+                            )])
+                            .with_colors([Color::from_rgb(
+                                shade(rgb[0]),
+                                shade(rgb[1]),
+                                shade(rgb[2]),
+                            )]),
+                    )
+                    .map_err(e)?;
+                    rec.send_columns(
+                        entity.as_str(),
+                        [TimeColumn::new_sequence(
+                            "mesh_frequency_hz",
+                            curve.iter().map(|p| p.mesh_frequency_hz.round() as i64),
+                        )],
+                        Scalars::new(curve.iter().map(|p| value(p, k)))
+                            .columns_of_unit_batches()
+                            .map_err(se)?,
+                    )
+                    .map_err(e)?;
                 }
             }
-            let data = TensorData::new(
-                vec![loads_n.len() as u64, frequencies_hz.len() as u64],
-                TensorBuffer::F32(grid.into()),
-            )
-            .with_dim_names(["load", "frequency"]);
-            // Colour range: a dynamic factor of 4 and more saturates, so the
-            // onset of bouncing stands out.
-            let range = if k == 2 { (1.0, 4.0) } else { (0.0, 1.0) };
-            rec.log_static(
-                format!("/map/{name}"),
-                &Tensor::new(data)
-                    .with_value_range(rerun::components::ValueRange::new(range.0, range.1)),
-            )
-            .map_err(e)?;
         }
+        if maps {
+            for (name, k) in [("dynamic_factor", 2usize), ("loss_of_contact_fraction", 3)] {
+                let mut grid = vec![f32::NAN; loads_n.len() * frequencies_hz.len()];
+                for p in points.iter().filter(|p| {
+                    p.direction == Direction::Up
+                        || !points.iter().any(|q| q.direction == Direction::Up)
+                }) {
+                    let li = loads_n.iter().position(|&l| l == p.mean_load_n);
+                    let fi = frequencies_hz
+                        .iter()
+                        .position(|&f| f == p.mesh_frequency_hz);
+                    if let (Some(li), Some(fi)) = (li, fi) {
+                        grid[li * frequencies_hz.len() + fi] = value(p, k) as f32;
+                    }
+                }
+                let data = TensorData::new(
+                    vec![loads_n.len() as u64, frequencies_hz.len() as u64],
+                    TensorBuffer::F32(grid.into()),
+                )
+                .with_dim_names(["load", "frequency"]);
+                // Colour range: a dynamic factor of 4 and more saturates, so the
+                // onset of bouncing stands out.
+                let range = if k == 2 { (1.0, 4.0) } else { (0.0, 1.0) };
+                rec.log_static(
+                    format!("/map/{name}"),
+                    &Tensor::new(data)
+                        .with_value_range(rerun::components::ValueRange::new(range.0, range.1)),
+                )
+                .map_err(e)?;
+            }
+        }
+        let text = |s: &str| [rerun::components::Text::from(s)];
+        rec.send_property(
+            "gearbounce",
+            &AnyValues::default()
+                .with_component::<rerun::components::Text>("kind", text("sweep"))
+                .with_component::<rerun::components::Text>("status", text("complete"))
+                .with_component::<rerun::components::Text>("variant", text(variant))
+                .with_component::<rerun::components::Text>(
+                    "gearbounce_version",
+                    text(crate::VERSION),
+                )
+                .with_component::<rerun::components::Text>(
+                    "detail",
+                    text(if detail { "every point" } else { "none" }),
+                )
+                .with_component::<rerun::components::Text>(
+                    "points_json",
+                    text(&serde_json::to_string(points).unwrap_or_default()),
+                ),
+        )
+        .map_err(e)?;
+        rec.flush_blocking().map_err(|x| err(path, x))?;
+        // Closing the stream writes the footer; only then is the file whole.
+        drop(rec);
+        file.commit()
     }
-    for (p, r) in points.iter().zip(details) {
-        write_detail(&rec, path, p, r)?;
-    }
-    let text = |s: &str| [rerun::components::Text::from(s)];
-    rec.send_property(
-        "gearbounce",
-        &AnyValues::default()
-            .with_component::<rerun::components::Text>("kind", text("sweep"))
-            .with_component::<rerun::components::Text>("status", text("complete"))
-            .with_component::<rerun::components::Text>("variant", text(variant))
-            .with_component::<rerun::components::Text>("gearbounce_version", text(crate::VERSION))
-            .with_component::<rerun::components::Text>(
-                "detail",
-                text(if details.is_empty() {
-                    "none"
-                } else {
-                    "every point"
-                }),
-            )
-            .with_component::<rerun::components::Text>(
-                "points_json",
-                text(&serde_json::to_string(points).unwrap_or_default()),
-            ),
-    )
-    .map_err(e)?;
-    rec.flush_blocking().map_err(|x| err(path, x))?;
-    drop(rec);
-    file.commit()
 }
