@@ -166,7 +166,13 @@ impl SweepRecording {
         let rec = rerun::RecordingStreamBuilder::new("gearbounce")
             .recording_name(format!("{variant} sweep"))
             .enabled(true)
-            .with_default_blueprint(Blueprint::new(Vertical::new(rows)))
+            .with_default_blueprint(
+                // Open on the frequency axis of the curves, even when the
+                // points' detail (on step and sim_time) has more rows.
+                Blueprint::new(Vertical::new(rows)).with_time_panel(
+                    rerun::blueprint::TimePanel::new().with_timeline("mesh_frequency_hz"),
+                ),
+            )
             .save(file.temp_path())
             .map_err(|e| err(path, e))?;
         rec.set_log_time_enabled(false);
