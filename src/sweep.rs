@@ -452,6 +452,32 @@ pub fn run_sweep_with(
     Ok(points)
 }
 
+/// A load × frequency map of `value` (row-major: one row per load of
+/// `loads_n`, one column per frequency of `frequencies_hz`; NaN where no
+/// point). The up sweep is used when there is one, else the down sweep.
+pub fn load_frequency_map(
+    points: &[SweepPoint],
+    loads_n: &[f64],
+    frequencies_hz: &[f64],
+    value: impl Fn(&SweepPoint) -> f64,
+) -> Vec<f32> {
+    let has_up = points.iter().any(|p| p.direction == Direction::Up);
+    let mut grid = vec![f32::NAN; loads_n.len() * frequencies_hz.len()];
+    for p in points
+        .iter()
+        .filter(|p| !has_up || p.direction == Direction::Up)
+    {
+        let li = loads_n.iter().position(|&l| l == p.mean_load_n);
+        let fi = frequencies_hz
+            .iter()
+            .position(|&f| f == p.mesh_frequency_hz);
+        if let (Some(li), Some(fi)) = (li, fi) {
+            grid[li * frequencies_hz.len() + fi] = value(p) as f32;
+        }
+    }
+    grid
+}
+
 /// Where a direction's curve crosses `threshold` of dynamic factor: the
 /// frequencies (Hz) of the points just after each crossing, in the order
 /// the sweep visited them.

@@ -174,6 +174,7 @@ fn sweep_files_hold_the_points_and_the_detail_of_each() {
     for (a, b) in detail.iter().zip(&alone) {
         assert_eq!(a.step, b.step);
         assert_eq!(a.contact_force_n, b.contact_force_n, "step {}", a.step);
+        assert_eq!(a.time_s, b.time_s, "step {}", a.step);
         assert_eq!(a.pinion_bearing_force_n, b.pinion_bearing_force_n);
     }
     let missing = rrd::read_point_trace(

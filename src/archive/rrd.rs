@@ -196,6 +196,25 @@ impl Source {
         }
     }
 
+    /// The eight scalar traces under `prefix` (empty for a run), aligned on
+    /// the step index, one row per instant at `step · time_step_s`.
+    fn scalar_rows(&self, prefix: &str, time_step_s: f64) -> Vec<TraceRow> {
+        let mut rows: BTreeMap<i64, TraceRow> = BTreeMap::new();
+        for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
+            let entity = format!("{prefix}{entity}");
+            for (steps, list) in self.temporal(&entity, ":Scalars:scalars") {
+                for (s, v) in steps.iter().zip(first_f64(&list)) {
+                    let Some(v) = v else { continue };
+                    let row = rows.entry(*s).or_default();
+                    row.step = *s as u64;
+                    row.time_s = *s as f64 * time_step_s;
+                    row.set_scalar_in_trace_units(k, v);
+                }
+            }
+        }
+        rows.into_values().collect()
+    }
+
     /// Every static text field of an entity, keyed by field name.
     fn static_texts(&self, entity: &str) -> BTreeMap<String, String> {
         let mut out = BTreeMap::new();
@@ -376,25 +395,29 @@ pub fn read(path: &Path) -> Result<Archived, ArchiveError> {
 
 /// The scalar traces of one point of a sweep written with `--detail`, whose
 /// entities sit under `prefix` (`/detail/3000N/up/800Hz`), one row per
-/// instant; an empty list when the sweep holds no such point.
+/// instant, timed with the stored config's step; an empty list when the
+/// sweep holds no such point.
 pub fn read_point_trace(path: &Path, prefix: &str) -> Result<Vec<TraceRow>, ArchiveError> {
-    let wanted: Vec<String> = SCALAR_TRACES
+    let mut wanted: Vec<String> = SCALAR_TRACES
         .iter()
         .map(|t| format!("{prefix}{}", t.0))
         .collect();
+    wanted.push(CONFIG_ENTITY.to_string());
     let source = Source::open_entities(path, &wanted)?;
-    let mut rows: BTreeMap<i64, TraceRow> = BTreeMap::new();
-    for (k, entity) in wanted.iter().enumerate() {
-        for (steps, list) in source.temporal(entity, ":Scalars:scalars") {
-            for (s, v) in steps.iter().zip(first_f64(&list)) {
-                let Some(v) = v else { continue };
-                let row = rows.entry(*s).or_default();
-                row.step = *s as u64;
-                row.set_scalar_in_trace_units(k, v);
-            }
-        }
-    }
-    Ok(rows.into_values().collect())
+    // The time step of every point is the sweep config's.
+    let config = source
+        .static_texts(CONFIG_ENTITY)
+        .remove("text")
+        .unwrap_or_default();
+    let time_step_s = config
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|t| t.get("run")?.get("time_step_s")?.as_float())
+        .ok_or_else(|| ArchiveError::NotGearbounce {
+            path: path.to_path_buf(),
+            why: "its stored config has no run.time_step_s".to_string(),
+        })?;
+    Ok(source.scalar_rows(prefix, time_step_s))
 }
 
 /// [`read`], reading only what `options` asks for.
@@ -439,19 +462,7 @@ fn read_from(path: &Path, source: Source, options: ReadOptions) -> Result<Archiv
     let summary_json = take("summary_json").ok_or_else(|| not_ours("it has no summary"))?;
     let summary: RunSummary = serde_json::from_str(&summary_json)
         .map_err(|e| unreadable(path, format!("summary: {e}")))?;
-    // Scalar traces, aligned on the step index.
-    let mut rows: BTreeMap<i64, TraceRow> = BTreeMap::new();
-    for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
-        for (steps, list) in source.temporal(entity, ":Scalars:scalars") {
-            for (s, v) in steps.iter().zip(first_f64(&list)) {
-                let Some(v) = v else { continue };
-                let row = rows.entry(*s).or_default();
-                row.step = *s as u64;
-                row.time_s = *s as f64 * summary.time_step_s;
-                row.set_scalar_in_trace_units(k, v);
-            }
-        }
-    }
+    let rows = source.scalar_rows("", summary.time_step_s);
     // Interference tensors.
     let mut interference_um: BTreeMap<i64, Vec<f32>> = BTreeMap::new();
     let mut shape = (0usize, 0usize);
@@ -497,7 +508,7 @@ fn read_from(path: &Path, source: Source, options: ReadOptions) -> Result<Archiv
         config_toml,
         design: source.static_scalars(DESIGN_ENTITY),
         summary,
-        rows: rows.into_values().collect(),
+        rows,
         interference_shape: shape,
         interference_um: interference_um.into_values().collect(),
         log,

@@ -12,13 +12,6 @@ use rerun::{Scalars, SeriesLines, Tensor, TensorData, TimeColumn};
 use super::{PartialFile, RecordError};
 use crate::linear::receptance::StaticPoint;
 
-fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
-    RecordError::Rerun {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
-}
-
 /// Writes the recording: `points` over one mesh cycle (line-major slice
 /// loads of `lines` × `slices`), and `(frequency Hz, N/µm)` pairs.
 pub fn write_linear(
@@ -55,10 +48,10 @@ pub fn write_linear(
         .enabled(true)
         .with_default_blueprint(blueprint)
         .save(file.temp_path())
-        .map_err(|e| err(path, e))?;
+        .map_err(|e| RecordError::rerun(path, e))?;
     rec.set_log_time_enabled(false);
-    let e = |x: rerun::RecordingStreamError| err(path, x);
-    let se = |x: rerun::SerializationError| err(path, x);
+    let e = |x: rerun::RecordingStreamError| RecordError::rerun(path, x);
+    let se = |x: rerun::SerializationError| RecordError::rerun(path, x);
     let positions = || {
         [TimeColumn::new_sequence(
             "mesh_position",
@@ -126,7 +119,8 @@ pub fn write_linear(
             .map_err(se)?,
     )
     .map_err(e)?;
-    rec.flush_blocking().map_err(|x| err(path, x))?;
+    rec.flush_blocking()
+        .map_err(|x| RecordError::rerun(path, x))?;
     drop(rec);
     file.commit()
 }

@@ -222,13 +222,6 @@ pub struct McapRecorder {
     line_state: Vec<Option<bool>>,
 }
 
-fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
-    RecordError::Mcap {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
-}
-
 /// The file writer every gearbounce `.mcap` uses: ROS 2 profile, zstd
 /// chunks, written to `temp_path` (the final path is `path`, for messages).
 pub(crate) fn open_writer(
@@ -244,7 +237,7 @@ pub(crate) fn open_writer(
         .profile("ros2")
         .library(format!("gearbounce {}", crate::VERSION))
         .create(BufWriter::with_capacity(1 << 20, f))
-        .map_err(|x| err(path, x))
+        .map_err(|x| RecordError::mcap(path, x))
 }
 
 /// Stores the design parameters (a `design` metadata record, with the
@@ -266,7 +259,7 @@ pub(crate) fn write_design(
         name: "design".to_string(),
         metadata: design,
     })
-    .map_err(|x| err(path, x))?;
+    .map_err(|x| RecordError::mcap(path, x))?;
     w.attach(&Attachment {
         log_time: 0,
         create_time: 0,
@@ -274,16 +267,16 @@ pub(crate) fn write_design(
         media_type: "application/toml".to_string(),
         data: std::borrow::Cow::Borrowed(config_toml.as_bytes()),
     })
-    .map_err(|x| err(path, x))
+    .map_err(|x| RecordError::mcap(path, x))
 }
 
 /// Writes the summary section and syncs the file to disk.
 pub(crate) fn close_writer(mut w: Writer<BufWriter<File>>, path: &Path) -> Result<(), RecordError> {
-    w.finish().map_err(|x| err(path, x))?;
+    w.finish().map_err(|x| RecordError::mcap(path, x))?;
     let f = w
         .into_inner()
         .into_inner()
-        .map_err(|x| err(path, x.error()))?;
+        .map_err(|x| RecordError::mcap(path, x.error()))?;
     f.sync_all().map_err(|source| RecordError::Io {
         path: path.to_path_buf(),
         source,
@@ -300,7 +293,7 @@ impl McapRecorder {
         slices: usize,
     ) -> Result<Self, RecordError> {
         let file = OutputFile::new(path)?;
-        let e = |x: mcap::McapError| err(path, x);
+        let e = |x: mcap::McapError| RecordError::mcap(path, x);
         let mut w = open_writer(file.temp_path(), path)?;
         let f64_schema = w
             .add_schema(
@@ -380,7 +373,7 @@ impl McapRecorder {
                 },
                 data,
             )
-            .map_err(|x| err(&p, x))?;
+            .map_err(|x| RecordError::mcap(&p, x))?;
         }
         Ok(())
     }

@@ -19,6 +19,17 @@ pub use atomic::{OutputFile, PartialFile};
 pub use memory::MemoryRecorder;
 pub use trace::TraceRow;
 
+/// Colours given to loads (sweep curves) and to variants (compare overlays),
+/// in order, as RGB.
+pub const PALETTE: [[u8; 3]; 6] = [
+    [220, 50, 47],
+    [38, 139, 210],
+    [133, 153, 0],
+    [203, 75, 22],
+    [108, 113, 196],
+    [42, 161, 152],
+];
+
 /// Why a recording could not be written or read.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
@@ -46,4 +57,22 @@ pub enum RecordError {
         /// What failed.
         message: String,
     },
+}
+
+impl RecordError {
+    /// A rerun SDK failure while writing `path`.
+    pub fn rerun(path: &std::path::Path, e: impl std::fmt::Display) -> RecordError {
+        RecordError::Rerun {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        }
+    }
+
+    /// An MCAP writer failure while writing `path`.
+    pub fn mcap(path: &std::path::Path, e: impl std::fmt::Display) -> RecordError {
+        RecordError::Mcap {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        }
+    }
 }

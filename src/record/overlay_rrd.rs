@@ -8,24 +8,8 @@ use rerun::blueprint::{Blueprint, TimeSeriesView, Vertical};
 use rerun::{Color, Scalars, SeriesLines, TimeColumn};
 
 use super::trace::SCALAR_TRACES;
-use super::{PartialFile, RecordError};
+use super::{PartialFile, RecordError, PALETTE};
 use crate::archive::ArchivedRun;
-
-const PALETTE: [[u8; 3]; 6] = [
-    [220, 50, 47],
-    [38, 139, 210],
-    [133, 153, 0],
-    [203, 75, 22],
-    [108, 113, 196],
-    [42, 161, 152],
-];
-
-fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
-    RecordError::Rerun {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
-}
 
 /// Writes the overlay of `runs` (label, run) to `path`.
 pub fn write_overlay(path: &Path, runs: &[(&str, &ArchivedRun)]) -> Result<PathBuf, RecordError> {
@@ -44,10 +28,10 @@ pub fn write_overlay(path: &Path, runs: &[(&str, &ArchivedRun)]) -> Result<PathB
         .enabled(true)
         .with_default_blueprint(Blueprint::new(Vertical::new(views)))
         .save(file.temp_path())
-        .map_err(|e| err(path, e))?;
+        .map_err(|e| RecordError::rerun(path, e))?;
     rec.set_log_time_enabled(false);
-    let e = |x: rerun::RecordingStreamError| err(path, x);
-    let se = |x: rerun::SerializationError| err(path, x);
+    let e = |x: rerun::RecordingStreamError| RecordError::rerun(path, x);
+    let se = |x: rerun::SerializationError| RecordError::rerun(path, x);
     for (i, (label, run)) in runs.iter().enumerate() {
         let rgb = PALETTE[i % PALETTE.len()];
         let safe: String = label
@@ -82,7 +66,8 @@ pub fn write_overlay(path: &Path, runs: &[(&str, &ArchivedRun)]) -> Result<PathB
             .map_err(e)?;
         }
     }
-    rec.flush_blocking().map_err(|x| err(path, x))?;
+    rec.flush_blocking()
+        .map_err(|x| RecordError::rerun(path, x))?;
     drop(rec);
     file.commit()
 }

@@ -116,13 +116,6 @@ pub struct RrdRecorder {
     line_changes: Vec<(Vec<i64>, Vec<f64>, Vec<&'static str>)>,
 }
 
-fn rr_err(path: &Path, e: impl std::fmt::Display) -> RecordError {
-    RecordError::Rerun {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
-}
-
 /// A column of `n` batches of `per` values each.
 fn batches(
     values: ArrayRef,
@@ -142,22 +135,60 @@ fn batches(
 }
 
 /// 2-D points (x, y interleaved) as rerun's `Vec2D` array.
-fn vec2_array(xy: Vec<f32>) -> Result<ArrayRef, RecordError> {
-    let bad = |m: String| RecordError::Rerun {
-        path: std::path::PathBuf::new(),
-        message: m,
-    };
+fn vec2_array(xy: Vec<f32>) -> Result<ArrayRef, String> {
     let DataType::FixedSizeList(item, 2) = rerun::datatypes::Vec2D::arrow_datatype() else {
-        return Err(bad("Vec2D is not a pair".into()));
+        return Err("Vec2D is not a pair".into());
     };
     let a = FixedSizeListArray::try_new(item, 2, Arc::new(Float32Array::from(xy)), None)
-        .map_err(|e| bad(e.to_string()))?;
+        .map_err(|e| e.to_string())?;
     Ok(Arc::new(a))
+}
+
+/// Sends one block of instants: the eight scalar traces (trace units, in
+/// [`SCALAR_TRACES`] order) and, when given with its (lines, slices) shape,
+/// the interference of every instant (µm, line-major), under `prefix` (empty
+/// for a run, `/detail/...` for a sweep point) on the `step` and `sim_time`
+/// timelines. The time columns and the offsets are built once and shared
+/// by every entity's chunk.
+pub(crate) fn send_traces(
+    rec: &RecordingStream,
+    path: &Path,
+    prefix: &str,
+    steps: &[i64],
+    times_s: &[f64],
+    scalars: &[Vec<f64>; 8],
+    interference_um: Option<(usize, usize, Vec<f32>)>,
+) -> Result<(), RecordError> {
+    let n = steps.len();
+    let time_columns = [
+        TimeColumn::new_sequence("step", steps.iter().copied()),
+        TimeColumn::new_duration_secs("sim_time", times_s.iter().copied()),
+    ];
+    let unit_offsets = OffsetBuffer::<i32>::from_lengths(std::iter::repeat_n(1, n));
+    for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
+        let column =
+            scalar_column(&scalars[k], &unit_offsets).map_err(|x| RecordError::rerun(path, x))?;
+        rec.send_columns(format!("{prefix}{entity}"), time_columns.clone(), [column])
+            .map_err(|x| RecordError::rerun(path, x))?;
+    }
+    if let Some((lines, slices, values)) = interference_um {
+        if lines * slices > 0 && values.len() == n * lines * slices {
+            let column =
+                tensor_column(lines, slices, values, n).map_err(|x| RecordError::rerun(path, x))?;
+            rec.send_columns(
+                format!("{prefix}{INTERFERENCE_ENTITY}"),
+                time_columns,
+                [column],
+            )
+            .map_err(|x| RecordError::rerun(path, x))?;
+        }
+    }
+    Ok(())
 }
 
 /// The `Scalars:scalars` column of one value per instant, built straight
 /// from the values; `unit_offsets` gives every instant a batch of one.
-pub(crate) fn scalar_column(
+fn scalar_column(
     values: &[f64],
     unit_offsets: &OffsetBuffer<i32>,
 ) -> Result<SerializedComponentColumn, String> {
@@ -181,7 +212,7 @@ pub(crate) fn scalar_column(
 /// from a one-row template, the values (line-major, `n · lines · slices` of
 /// them, µm) stored as half floats: 11 significant bits, 0.008 µm steps at
 /// 10 µm and 0.03 µm at 50 µm, which halves the largest part of the file.
-pub(crate) fn tensor_column(
+fn tensor_column(
     lines: usize,
     slices: usize,
     values: Vec<f32>,
@@ -329,7 +360,7 @@ impl RrdRecorder {
             .enabled(true)
             .with_default_blueprint(run_blueprint())
             .save(file.temp_path())
-            .map_err(|e| rr_err(path, e))?;
+            .map_err(|e| RecordError::rerun(path, e))?;
         rec.set_log_time_enabled(false);
         let lines = contact.lines;
         Ok(RrdRecorder {
@@ -351,7 +382,7 @@ impl RrdRecorder {
 
     fn log_statics(&self, rec: &RecordingStream) -> Result<(), RecordError> {
         let p = self.file.path().to_path_buf();
-        let e = |x: rerun::RecordingStreamError| rr_err(&p, x);
+        let e = |x: rerun::RecordingStreamError| RecordError::rerun(&p, x);
         for (entity, name, rgb, _) in SCALAR_TRACES {
             rec.log_static(
                 entity,
@@ -448,26 +479,16 @@ impl RrdRecorder {
             Vec::with_capacity(BLOCK * per),
         );
         let b = &self.block;
-        let e = |x: rerun::RecordingStreamError| rr_err(&p, x);
-        let n = b.steps.len();
-        // One pair of time columns and one offsets buffer per block, shared
-        // (reference-counted) by every entity's chunk.
-        let time_columns = [
-            TimeColumn::new_sequence("step", b.steps.iter().copied()),
-            TimeColumn::new_duration_secs("sim_time", b.times_s.iter().copied()),
-        ];
-        let times = || time_columns.clone();
-        let unit_offsets = OffsetBuffer::<i32>::from_lengths(std::iter::repeat_n(1, n));
-        for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
-            let column = scalar_column(&b.scalars[k], &unit_offsets).map_err(|x| rr_err(&p, x))?;
-            rec.send_columns(*entity, times(), [column]).map_err(e)?;
-        }
-        if values.len() == n * per {
-            let column = tensor_column(self.contact.lines, self.contact.slices, values, n)
-                .map_err(|x| rr_err(&p, x))?;
-            rec.send_columns(INTERFERENCE_ENTITY, times(), [column])
-                .map_err(e)?;
-        }
+        let e = |x: rerun::RecordingStreamError| RecordError::rerun(&p, x);
+        send_traces(
+            rec,
+            &p,
+            "",
+            &b.steps,
+            &b.times_s,
+            &b.scalars,
+            Some((self.contact.lines, self.contact.slices, values)),
+        )?;
         if !b.plane_steps.is_empty() {
             let frames = b.plane_steps.len();
             let plane_times = || {
@@ -477,14 +498,15 @@ impl RrdRecorder {
                 ]
             };
             let lines = self.contact.lines;
-            let column =
-                |r: Result<SerializedComponentColumn, String>| r.map_err(|x| rr_err(&p, x));
+            let column = |r: Result<SerializedComponentColumn, String>| {
+                r.map_err(|x| RecordError::rerun(&p, x))
+            };
             rec.send_columns(
                 "/contact/plane/slices",
                 plane_times(),
                 [
                     column(batches(
-                        vec2_array(b.plane_xy.clone())?,
+                        vec2_array(b.plane_xy.clone()).map_err(|x| RecordError::rerun(&p, x))?,
                         per,
                         frames,
                         Points2D::descriptor_positions(),
@@ -504,9 +526,9 @@ impl RrdRecorder {
                 ],
             )
             .map_err(e)?;
-            let ends = vec2_array(b.line_xy.clone())?;
+            let ends = vec2_array(b.line_xy.clone()).map_err(|x| RecordError::rerun(&p, x))?;
             let DataType::List(item) = rerun::components::LineStrip2D::arrow_datatype() else {
-                return Err(rr_err(&p, "line strips are not lists"));
+                return Err(RecordError::rerun(&p, "line strips are not lists"));
             };
             let strips = ListArray::try_new(
                 item,
@@ -514,7 +536,7 @@ impl RrdRecorder {
                 ends,
                 None,
             )
-            .map_err(|x| rr_err(&p, x))?;
+            .map_err(|x| RecordError::rerun(&p, x))?;
             rec.send_columns(
                 "/contact/plane/lines",
                 plane_times(),
@@ -537,8 +559,8 @@ impl RrdRecorder {
         let Some(rec) = self.rec.take() else {
             return Ok(());
         };
-        let e = |x: rerun::RecordingStreamError| rr_err(&p, x);
-        let se = |x: rerun::SerializationError| rr_err(&p, x);
+        let e = |x: rerun::RecordingStreamError| RecordError::rerun(&p, x);
+        let se = |x: rerun::SerializationError| RecordError::rerun(&p, x);
         // Line states, only where they change.
         for (j, (steps, times, states)) in self.line_changes.iter().enumerate() {
             if steps.is_empty() {
@@ -637,7 +659,8 @@ impl RrdRecorder {
         .map_err(e)?;
         let mut design = AnyValues::default();
         for (k, v) in &self.meta.design_values {
-            let field = rerun::ComponentIdentifier::try_new(k).map_err(|x| rr_err(&p, x))?;
+            let field =
+                rerun::ComponentIdentifier::try_new(k).map_err(|x| RecordError::rerun(&p, x))?;
             design = design.with_component::<rerun::components::Scalar>(field, [*v]);
         }
         rec.send_property("design", &design).map_err(e)?;
@@ -667,7 +690,8 @@ impl RrdRecorder {
                 ),
         )
         .map_err(e)?;
-        rec.flush_blocking().map_err(|x| rr_err(&p, x))?;
+        rec.flush_blocking()
+            .map_err(|x| RecordError::rerun(&p, x))?;
         drop(rec);
         // A failed run keeps what it computed, under a name that says so.
         self.file

@@ -17,20 +17,13 @@ use super::mcap::{
     close_writer, multi_array_schema, open_writer, write_design, Cdr, SUMMARY_TOPIC,
 };
 use super::{PartialFile, RecordError};
-use crate::sweep::{Direction, SweepPoint};
+use crate::sweep::{load_frequency_map, Direction, SweepPoint};
 
 /// The per-point message definition.
 const POINT_SCHEMA: &str = "float64 mesh_frequency_hz\nfloat64 mean_load_n\nstring direction\nfloat64 max_contact_force_n\nfloat64 dynamic_factor\nfloat64 pinion_bearing_force_pp_n\nfloat64 loss_of_contact_fraction\nuint32 loss_of_contact_events\nbool settled\nuint32 meshes_run\n";
 
 /// Name of the per-point message type.
 pub const POINT_TYPE: &str = "gearbounce_msgs/msg/SweepPoint";
-
-fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
-    RecordError::Rerun {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
-}
 
 /// The CDR encoding of one point.
 fn encode(p: &SweepPoint) -> Cdr {
@@ -59,7 +52,7 @@ pub fn write_sweep_mcap(
     frequencies_hz: &[f64],
 ) -> Result<PathBuf, RecordError> {
     let file = PartialFile::new(path)?;
-    let e = |x: mcap::McapError| err(path, x);
+    let e = |x: mcap::McapError| RecordError::mcap(path, x);
     let mut w = open_writer(file.temp_path(), path)?;
     let point_schema = w
         .add_schema(POINT_TYPE, "ros2msg", POINT_SCHEMA.as_bytes())
@@ -84,7 +77,7 @@ pub fn write_sweep_mcap(
             },
             data,
         )
-        .map_err(|x| err(path, x))
+        .map_err(|x| RecordError::mcap(path, x))
     };
     for &load in loads_n {
         for dir in [Direction::Up, Direction::Down] {
@@ -117,7 +110,6 @@ pub fn write_sweep_mcap(
                 multi_array_schema("float32").as_bytes(),
             )
             .map_err(e)?;
-        let up_only = points.iter().any(|p| p.direction == Direction::Up);
         for (name, pick) in [
             (
                 "dynamic_factor",
@@ -127,19 +119,7 @@ pub fn write_sweep_mcap(
                 p.loss_of_contact_fraction
             }),
         ] {
-            let mut grid = vec![f32::NAN; loads_n.len() * frequencies_hz.len()];
-            for p in points
-                .iter()
-                .filter(|p| !up_only || p.direction == Direction::Up)
-            {
-                let li = loads_n.iter().position(|&l| l == p.mean_load_n);
-                let fi = frequencies_hz
-                    .iter()
-                    .position(|&f| f == p.mesh_frequency_hz);
-                if let (Some(li), Some(fi)) = (li, fi) {
-                    grid[li * frequencies_hz.len() + fi] = pick(p) as f32;
-                }
-            }
+            let grid = load_frequency_map(points, loads_n, frequencies_hz, pick);
             let channel = w
                 .add_channel(f32_schema, &format!("/map/{name}"), "cdr", &none)
                 .map_err(e)?;

@@ -12,9 +12,8 @@ use rerun::blueprint::{Blueprint, Horizontal, TensorView, TimeSeriesView, Vertic
 use rerun::external::re_sdk_types::datatypes::TensorBuffer;
 use rerun::{AnyValues, Color, Scalars, SeriesLines, Tensor, TensorData, TextDocument, TimeColumn};
 
-use super::{PartialFile, RecordError};
-use crate::record::trace::SCALAR_TRACES;
-use crate::sweep::{Direction, PointRecord, SweepPoint};
+use super::{PartialFile, RecordError, PALETTE};
+use crate::sweep::{load_frequency_map, Direction, PointRecord, SweepPoint};
 
 /// Where a point's detail goes: `/detail/3000N/up/800Hz`.
 pub fn detail_prefix(p: &SweepPoint) -> String {
@@ -39,33 +38,20 @@ fn write_detail(
     let prefix = detail_prefix(p);
     let per = r.lines * r.slices;
     for (b, rows) in r.rows.chunks(DETAIL_BLOCK).enumerate() {
-        let n = rows.len();
-        let times = [
-            TimeColumn::new_sequence("step", rows.iter().map(|x| x.step as i64)),
-            TimeColumn::new_duration_secs("sim_time", rows.iter().map(|x| x.time_s)),
-        ];
-        let offsets = rerun::external::arrow::buffer::OffsetBuffer::<i32>::from_lengths(
-            std::iter::repeat_n(1, n),
-        );
-        let scalars: Vec<[f64; 8]> = rows.iter().map(|x| x.scalars_in_trace_units()).collect();
-        for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
-            let values: Vec<f64> = scalars.iter().map(|v| v[k]).collect();
-            let column = super::rrd::scalar_column(&values, &offsets).map_err(|x| err(path, x))?;
-            rec.send_columns(format!("{prefix}{entity}"), times.clone(), [column])
-                .map_err(|x| err(path, x))?;
+        let steps: Vec<i64> = rows.iter().map(|x| x.step as i64).collect();
+        let times_s: Vec<f64> = rows.iter().map(|x| x.time_s).collect();
+        let mut scalars: [Vec<f64>; 8] = Default::default();
+        for row in rows {
+            for (column, v) in scalars.iter_mut().zip(row.scalars_in_trace_units()) {
+                column.push(v);
+            }
         }
         let start = b * DETAIL_BLOCK * per;
-        if per > 0 && r.interference_um.len() >= start + n * per {
-            let values = r.interference_um[start..start + n * per].to_vec();
-            let column = super::rrd::tensor_column(r.lines, r.slices, values, n)
-                .map_err(|x| err(path, x))?;
-            rec.send_columns(
-                format!("{prefix}{}", super::rrd::INTERFERENCE_ENTITY),
-                times,
-                [column],
-            )
-            .map_err(|x| err(path, x))?;
-        }
+        let interference = r
+            .interference_um
+            .get(start..start + rows.len() * per)
+            .map(|v| (r.lines, r.slices, v.to_vec()));
+        super::rrd::send_traces(rec, path, &prefix, &steps, &times_s, &scalars, interference)?;
     }
     Ok(())
 }
@@ -90,13 +76,6 @@ fn value(p: &SweepPoint, k: usize) -> f64 {
         1 => p.pinion_bearing_force_pp_n,
         2 => p.dynamic_factor,
         _ => p.loss_of_contact_fraction,
-    }
-}
-
-fn err(path: &Path, e: impl std::fmt::Display) -> RecordError {
-    RecordError::Rerun {
-        path: path.to_path_buf(),
-        message: e.to_string(),
     }
 }
 
@@ -174,10 +153,10 @@ impl SweepRecording {
                 ),
             )
             .save(file.temp_path())
-            .map_err(|e| err(path, e))?;
+            .map_err(|e| RecordError::rerun(path, e))?;
         rec.set_log_time_enabled(false);
         rec.log_static("/config", &TextDocument::new(config_toml))
-            .map_err(|x| err(path, x))?;
+            .map_err(|x| RecordError::rerun(path, x))?;
         Ok(SweepRecording {
             rec,
             file,
@@ -209,17 +188,9 @@ impl SweepRecording {
         } = self;
         let path = path.as_path();
         let variant = variant.as_str();
-        let e = |x: rerun::RecordingStreamError| err(path, x);
-        let se = |x: rerun::SerializationError| err(path, x);
+        let e = |x: rerun::RecordingStreamError| RecordError::rerun(path, x);
+        let se = |x: rerun::SerializationError| RecordError::rerun(path, x);
         let maps = loads_n.len() > 1;
-        let palette = [
-            [220, 50, 47],
-            [38, 139, 210],
-            [133, 153, 0],
-            [203, 75, 22],
-            [108, 113, 196],
-            [42, 161, 152],
-        ];
         for (li, &load) in loads_n.iter().enumerate() {
             for dir in [Direction::Up, Direction::Down] {
                 let mut curve: Vec<&SweepPoint> = points
@@ -230,7 +201,7 @@ impl SweepRecording {
                     continue;
                 }
                 curve.sort_by(|a, b| a.mesh_frequency_hz.total_cmp(&b.mesh_frequency_hz));
-                let rgb = palette[li % palette.len()];
+                let rgb = PALETTE[li % PALETTE.len()];
                 let shade = |c: u8| {
                     if dir == Direction::Up {
                         c
@@ -275,19 +246,7 @@ impl SweepRecording {
         }
         if maps {
             for (name, k) in [("dynamic_factor", 2usize), ("loss_of_contact_fraction", 3)] {
-                let mut grid = vec![f32::NAN; loads_n.len() * frequencies_hz.len()];
-                for p in points.iter().filter(|p| {
-                    p.direction == Direction::Up
-                        || !points.iter().any(|q| q.direction == Direction::Up)
-                }) {
-                    let li = loads_n.iter().position(|&l| l == p.mean_load_n);
-                    let fi = frequencies_hz
-                        .iter()
-                        .position(|&f| f == p.mesh_frequency_hz);
-                    if let (Some(li), Some(fi)) = (li, fi) {
-                        grid[li * frequencies_hz.len() + fi] = value(p, k) as f32;
-                    }
-                }
+                let grid = load_frequency_map(points, loads_n, frequencies_hz, |p| value(p, k));
                 let data = TensorData::new(
                     vec![loads_n.len() as u64, frequencies_hz.len() as u64],
                     TensorBuffer::F32(grid.into()),
@@ -325,7 +284,8 @@ impl SweepRecording {
                 ),
         )
         .map_err(e)?;
-        rec.flush_blocking().map_err(|x| err(path, x))?;
+        rec.flush_blocking()
+            .map_err(|x| RecordError::rerun(path, x))?;
         // Closing the stream writes the footer; only then is the file whole.
         drop(rec);
         file.commit()
