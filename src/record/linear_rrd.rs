@@ -43,13 +43,12 @@ pub fn write_linear(
         ])
         .into(),
     ]));
-    let rec = rerun::RecordingStreamBuilder::new("gearbounce")
-        .recording_name(format!("{variant} linear analysis"))
-        .enabled(true)
-        .with_default_blueprint(blueprint)
-        .save(file.temp_path())
-        .map_err(|e| RecordError::rerun(path, e))?;
-    rec.set_log_time_enabled(false);
+    let rec = super::rrd::open_stream(
+        file.temp_path(),
+        path,
+        format!("{variant} linear analysis"),
+        blueprint,
+    )?;
     let e = |x: rerun::RecordingStreamError| RecordError::rerun(path, x);
     let se = |x: rerun::SerializationError| RecordError::rerun(path, x);
     let positions = || {
@@ -119,8 +118,6 @@ pub fn write_linear(
             .map_err(se)?,
     )
     .map_err(e)?;
-    rec.flush_blocking()
-        .map_err(|x| RecordError::rerun(path, x))?;
-    drop(rec);
+    super::rrd::close_stream(rec, path)?;
     file.commit()
 }

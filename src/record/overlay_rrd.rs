@@ -23,13 +23,12 @@ pub fn write_overlay(path: &Path, runs: &[(&str, &ArchivedRun)]) -> Result<PathB
                 .into()
         })
         .collect();
-    let rec = rerun::RecordingStreamBuilder::new("gearbounce")
-        .recording_name(format!("comparison of {} runs", runs.len()))
-        .enabled(true)
-        .with_default_blueprint(Blueprint::new(Vertical::new(views)))
-        .save(file.temp_path())
-        .map_err(|e| RecordError::rerun(path, e))?;
-    rec.set_log_time_enabled(false);
+    let rec = super::rrd::open_stream(
+        file.temp_path(),
+        path,
+        format!("comparison of {} runs", runs.len()),
+        Blueprint::new(Vertical::new(views)),
+    )?;
     let e = |x: rerun::RecordingStreamError| RecordError::rerun(path, x);
     let se = |x: rerun::SerializationError| RecordError::rerun(path, x);
     for (i, (label, run)) in runs.iter().enumerate() {
@@ -66,8 +65,6 @@ pub fn write_overlay(path: &Path, runs: &[(&str, &ArchivedRun)]) -> Result<PathB
             .map_err(e)?;
         }
     }
-    rec.flush_blocking()
-        .map_err(|x| RecordError::rerun(path, x))?;
-    drop(rec);
+    super::rrd::close_stream(rec, path)?;
     file.commit()
 }

@@ -304,6 +304,34 @@ fn tensor_column(
     Ok(SerializedComponentColumn::new(list, one.descriptor))
 }
 
+/// Opens a rerun stream writing `temp_path` (errors name `path`), with its
+/// recording name and default layout; wall-clock log time is off, so the
+/// same inputs give the same data.
+pub(crate) fn open_stream(
+    temp_path: &Path,
+    path: &Path,
+    name: String,
+    blueprint: Blueprint,
+) -> Result<RecordingStream, RecordError> {
+    let rec = rerun::RecordingStreamBuilder::new("gearbounce")
+        .recording_name(name)
+        .enabled(true)
+        .with_default_blueprint(blueprint)
+        .save(temp_path)
+        .map_err(|e| RecordError::rerun(path, e))?;
+    rec.set_log_time_enabled(false);
+    Ok(rec)
+}
+
+/// Flushes and closes a stream. Closing writes the footer with the chunk
+/// manifest: only then is the file whole and ready to be renamed.
+pub(crate) fn close_stream(rec: RecordingStream, path: &Path) -> Result<(), RecordError> {
+    rec.flush_blocking()
+        .map_err(|x| RecordError::rerun(path, x))?;
+    drop(rec);
+    Ok(())
+}
+
 /// The default layout: force and displacement plots, the interference
 /// heatmap and contact plane, the event log and the line states.
 pub fn run_blueprint() -> Blueprint {
@@ -355,13 +383,7 @@ impl RrdRecorder {
             crate::config::trim_number(meta.mean_load_n),
             crate::config::trim_number(meta.mesh_frequency_hz)
         );
-        let rec = rerun::RecordingStreamBuilder::new("gearbounce")
-            .recording_name(name)
-            .enabled(true)
-            .with_default_blueprint(run_blueprint())
-            .save(file.temp_path())
-            .map_err(|e| RecordError::rerun(path, e))?;
-        rec.set_log_time_enabled(false);
+        let rec = open_stream(file.temp_path(), path, name, run_blueprint())?;
         let lines = contact.lines;
         Ok(RrdRecorder {
             file,
@@ -690,9 +712,7 @@ impl RrdRecorder {
                 ),
         )
         .map_err(e)?;
-        rec.flush_blocking()
-            .map_err(|x| RecordError::rerun(&p, x))?;
-        drop(rec);
+        close_stream(rec, &p)?;
         // A failed run keeps what it computed, under a name that says so.
         self.file
             .finish(matches!(t, Termination::Diverged { .. }))?;

@@ -142,19 +142,16 @@ impl SweepRecording {
                 .into(),
             );
         }
-        let rec = rerun::RecordingStreamBuilder::new("gearbounce")
-            .recording_name(format!("{variant} sweep"))
-            .enabled(true)
-            .with_default_blueprint(
-                // Open on the frequency axis of the curves, even when the
-                // points' detail (on step and sim_time) has more rows.
-                Blueprint::new(Vertical::new(rows)).with_time_panel(
-                    rerun::blueprint::TimePanel::new().with_timeline("mesh_frequency_hz"),
-                ),
-            )
-            .save(file.temp_path())
-            .map_err(|e| RecordError::rerun(path, e))?;
-        rec.set_log_time_enabled(false);
+        // Open on the frequency axis of the curves, even when the points'
+        // detail (on step and sim_time) has more rows.
+        let blueprint = Blueprint::new(Vertical::new(rows))
+            .with_time_panel(rerun::blueprint::TimePanel::new().with_timeline("mesh_frequency_hz"));
+        let rec = super::rrd::open_stream(
+            file.temp_path(),
+            path,
+            format!("{variant} sweep"),
+            blueprint,
+        )?;
         rec.log_static("/config", &TextDocument::new(config_toml))
             .map_err(|x| RecordError::rerun(path, x))?;
         Ok(SweepRecording {
@@ -284,10 +281,7 @@ impl SweepRecording {
                 ),
         )
         .map_err(e)?;
-        rec.flush_blocking()
-            .map_err(|x| RecordError::rerun(path, x))?;
-        // Closing the stream writes the footer; only then is the file whole.
-        drop(rec);
+        super::rrd::close_stream(rec, path)?;
         file.commit()
     }
 }
