@@ -23,7 +23,7 @@ use std::sync::Arc;
 
 use half::slice::HalfFloatSliceExt as _;
 use rerun::external::arrow::array::{
-    Array as _, ArrayRef, FixedSizeListArray, Float32Array, ListArray, UInt32Array,
+    Array as _, ArrayRef, FixedSizeListArray, Float32Array, Float64Array, ListArray, UInt32Array,
 };
 use rerun::external::arrow::buffer::OffsetBuffer;
 use rerun::external::arrow::datatypes::{DataType, Field};
@@ -116,21 +116,16 @@ pub struct RrdRecorder {
     line_changes: Vec<(Vec<i64>, Vec<f64>, Vec<&'static str>)>,
 }
 
-/// A column of `n` batches of `per` values each.
-fn batches(
+/// A component column: `values` cut into one batch per instant by
+/// `offsets` (shared between columns of the same shape).
+fn list_column(
     values: ArrayRef,
-    per: usize,
-    n: usize,
+    offsets: &OffsetBuffer<i32>,
     descriptor: rerun::ComponentDescriptor,
 ) -> Result<SerializedComponentColumn, String> {
     let item = Field::new_list_field(values.data_type().clone(), true);
-    let list = ListArray::try_new(
-        Arc::new(item),
-        OffsetBuffer::from_lengths(std::iter::repeat_n(per, n)),
-        values,
-        None,
-    )
-    .map_err(|e| e.to_string())?;
+    let list = ListArray::try_new(Arc::new(item), offsets.clone(), values, None)
+        .map_err(|e| e.to_string())?;
     Ok(SerializedComponentColumn::new(list, descriptor))
 }
 
@@ -166,8 +161,9 @@ pub(crate) fn send_traces(
     ];
     let unit_offsets = OffsetBuffer::<i32>::from_lengths(std::iter::repeat_n(1, n));
     for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
-        let column =
-            scalar_column(&scalars[k], &unit_offsets).map_err(|x| RecordError::rerun(path, x))?;
+        let values = Arc::new(Float64Array::from(scalars[k].clone()));
+        let column = list_column(values, &unit_offsets, Scalars::descriptor_scalars())
+            .map_err(|x| RecordError::rerun(path, x))?;
         rec.send_columns(format!("{prefix}{entity}"), time_columns.clone(), [column])
             .map_err(|x| RecordError::rerun(path, x))?;
     }
@@ -184,27 +180,6 @@ pub(crate) fn send_traces(
         }
     }
     Ok(())
-}
-
-/// The `Scalars:scalars` column of one value per instant, built straight
-/// from the values; `unit_offsets` gives every instant a batch of one.
-fn scalar_column(
-    values: &[f64],
-    unit_offsets: &OffsetBuffer<i32>,
-) -> Result<SerializedComponentColumn, String> {
-    use rerun::external::arrow::array::Float64Array;
-    let item = Field::new_list_field(DataType::Float64, true);
-    let list = ListArray::try_new(
-        std::sync::Arc::new(item),
-        unit_offsets.clone(),
-        std::sync::Arc::new(Float64Array::from(values.to_vec())),
-        None,
-    )
-    .map_err(|e| e.to_string())?;
-    Ok(SerializedComponentColumn::new(
-        list,
-        Scalars::descriptor_scalars(),
-    ))
 }
 
 /// The `Tensor:data` column of `n` instants of a lines × slices array,
@@ -224,7 +199,7 @@ fn tensor_column(
     let per = lines * slices;
     let mut halves = vec![half::f16::ZERO; values.len()];
     halves.convert_from_f32_slice(&values);
-    let mut values = Some(halves);
+    let halves: ArrayRef = Arc::new(Float16Array::from(halves));
     let template = TensorData::new(
         vec![lines as u64, slices as u64],
         TensorBuffer::F16(vec![half::f16::ZERO; per].into()),
@@ -258,21 +233,19 @@ fn tensor_column(
             .downcast_ref::<UnionArray>()
             .ok_or("tensor buffer is not a union")?;
         let f16_id = u.type_id(0);
-        let rerun::external::arrow::datatypes::DataType::Union(union_fields, _) = u.data_type()
-        else {
+        let DataType::Union(union_fields, _) = u.data_type() else {
             return Err("tensor buffer is not a union".into());
         };
         let mut children: Vec<ArrayRef> = Vec::new();
         for (id, field) in union_fields.iter() {
             if id == f16_id {
-                let rerun::external::arrow::datatypes::DataType::List(item) = field.data_type()
-                else {
+                let DataType::List(item) = field.data_type() else {
                     return Err("tensor F16 buffer is not a list".into());
                 };
                 let list = ListArray::try_new(
                     item.clone(),
                     OffsetBuffer::from_lengths(std::iter::repeat_n(per, n)),
-                    Arc::new(Float16Array::from(values.take().unwrap_or_default())),
+                    halves.clone(),
                     None,
                 )
                 .map_err(|e| e.to_string())?;
@@ -291,7 +264,7 @@ fn tensor_column(
         repeated.push(Arc::new(union));
     }
     let data = StructArray::try_new(fields, repeated, None).map_err(|e| e.to_string())?;
-    let rerun::external::arrow::datatypes::DataType::List(item) = one.list_array.data_type() else {
+    let DataType::List(item) = one.list_array.data_type() else {
         return Err("tensor column is not a list".into());
     };
     let list = ListArray::try_new(
@@ -493,8 +466,8 @@ impl RrdRecorder {
         if self.block.steps.is_empty() {
             return Ok(());
         }
-        // The interference values go to arrow as one buffer, sliced per
-        // instant without copying.
+        // The interference values are handed over in one piece; a fresh
+        // buffer takes their place for the next block.
         let per = self.contact.slices * self.contact.lines;
         let values = std::mem::replace(
             &mut self.block.interference_um,
@@ -520,35 +493,35 @@ impl RrdRecorder {
                 ]
             };
             let lines = self.contact.lines;
-            let column = |r: Result<SerializedComponentColumn, String>| {
-                r.map_err(|x| RecordError::rerun(&p, x))
-            };
+            let bad = |x: String| RecordError::rerun(&p, x);
+            // Every frame has one point per slice of every line.
+            let per_frame = OffsetBuffer::<i32>::from_lengths(std::iter::repeat_n(per, frames));
             rec.send_columns(
                 "/contact/plane/slices",
                 plane_times(),
                 [
-                    column(batches(
-                        vec2_array(b.plane_xy.clone()).map_err(|x| RecordError::rerun(&p, x))?,
-                        per,
-                        frames,
+                    list_column(
+                        vec2_array(b.plane_xy.clone()).map_err(bad)?,
+                        &per_frame,
                         Points2D::descriptor_positions(),
-                    ))?,
-                    column(batches(
+                    )
+                    .map_err(bad)?,
+                    list_column(
                         Arc::new(Float32Array::from(b.plane_radii.clone())),
-                        per,
-                        frames,
+                        &per_frame,
                         Points2D::descriptor_radii(),
-                    ))?,
-                    column(batches(
+                    )
+                    .map_err(bad)?,
+                    list_column(
                         Arc::new(UInt32Array::from(b.plane_colors.clone())),
-                        per,
-                        frames,
+                        &per_frame,
                         Points2D::descriptor_colors(),
-                    ))?,
+                    )
+                    .map_err(bad)?,
                 ],
             )
             .map_err(e)?;
-            let ends = vec2_array(b.line_xy.clone()).map_err(|x| RecordError::rerun(&p, x))?;
+            let ends = vec2_array(b.line_xy.clone()).map_err(bad)?;
             let DataType::List(item) = rerun::components::LineStrip2D::arrow_datatype() else {
                 return Err(RecordError::rerun(&p, "line strips are not lists"));
             };
@@ -562,12 +535,12 @@ impl RrdRecorder {
             rec.send_columns(
                 "/contact/plane/lines",
                 plane_times(),
-                [column(batches(
+                [list_column(
                     Arc::new(strips),
-                    lines,
-                    frames,
+                    &OffsetBuffer::from_lengths(std::iter::repeat_n(lines, frames)),
                     LineStrips2D::descriptor_strips(),
-                ))?],
+                )
+                .map_err(bad)?],
             )
             .map_err(e)?;
         }
