@@ -4,8 +4,8 @@
 //!
 //! A finished recording ends in a footer whose manifest lists every chunk
 //! with its entity path and byte range; only the chunks of the entities that
-//! are asked for are decoded (a 100,000-step run is read in tens of
-//! milliseconds instead of seconds). A file without a manifest (written by
+//! are asked for are decoded (the traces of a 100,000-step run in about
+//! 0.13 s, against about 2 s through the query engine). A file without a manifest (written by
 //! another tool, or streamed) is read through `rerun::dataframe` instead.
 //! Both paths yield the same columns: per entity, its static component lists
 //! and its `step`-indexed component lists.
@@ -54,7 +54,7 @@ fn unreadable(path: &Path, message: impl std::fmt::Display) -> ArchiveError {
 
 /// The entities a reader needs; everything else (the contact plane, the
 /// markers, the line states) is never decoded on the manifest path.
-fn wanted_entities(options: ReadOptions) -> Vec<&'static str> {
+fn wanted_entities(options: ReadOptions) -> Vec<String> {
     let mut e: Vec<&str> = SCALAR_TRACES.iter().map(|t| t.0).collect();
     e.extend([
         PROPERTIES_ENTITY,
@@ -65,7 +65,7 @@ fn wanted_entities(options: ReadOptions) -> Vec<&'static str> {
     if options.interference {
         e.push(INTERFERENCE_ENTITY);
     }
-    e
+    e.into_iter().map(str::to_string).collect()
 }
 
 const PROPERTIES_ENTITY: &str = "/__properties/gearbounce";
@@ -73,14 +73,11 @@ const DESIGN_ENTITY: &str = "/__properties/design";
 
 impl Source {
     fn open(path: &Path, options: ReadOptions) -> Result<Source, ArchiveError> {
-        let wanted: Vec<String> = wanted_entities(options)
-            .into_iter()
-            .map(str::to_string)
-            .collect();
-        Source::open_entities(path, &wanted)
+        Source::open_entities(path, &wanted_entities(options))
     }
 
-    /// Decodes only the chunks of the `wanted` entities (the manifest path).
+    /// Decodes only the chunks of the `wanted` entities when the file has a
+    /// chunk manifest; otherwise opens a query engine over the whole file.
     fn open_entities(path: &Path, wanted: &[String]) -> Result<Source, ArchiveError> {
         if !path.exists() {
             return Err(ArchiveError::Missing(path.to_path_buf()));

@@ -9,7 +9,9 @@ use clap::{Args, ValueEnum};
 use gearbounce::config;
 use gearbounce::record::sweep_mcap::write_sweep_mcap;
 use gearbounce::record::sweep_rrd::SweepRecording;
-use gearbounce::sweep::{run_sweep_with, Direction, Start, SweepPlan, CSV_COLUMNS};
+use gearbounce::sweep::{
+    run_sweep_with, DetailSink, Direction, PointRecord, Start, SweepPlan, SweepPoint, CSV_COLUMNS,
+};
 
 use super::{DesignArgs, McapOutput, RrdOutput};
 
@@ -109,33 +111,28 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     if !std::io::stderr().is_terminal() {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
-    let started = std::time::Instant::now();
-    let stop = super::interrupt_flag();
     if args.detail && args.rrd.no_rrd {
         eprintln!("warning: --detail goes into the sweep's .rrd, and --no-rrd writes none");
     }
+    let config_toml = config::to_toml(&file);
     // The recording is opened first so that each point's detail is written
     // as soon as the point is done, not held in memory for the whole sweep.
     let recording = match args.rrd.path(format!("{}-sweep.rrd", design.name)) {
         Some(path) => Some(SweepRecording::create(
             &path,
             &design.name,
-            &config::to_toml(&file),
+            &config_toml,
             &loads,
             args.detail,
         )?),
         None => None,
     };
-    let write_detail = |p: &gearbounce::sweep::SweepPoint,
-                        r: &gearbounce::sweep::PointRecord|
-     -> Result<(), String> {
-        match &recording {
-            Some(rec) => rec.write_point(p, r).map_err(|e| e.to_string()),
-            None => Ok(()),
-        }
-    };
-    let detail: Option<gearbounce::sweep::DetailSink> = (args.detail && recording.is_some())
-        .then_some(&write_detail as gearbounce::sweep::DetailSink);
+    let write_detail = recording.as_ref().filter(|_| args.detail).map(|rec| {
+        move |p: &SweepPoint, r: &PointRecord| rec.write_point(p, r).map_err(|e| e.to_string())
+    });
+    let detail = write_detail.as_ref().map(|f| f as DetailSink);
+    let started = std::time::Instant::now();
+    let stop = super::interrupt_flag();
     let points = run_sweep_with(&design, &plan, Some(&stop), &|| bar.inc(1), detail)?;
     bar.finish_and_clear();
     let elapsed = started.elapsed();
@@ -177,7 +174,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         let written = write_sweep_mcap(
             &path,
             &design.name,
-            &config::to_toml(&file),
+            &config_toml,
             &config::numeric_values(&file),
             &points,
             &loads,
