@@ -5,10 +5,11 @@
 //! A finished recording ends in a footer whose manifest lists every chunk
 //! with its entity path and byte range; only the chunks of the entities that
 //! are asked for are decoded (the traces of a 100,000-step run in about
-//! 0.13 s, against 1.4 to 2 s through the query engine). A file without a manifest (written by
-//! another tool, or streamed) is read through `rerun::dataframe` instead.
-//! Both paths yield the same columns: per entity, its static component lists
-//! and its `step`-indexed component lists.
+//! 0.13 s, against 1.4 to 2 s through the query engine). A file without a
+//! manifest (written by another tool, or streamed) is read through
+//! `rerun::dataframe` instead. Both paths yield the same columns: per
+//! entity, its static component lists and its `step`-indexed component
+//! lists.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
