@@ -281,7 +281,7 @@ impl Observer for PointRecorder<'_> {
         if let Some(d) = s.interference_m {
             self.record
                 .interference_um
-                .extend(d.iter().map(|&x| (x * 1e6) as f32));
+                .extend(crate::record::trace::interference_um(d));
         }
         Ok(())
     }

@@ -412,7 +412,7 @@ impl Observer for McapRecorder {
             self.put(self.channels.scalars[k], ns, c.bytes())?;
         }
         if let Some(delta) = s.interference_m {
-            let um: Vec<f32> = delta.iter().map(|&d| (d * 1e6) as f32).collect();
+            let um: Vec<f32> = super::trace::interference_um(delta).collect();
             let mut c = Cdr::new();
             c.layout(&[("line", self.lines as u32), ("slice", self.slices as u32)]);
             c.f32s(&um);

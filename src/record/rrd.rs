@@ -730,7 +730,7 @@ impl Observer for RrdRecorder {
         }
         if let Some(delta) = s.interference_m {
             b.interference_um
-                .extend(delta.iter().map(|&d| (d * 1e6) as f32));
+                .extend(super::trace::interference_um(delta));
             let slices = self.contact.slices;
             for (j, touching) in lines_in_contact(delta, slices).enumerate() {
                 if self.line_state[j] != Some(touching) {

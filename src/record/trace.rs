@@ -164,6 +164,12 @@ impl TraceRow {
     }
 }
 
+/// The signed local interference in the recordings' unit, µm as f32, from
+/// the simulation's metres.
+pub fn interference_um(interference_m: &[f64]) -> impl Iterator<Item = f32> + '_ {
+    interference_m.iter().map(|&d| (d * 1e6) as f32)
+}
+
 /// Whether each contact line has a slice in contact, from the signed local
 /// interference (line-major, `slices` per line).
 pub fn lines_in_contact(interference_m: &[f64], slices: usize) -> impl Iterator<Item = bool> + '_ {
