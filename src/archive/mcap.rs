@@ -19,13 +19,7 @@ pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
 
 /// [`read_run`], reading only what `options` asks for.
 pub fn read_run_with(path: &Path, options: ReadOptions) -> Result<ArchivedRun, ArchiveError> {
-    match read_with(path, options)? {
-        Archived::Run(r) => Ok(*r),
-        Archived::Sweep(_) => Err(ArchiveError::NotGearbounce {
-            path: path.to_path_buf(),
-            why: "it is a sweep recording, not a run".to_string(),
-        }),
-    }
+    read_with(path, options)?.into_run(path)
 }
 
 /// Reads a run or sweep `.mcap`, reading only what `options` asks for.

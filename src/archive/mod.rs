@@ -113,6 +113,17 @@ pub enum Archived {
 }
 
 impl Archived {
+    /// The run; an error naming `path` for a sweep.
+    pub fn into_run(self, path: &Path) -> Result<ArchivedRun, ArchiveError> {
+        match self {
+            Archived::Run(r) => Ok(*r),
+            Archived::Sweep(_) => Err(ArchiveError::NotGearbounce {
+                path: path.to_path_buf(),
+                why: "it is a sweep recording, not a run".to_string(),
+            }),
+        }
+    }
+
     /// The run, if this is one.
     pub fn as_run(&self) -> Option<&ArchivedRun> {
         match self {

@@ -377,13 +377,7 @@ fn text_at(list: &ListArray, i: usize) -> Option<String> {
 
 /// Reads a run recording (an error for a sweep).
 pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
-    match read(path)? {
-        Archived::Run(r) => Ok(*r),
-        Archived::Sweep(_) => Err(ArchiveError::NotGearbounce {
-            path: path.to_path_buf(),
-            why: "it is a sweep recording, not a run".to_string(),
-        }),
-    }
+    read(path)?.into_run(path)
 }
 
 /// Reads a run or sweep recording.
