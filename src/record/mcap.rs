@@ -270,6 +270,29 @@ pub(crate) fn write_design(
     .map_err(|x| RecordError::mcap(path, x))
 }
 
+/// Writes one message at `time_ns` (its log and publish time), numbered
+/// by `sequence`, which it advances.
+pub(crate) fn write_message(
+    w: &mut Writer<BufWriter<File>>,
+    path: &Path,
+    sequence: &mut u32,
+    channel: u16,
+    time_ns: u64,
+    data: &[u8],
+) -> Result<(), RecordError> {
+    *sequence = sequence.wrapping_add(1);
+    w.write_to_known_channel(
+        &MessageHeader {
+            channel_id: channel,
+            sequence: *sequence,
+            log_time: time_ns,
+            publish_time: time_ns,
+        },
+        data,
+    )
+    .map_err(|x| RecordError::mcap(path, x))
+}
+
 /// Writes the summary section and syncs the file to disk.
 pub(crate) fn close_writer(mut w: Writer<BufWriter<File>>, path: &Path) -> Result<(), RecordError> {
     w.finish().map_err(|x| RecordError::mcap(path, x))?;
@@ -361,21 +384,17 @@ impl McapRecorder {
     }
 
     fn put(&mut self, channel: u16, time_ns: u64, data: &[u8]) -> Result<(), RecordError> {
-        let p = self.file.path().to_path_buf();
-        self.sequence = self.sequence.wrapping_add(1);
-        if let Some(w) = self.writer.as_mut() {
-            w.write_to_known_channel(
-                &MessageHeader {
-                    channel_id: channel,
-                    sequence: self.sequence,
-                    log_time: time_ns,
-                    publish_time: time_ns,
-                },
+        match self.writer.as_mut() {
+            Some(w) => write_message(
+                w,
+                self.file.path(),
+                &mut self.sequence,
+                channel,
+                time_ns,
                 data,
-            )
-            .map_err(|x| RecordError::mcap(&p, x))?;
+            ),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     fn log(&mut self, time_s: f64, level: u8, text: &str) -> Result<(), RecordError> {

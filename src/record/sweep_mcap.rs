@@ -11,10 +11,8 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use mcap::records::MessageHeader;
-
 use super::mcap::{
-    close_writer, multi_array_schema, open_writer, write_design, Cdr, SUMMARY_TOPIC,
+    close_writer, multi_array_schema, open_writer, write_design, write_message, Cdr, SUMMARY_TOPIC,
 };
 use super::{PartialFile, RecordError};
 use crate::sweep::{load_frequency_map, Direction, SweepPoint};
@@ -62,23 +60,10 @@ pub fn write_sweep_mcap(
         .map_err(e)?;
     let none = BTreeMap::new();
     let mut sequence = 0u32;
-    let mut put = |w: &mut mcap::Writer<BufWriter<File>>,
-                   channel: u16,
-                   time_ns: u64,
-                   data: &[u8]|
-     -> Result<(), RecordError> {
-        sequence += 1;
-        w.write_to_known_channel(
-            &MessageHeader {
-                channel_id: channel,
-                sequence,
-                log_time: time_ns,
-                publish_time: time_ns,
-            },
-            data,
-        )
-        .map_err(|x| RecordError::mcap(path, x))
-    };
+    let mut put =
+        |w: &mut mcap::Writer<BufWriter<File>>, channel: u16, time_ns: u64, data: &[u8]| {
+            write_message(w, path, &mut sequence, channel, time_ns, data)
+        };
     for &load in loads_n {
         for dir in [Direction::Up, Direction::Down] {
             let curve: Vec<&SweepPoint> = points
