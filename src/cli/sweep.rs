@@ -81,7 +81,6 @@ pub struct SweepArgs {
 /// Runs the command.
 pub fn sweep(args: &SweepArgs) -> Result<()> {
     let (design, file) = args.design.load()?;
-    super::check_step(&design, false)?;
     let mut frequencies = if args.frequencies.is_empty() {
         SweepPlan::frequency_range(args.from, args.to, args.step)?
     } else {
@@ -107,6 +106,13 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
             StartArg::Previous => Start::Previous,
         },
     };
+    // The step check is serial work: the other core plans the spectra
+    // meanwhile (and the thread pool starts).
+    let (_, checked) = rayon::join(
+        || gearbounce::sweep::prepare_spectra(&design, &plan),
+        || super::check_step(&design, false),
+    );
+    checked?;
     let bar = indicatif::ProgressBar::new(plan.len() as u64);
     if !std::io::stderr().is_terminal() {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
@@ -135,6 +141,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     let stop = super::interrupt_flag();
     let points = run_sweep_with(&design, &plan, Some(&stop), &|| bar.inc(1), detail)?;
     bar.finish_and_clear();
+
     let elapsed = started.elapsed();
     println!(
         "{}: {} points ({} frequencies × {} loads × {} directions) in {:.3} s",

@@ -137,7 +137,8 @@ pub struct Mode {
 }
 
 /// Largest time step (s) for which one semi-implicit Euler step does not
-/// grow any solution (spectral radius ≤ 1), found by bisection.
+/// grow any solution (spectral radius ≤ 1), found by bisection to 1e-10
+/// relative.
 pub fn semi_implicit_euler_limit_s(system: &LinearSystem) -> f64 {
     let unstable = |dt: f64| system.step_spectral_radius(dt) > 1.0 + 1e-9;
     let omega_max = system
@@ -155,7 +156,9 @@ pub fn semi_implicit_euler_limit_s(system: &LinearSystem) -> f64 {
             return f64::INFINITY;
         }
     }
-    for _ in 0..80 {
+    // To 1e-10 relative: far finer than any use of the limit (refusing a
+    // step, advising one), in about 35 eigenvalue solves.
+    while hi - lo > 1e-10 * hi {
         let mid = 0.5 * (lo + hi);
         if unstable(mid) {
             hi = mid;

@@ -26,6 +26,27 @@ fn mask(b: bool) -> u64 {
     (b as u64).wrapping_neg()
 }
 
+/// The larger of two values, as one compare and select (the state is
+/// checked for NaN after every step, so NaN handling is not wanted here).
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
+/// The smaller of two values, as one compare and select.
+#[inline(always)]
+fn smaller(a: f64, b: f64) -> f64 {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
 /// Precomputed per-slice and per-line terms of the contact model.
 #[derive(Debug, Clone)]
 pub struct ContactModel {
@@ -124,11 +145,7 @@ impl ContactModel {
     #[inline]
     pub fn relief_m(&self, position_m: f64) -> f64 {
         let r = self.tip_relief_m * (position_m.abs() - self.relief_start_m) / self.relief_span_m;
-        if r > 0.0 {
-            r
-        } else {
-            0.0
-        }
+        larger(0.0, r)
     }
 
     /// Tip relief of every slice on every line (m, line-major) with the
@@ -149,7 +166,7 @@ impl ContactModel {
             {
                 let r = self.relief_m(h + mesh_shift_m + line_shift);
                 *r_out = r;
-                gap = gap.min(r - m);
+                gap = smaller(gap, r - m);
             }
             line_gap_m[j] = gap;
         }
@@ -247,7 +264,7 @@ impl ContactModel {
             self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2;
         let s = self.slices;
         let mut total = 0.0;
-        let mut count = 0.0;
+        let mut count = 0u64;
         let mut max_i = f64::NEG_INFINITY;
         // Lines that cannot touch add exactly +0 to every column: skip them
         // (unless every value is wanted). Their largest interference is
@@ -256,7 +273,7 @@ impl ContactModel {
         let mut n_active = 0;
         for (j, &gap) in line_gap_m.iter().enumerate() {
             if !STORE && ccp_m < gap - MARGIN_M {
-                max_i = max_i.max(ccp_m - gap);
+                max_i = larger(max_i, ccp_m - gap);
             } else {
                 active[n_active] = j;
                 n_active += 1;
@@ -268,7 +285,7 @@ impl ContactModel {
             let n = end - first;
             let mis = &self.misalignment_shift_m[first..end];
             let mut column_buf = [0.0f64; CHUNK];
-            let mut touching_buf = [0.0f64; CHUNK];
+            let mut touching_buf = [0u64; CHUNK];
             let mut max_buf = [f64::NEG_INFINITY; CHUNK];
             let column = &mut column_buf[..n];
             let touching = &mut touching_buf[..n];
@@ -286,18 +303,34 @@ impl ContactModel {
                     let delta = ccp_m + mis[i] - relief[i];
                     let hit = mask(delta > 0.0);
                     column[i] += f64::from_bits(hit & (delta + damping_m).to_bits());
-                    touching[i] += f64::from_bits(hit & 1.0f64.to_bits());
+                    touching[i] += hit & 1;
+                    // `f64::max` here: a compare-and-select on a value
+                    // kept in memory compiles to a masked store, which is
+                    // slower than the NaN handling.
                     max_c[i] = max_c[i].max(delta);
                     if STORE {
                         row[i] = delta;
                     }
                 }
             }
-            for i in 0..n {
-                total += column[i];
-                count += touching[i];
-                max_i = max_i.max(max_c[i]);
+            // The force is summed over slices in order, as the book does;
+            // counts and maxima do not depend on the order.
+            for &c in column.iter() {
+                total += c;
             }
+            // Whole buffers (fixed length, so these vectorise): the unused
+            // tail holds zeros and −∞.
+            count += touching_buf.iter().sum::<u64>();
+            let mut lanes = [f64::NEG_INFINITY; 4];
+            for quad in max_buf.chunks_exact(4) {
+                for l in 0..4 {
+                    lanes[l] = larger(lanes[l], quad[l]);
+                }
+            }
+            max_i = larger(
+                max_i,
+                larger(larger(lanes[0], lanes[1]), larger(lanes[2], lanes[3])),
+            );
             first = end;
         }
         ContactForce {

@@ -81,6 +81,12 @@ pub struct Summarizer {
     last_force_n: f64,
 }
 
+/// Samples of pinion displacement in the bearing-force spectrum of a
+/// completed run of `steps` steps: the instants from `settle_steps` on.
+pub fn spectrum_window_len(steps: u64, settle_steps: u64) -> usize {
+    steps.saturating_sub(settle_steps) as usize + 1
+}
+
 impl Summarizer {
     /// A summarizer for a run of `expected_steps` steps.
     pub fn new(
@@ -91,7 +97,7 @@ impl Summarizer {
         simulated_frequency_hz: f64,
         expected_steps: u64,
     ) -> Summarizer {
-        let keep = expected_steps.saturating_sub(settle_steps) as usize + 1;
+        let keep = spectrum_window_len(expected_steps, settle_steps);
         Summarizer {
             time_step_s,
             settle_steps,
