@@ -19,6 +19,8 @@ fn design() -> (config::Design, String) {
 }
 
 fn record(c: &mut Criterion) {
+    // As the binary does at start.
+    gearbounce::record::tune_allocator();
     let (design, toml) = design();
     let sim = Simulation::new(&design);
     let dir = tempfile::tempdir().expect("tempdir");

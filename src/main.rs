@@ -16,7 +16,7 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    tune_allocator();
+    gearbounce::record::tune_allocator();
     let args = cli::Cli::parse();
     match cli::dispatch(args) {
         Ok(()) => ExitCode::SUCCESS,
@@ -28,23 +28,5 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
-    }
-}
-
-/// Recording passes tens of megabytes through short-lived buffers of a few
-/// hundred kilobytes to a few megabytes (Arrow columns, compressed
-/// messages). With glibc's defaults each one is a fresh `mmap` whose pages
-/// fault in and are zeroed, or heap memory trimmed back to the system and
-/// faulted in again; keeping it in the heap makes a 100,000-step recording
-/// about a quarter faster. The memory is reused, not leaked, and freed at
-/// exit.
-fn tune_allocator() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only changes allocator thresholds, and is called
-    // before any thread starts.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
-        libc::mallopt(libc::M_TOP_PAD, 16 << 20);
     }
 }
