@@ -234,6 +234,11 @@ pub(crate) fn open_writer(
     })?;
     WriteOptions::new()
         .compression(Some(Compression::Zstd))
+        // Messages reach the compressor one at a time, a few hundred bytes
+        // each; zstd's worker threads cost more per write than they save
+        // (100,000-step run: 1.06 s with two workers, 0.81 s with none,
+        // the same file size).
+        .compression_threads(0)
         .profile("ros2")
         .library(format!("gearbounce {}", crate::VERSION))
         .create(BufWriter::with_capacity(1 << 20, f))
