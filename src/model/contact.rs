@@ -155,20 +155,52 @@ impl ContactModel {
     /// does not depend on the state, so runs can tabulate it per mesh
     /// position.
     pub fn relief_pattern(&self, mesh_shift_m: f64, relief_m: &mut [f64], line_gap_m: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU was just checked to support AVX2.
+                return unsafe { self.relief_pattern_avx2(mesh_shift_m, relief_m, line_gap_m) };
+            }
+        }
+        self.relief_pattern_inner(mesh_shift_m, relief_m, line_gap_m);
+    }
+
+    /// The same arithmetic compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn relief_pattern_avx2(
+        &self,
+        mesh_shift_m: f64,
+        relief_m: &mut [f64],
+        line_gap_m: &mut [f64],
+    ) {
+        self.relief_pattern_inner(mesh_shift_m, relief_m, line_gap_m);
+    }
+
+    #[inline(always)]
+    fn relief_pattern_inner(&self, mesh_shift_m: f64, relief_m: &mut [f64], line_gap_m: &mut [f64]) {
         let s = self.slices;
         for (j, &line_shift) in self.line_shift_m.iter().enumerate() {
             let row = &mut relief_m[j * s..(j + 1) * s];
-            let mut gap = f64::INFINITY;
-            for ((r_out, &h), &m) in row
-                .iter_mut()
-                .zip(&self.helix_shift_m)
-                .zip(&self.misalignment_shift_m)
-            {
-                let r = self.relief_m(h + mesh_shift_m + line_shift);
-                *r_out = r;
-                gap = smaller(gap, r - m);
+            // Each slice on its own (the same operations as `relief_m`),
+            // so this loop vectorises.
+            for (r_out, &h) in row.iter_mut().zip(&self.helix_shift_m) {
+                *r_out = self.relief_m(h + mesh_shift_m + line_shift);
             }
-            line_gap_m[j] = gap;
+            // The smallest `relief − misalignment`, in four lanes (a
+            // minimum does not depend on the order).
+            let mut lanes = [f64::INFINITY; 4];
+            let rows = row.chunks_exact(4);
+            let mis = self.misalignment_shift_m.chunks_exact(4);
+            for (&r, &m) in rows.remainder().iter().zip(mis.remainder()) {
+                lanes[0] = smaller(lanes[0], r - m);
+            }
+            for (r4, m4) in rows.zip(mis) {
+                for l in 0..4 {
+                    lanes[l] = smaller(lanes[l], r4[l] - m4[l]);
+                }
+            }
+            line_gap_m[j] = smaller(smaller(lanes[0], lanes[1]), smaller(lanes[2], lanes[3]));
         }
     }
 
