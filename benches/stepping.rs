@@ -1,10 +1,12 @@
-//! Criterion benchmarks of the hot loops: the contact evaluation alone, and
-//! whole runs of the book case with no observer (time per step = time per
-//! run / steps).
+//! Criterion benchmarks of the hot loops: the contact evaluation and the
+//! relief pattern alone, whole runs of the book case with no observer (time
+//! per step = time per run / steps), the bearing-force spectra of the book
+//! sweep's windows, and the book sweep itself (in process, plans made).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use gearbounce::config::{self, Override};
 use gearbounce::sim::{NoObserver, Simulation};
+use gearbounce::sweep::{run_sweep, Direction, Start, SweepPlan};
 use std::hint::black_box;
 use std::path::Path;
 
@@ -24,6 +26,13 @@ fn contact(c: &mut Criterion) {
     let mut relief = vec![0.0; 84];
     let mut gap = vec![0.0; 4];
     sim.contact.relief_pattern(shift, &mut relief, &mut gap);
+    c.bench_function("contact_relief_pattern_4x21", |b| {
+        b.iter(|| {
+            sim.contact
+                .relief_pattern(black_box(shift), &mut relief, &mut gap);
+            black_box(gap[0])
+        })
+    });
     c.bench_function("contact_evaluate_relieved_4x21", |b| {
         b.iter(|| {
             black_box(sim.contact.evaluate_relieved(
@@ -51,5 +60,48 @@ fn stepping(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, contact, stepping);
+/// The book sweep: 50 to 2000 Hz by 50 at 3 kN, book phase.
+fn book_sweep_plan() -> SweepPlan {
+    SweepPlan {
+        frequencies_hz: SweepPlan::frequency_range(50.0, 2000.0, 50.0).expect("range"),
+        loads_n: vec![3000.0],
+        directions: vec![Direction::Up],
+        start: Start::Static,
+    }
+}
+
+fn spectra(c: &mut Criterion) {
+    // The pinion-displacement windows of the book sweep: 20 meshes of
+    // round(20000/f) steps, from step 100 on (7901 samples at 50 Hz).
+    let windows: Vec<Vec<f64>> = book_sweep_plan()
+        .frequencies_hz
+        .iter()
+        .map(|f| {
+            let n = 20 * (20000.0 / f).round() as usize - 99;
+            (0..n)
+                .map(|k| (k as f64 * 0.37).sin() + 0.1 * (k as f64 * 0.011).cos())
+                .collect()
+        })
+        .collect();
+    c.bench_function("spectrum_book_sweep_40_windows", |b| {
+        b.iter(|| {
+            windows
+                .iter()
+                .map(|x| gearbounce::sim::spectrum::bearing_force_pp_n(x, 20.0))
+                .sum::<f64>()
+        })
+    });
+}
+
+fn sweep(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
+    let o: Vec<Override> = vec!["run.phase=book".parse().expect("override")];
+    let (design, _) = config::load(&path, &o).expect("book config");
+    let plan = book_sweep_plan();
+    c.bench_function("book_sweep_40_points", |b| {
+        b.iter(|| black_box(run_sweep(&design, &plan, None, &|| {}).expect("sweep")))
+    });
+}
+
+criterion_group!(benches, contact, stepping, spectra, sweep);
 criterion_main!(benches);

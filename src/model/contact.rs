@@ -178,7 +178,12 @@ impl ContactModel {
     }
 
     #[inline(always)]
-    fn relief_pattern_inner(&self, mesh_shift_m: f64, relief_m: &mut [f64], line_gap_m: &mut [f64]) {
+    fn relief_pattern_inner(
+        &self,
+        mesh_shift_m: f64,
+        relief_m: &mut [f64],
+        line_gap_m: &mut [f64],
+    ) {
         let s = self.slices;
         for (j, &line_shift) in self.line_shift_m.iter().enumerate() {
             let row = &mut relief_m[j * s..(j + 1) * s];
