@@ -18,6 +18,18 @@ use rustfft::{num_complex::Complex, Fft, FftPlanner};
 /// directly; rustfft plans and runs those fast.
 const SMOOTH_FACTOR_LIMIT: usize = 7;
 
+/// Longest window sent through Bluestein's convolution. Its three buffers
+/// of up to four times the window (16 bytes a value) would reach gigabytes
+/// for runs of tens of millions of steps; beyond this length, where
+/// planning is small beside the run itself, windows are transformed
+/// directly.
+const BLUESTEIN_MAX_LEN: usize = 1 << 20;
+
+/// Whether a window of `n` samples goes through Bluestein's convolution.
+fn uses_bluestein(n: usize) -> bool {
+    n <= BLUESTEIN_MAX_LEN && largest_prime_factor(n) > SMOOTH_FACTOR_LIMIT
+}
+
 /// Peak-to-peak bearing force (N) from pinion displacement samples `x_um`
 /// (µm) and support stiffness `support_n_per_um` (N/µm):
 /// `k·4·max_{m≥1}|X_m| / n`, X the DFT of the samples. A harmonic's
@@ -33,10 +45,10 @@ pub fn bearing_force_pp_n(x_um: &[f64], support_n_per_um: f64) -> f64 {
 
 /// `max_{1≤m<n} |X_m|`, X the DFT of `x` (two samples at least).
 pub fn peak_magnitude(x: &[f64]) -> f64 {
-    if largest_prime_factor(x.len()) <= SMOOTH_FACTOR_LIMIT {
-        direct_peak(x)
-    } else {
+    if uses_bluestein(x.len()) {
         bluestein_peak(x)
+    } else {
+        direct_peak(x)
     }
 }
 
@@ -46,10 +58,10 @@ pub fn prepare(len: usize) {
     if len < 2 {
         return;
     }
-    if largest_prime_factor(len) <= SMOOTH_FACTOR_LIMIT {
-        plan(len);
-    } else {
+    if uses_bluestein(len) {
         plan(bluestein_len(len));
+    } else {
+        plan(len);
     }
 }
 
@@ -230,6 +242,22 @@ mod tests {
                 "n = {n}: {fast} against {dft}"
             );
         }
+    }
+
+    #[test]
+    fn long_windows_are_transformed_directly() {
+        assert!(uses_bluestein(7901));
+        assert!(!uses_bluestein(2100));
+        // 1_048_583 is prime, and past the Bluestein limit.
+        assert_eq!(largest_prime_factor(1_048_583), 1_048_583);
+        assert!(!uses_bluestein(1_048_583));
+        let n = 1_048_583;
+        let x: Vec<f64> = (0..n)
+            .map(|k| 2.0 * (2.0 * std::f64::consts::PI * 7.0 * k as f64 / n as f64).cos())
+            .collect();
+        // |X_7| = n for a cosine of amplitude 2.
+        let peak = peak_magnitude(&x);
+        assert!((peak - n as f64).abs() <= 1e-9 * n as f64, "{peak}");
     }
 
     #[test]
