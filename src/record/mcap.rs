@@ -40,7 +40,7 @@ const SEPARATOR: &str =
 const LAYOUT: &str = "MultiArrayDimension[] dim\nuint32 data_offset\n";
 const DIMENSION: &str = "string label\nuint32 size\nuint32 stride\n";
 
-pub(crate) fn multi_array_schema(element: &str) -> String {
+fn multi_array_schema(element: &str) -> String {
     format!(
         "std_msgs/MultiArrayLayout layout\n{element}[] data\n{SEPARATOR}MSG: std_msgs/MultiArrayLayout\n{LAYOUT}{SEPARATOR}MSG: std_msgs/MultiArrayDimension\n{DIMENSION}"
     )
@@ -245,6 +245,38 @@ pub(crate) fn open_writer(
         .map_err(|x| RecordError::mcap(path, x))
 }
 
+/// The ROS 2 message types both the run and the sweep `.mcap` use.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Schema {
+    /// `std_msgs/msg/Float64MultiArray`.
+    Float64MultiArray,
+    /// `std_msgs/msg/Float32MultiArray`.
+    Float32MultiArray,
+    /// `std_msgs/msg/String`.
+    String,
+}
+
+/// Registers one of the shared message types; returns its schema id.
+pub(crate) fn add_schema(
+    w: &mut Writer<BufWriter<File>>,
+    path: &Path,
+    schema: Schema,
+) -> Result<u16, RecordError> {
+    let (name, definition) = match schema {
+        Schema::Float64MultiArray => (
+            "std_msgs/msg/Float64MultiArray",
+            multi_array_schema("float64"),
+        ),
+        Schema::Float32MultiArray => (
+            "std_msgs/msg/Float32MultiArray",
+            multi_array_schema("float32"),
+        ),
+        Schema::String => ("std_msgs/msg/String", "string data\n".to_string()),
+    };
+    w.add_schema(name, "ros2msg", definition.as_bytes())
+        .map_err(|x| RecordError::mcap(path, x))
+}
+
 /// Stores the design parameters (a `design` metadata record, with the
 /// variant and version) and the config (the `config.toml` attachment).
 pub(crate) fn write_design(
@@ -323,26 +355,12 @@ impl McapRecorder {
         let file = OutputFile::new(path)?;
         let e = |x: mcap::McapError| RecordError::mcap(path, x);
         let mut w = open_writer(file.temp_path(), path)?;
-        let f64_schema = w
-            .add_schema(
-                "std_msgs/msg/Float64MultiArray",
-                "ros2msg",
-                multi_array_schema("float64").as_bytes(),
-            )
-            .map_err(e)?;
-        let f32_schema = w
-            .add_schema(
-                "std_msgs/msg/Float32MultiArray",
-                "ros2msg",
-                multi_array_schema("float32").as_bytes(),
-            )
-            .map_err(e)?;
+        let f64_schema = add_schema(&mut w, path, Schema::Float64MultiArray)?;
+        let f32_schema = add_schema(&mut w, path, Schema::Float32MultiArray)?;
         let log_schema = w
             .add_schema("rcl_interfaces/msg/Log", "ros2msg", LOG_SCHEMA.as_bytes())
             .map_err(e)?;
-        let string_schema = w
-            .add_schema("std_msgs/msg/String", "ros2msg", b"string data\n")
-            .map_err(e)?;
+        let string_schema = add_schema(&mut w, path, Schema::String)?;
         let mut scalars = [0u16; 8];
         for (k, (topic, name, ..)) in SCALAR_TRACES.iter().enumerate() {
             let mut md = BTreeMap::new();

@@ -12,7 +12,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use super::mcap::{
-    close_writer, multi_array_schema, open_writer, write_design, write_message, Cdr, SUMMARY_TOPIC,
+    add_schema, close_writer, open_writer, write_design, write_message, Cdr, Schema, SUMMARY_TOPIC,
 };
 use super::{PartialFile, RecordError};
 use crate::sweep::{load_frequency_map, Direction, SweepPoint};
@@ -55,9 +55,7 @@ pub fn write_sweep_mcap(
     let point_schema = w
         .add_schema(POINT_TYPE, "ros2msg", POINT_SCHEMA.as_bytes())
         .map_err(e)?;
-    let string_schema = w
-        .add_schema("std_msgs/msg/String", "ros2msg", b"string data\n")
-        .map_err(e)?;
+    let string_schema = add_schema(&mut w, path, Schema::String)?;
     let none = BTreeMap::new();
     let mut sequence = 0u32;
     let mut put =
@@ -88,13 +86,7 @@ pub fn write_sweep_mcap(
         }
     }
     if loads_n.len() > 1 {
-        let f32_schema = w
-            .add_schema(
-                "std_msgs/msg/Float32MultiArray",
-                "ros2msg",
-                multi_array_schema("float32").as_bytes(),
-            )
-            .map_err(e)?;
+        let f32_schema = add_schema(&mut w, path, Schema::Float32MultiArray)?;
         for (name, pick) in [
             (
                 "dynamic_factor",
