@@ -12,7 +12,7 @@ fn mcap_decodes_and_matches_the_csv() {
     let dir = tempfile::tempdir().expect("tempdir");
     let mcap_path = dir.path().join("book.mcap");
     let csv = dir.path().join("book.csv");
-    let out = common::run_cli(&[
+    common::run_cli_ok(&[
         "run",
         "configs/smith-helical.toml",
         "--no-rrd",
@@ -21,11 +21,6 @@ fn mcap_decodes_and_matches_the_csv() {
         "--csv",
         csv.to_str().expect("p"),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert!(common::partial_files(dir.path()).is_empty());
     let bytes = std::fs::read(&mcap_path).expect("mcap");
     let summary = mcap::Summary::read(&bytes)

@@ -25,12 +25,7 @@ fn check_case(extra: &[&str], name: &str) {
         csv.to_str().expect("path"),
     ];
     args.extend_from_slice(extra);
-    let out = run(&args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = common::run_cli_ok(&args);
     let trace = read_trace(&csv).expect("csv");
     let archived = rrd::read_with_dataframe(&rrd, ReadOptions::ALL)
         .expect("rrd reads back")

@@ -122,7 +122,7 @@ fn sweep_files_hold_the_points_and_the_detail_of_each() {
     use gearbounce::archive::{self, rrd};
     let dir = tempfile::tempdir().expect("tempdir");
     let path = |n: &str| dir.path().join(n).to_str().expect("path").to_string();
-    let out = common::run_cli(&[
+    common::run_cli_ok(&[
         "sweep",
         "configs/smith-helical.toml",
         "--set",
@@ -141,12 +141,7 @@ fn sweep_files_hold_the_points_and_the_detail_of_each() {
         "--csv",
         &path("s.csv"),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = common::run_cli(&[
+    common::run_cli_ok(&[
         "run",
         "configs/smith-helical.toml",
         "--set",
@@ -158,11 +153,6 @@ fn sweep_files_hold_the_points_and_the_detail_of_each() {
         "--csv",
         &path("p.csv"),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let alone =
         gearbounce::record::csv::read_trace(std::path::Path::new(&path("p.csv"))).expect("csv");
     let detail = rrd::read_point_trace(

@@ -70,6 +70,18 @@ pub fn run_cli(args: &[&str]) -> std::process::Output {
         .expect("binary runs")
 }
 
+/// Runs the binary like [`run_cli`] and fails the test, with its error
+/// output, unless it succeeds.
+pub fn run_cli_ok(args: &[&str]) -> std::process::Output {
+    let out = run_cli(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// Names of the unfinished (`*.partial`) files in a folder.
 pub fn partial_files(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
