@@ -236,8 +236,6 @@ fn close(a: &RunSummary, b: &RunSummary, load_n: f64) -> bool {
     force && bearing
 }
 
-/// Runs one point from `start` (None: the static start); returns the point
-/// and the state it ended in.
 /// Every instant of one sweep point, kept when a sweep is asked for its
 /// detail: the scalar state and the interference of every slice.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -290,6 +288,8 @@ impl Observer for PointRecorder<'_> {
     }
 }
 
+/// Runs one point from `start` (None: the static start); returns the point
+/// and the state it ended in.
 fn run_point(
     base: &Design,
     load_n: f64,
@@ -416,7 +416,6 @@ pub fn run_sweep_with(
         f
     };
     let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
-    type Done = SweepPoint;
     let point = |l: f64, f: f64, d: Direction, start: Option<State>| {
         let mut record = detail.map(|_| PointRecord::default());
         let (p, state) = run_point(base, l, f, d, start, record.as_mut())?;
@@ -425,13 +424,13 @@ pub fn run_sweep_with(
         }
         Ok::<_, SweepError>((p, state))
     };
-    let results: Vec<Result<Vec<Done>, SweepError>> = match plan.start {
+    let results: Vec<Result<Vec<SweepPoint>, SweepError>> = match plan.start {
         Start::Static => {
             let jobs: Vec<(f64, Direction, f64)> = chains
                 .iter()
                 .flat_map(|&(l, d)| ordered(d).into_iter().map(move |f| (l, d, f)))
                 .collect();
-            let points: Result<Vec<Done>, SweepError> = jobs
+            let points: Result<Vec<SweepPoint>, SweepError> = jobs
                 .par_iter()
                 .map(|&(l, d, f)| {
                     if stopped() {

@@ -141,7 +141,6 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     let stop = super::interrupt_flag();
     let points = run_sweep_with(&design, &plan, Some(&stop), &|| bar.inc(1), detail)?;
     bar.finish_and_clear();
-
     let elapsed = started.elapsed();
     println!(
         "{}: {} points ({} frequencies × {} loads × {} directions) in {:.3} s",
