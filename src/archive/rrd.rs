@@ -224,6 +224,13 @@ impl Source {
         out
     }
 
+    /// The stored config (TOML), empty when there is none.
+    fn config_toml(&self) -> String {
+        self.static_texts(CONFIG_ENTITY)
+            .remove("text")
+            .unwrap_or_default()
+    }
+
     /// Every static number of an entity, keyed by field name.
     fn static_scalars(&self, entity: &str) -> Vec<(String, f64)> {
         let mut out: Vec<(String, f64)> = self
@@ -397,11 +404,8 @@ pub fn read_point_trace(path: &Path, prefix: &str) -> Result<Vec<TraceRow>, Arch
     wanted.push(CONFIG_ENTITY.to_string());
     let source = Source::open_entities(path, &wanted)?;
     // The time step of every point is the sweep config's.
-    let config = source
-        .static_texts(CONFIG_ENTITY)
-        .remove("text")
-        .unwrap_or_default();
-    let time_step_s = config
+    let time_step_s = source
+        .config_toml()
         .parse::<toml::Table>()
         .ok()
         .and_then(|t| t.get("run")?.get("time_step_s")?.as_float())
@@ -436,10 +440,7 @@ fn read_from(path: &Path, source: Source, options: ReadOptions) -> Result<Archiv
     let kind = take("kind").ok_or_else(|| not_ours("it has no gearbounce properties"))?;
     let version = take("gearbounce_version").unwrap_or_default();
     super::check_version(path, &version)?;
-    let config_toml = source
-        .static_texts(CONFIG_ENTITY)
-        .remove("text")
-        .unwrap_or_default();
+    let config_toml = source.config_toml();
     if kind == "sweep" {
         let points = take("points_json").ok_or_else(|| not_ours("a sweep without points"))?;
         return Ok(Archived::Sweep(ArchivedSweep {
