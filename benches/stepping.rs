@@ -1,7 +1,8 @@
 //! Criterion benchmarks of the hot loops: the contact evaluation and the
 //! relief pattern alone, whole runs of the book case with no observer (time
 //! per step = time per run / steps), the bearing-force spectra of the book
-//! sweep's windows, and the book sweep itself (in process, plans made).
+//! sweep's windows (from the expected bins, and by whole FFT), and the book
+//! sweep itself (in process).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use gearbounce::config::{self, Override};
@@ -83,11 +84,21 @@ fn spectra(c: &mut Criterion) {
                 .collect()
         })
         .collect();
-    c.bench_function("spectrum_book_sweep_40_windows", |b| {
+    // Both tones of the windows, in cycles per sample.
+    let tones = [0.37 / std::f64::consts::TAU, 0.011 / std::f64::consts::TAU];
+    c.bench_function("spectrum_book_sweep_40_windows_expected", |b| {
         b.iter(|| {
             windows
                 .iter()
-                .map(|x| gearbounce::sim::spectrum::bearing_force_pp_n(x, 20.0))
+                .map(|x| gearbounce::sim::spectrum::bearing_force_pp_n(x, 20.0, &tones))
+                .sum::<f64>()
+        })
+    });
+    c.bench_function("spectrum_book_sweep_40_windows_fft", |b| {
+        b.iter(|| {
+            windows
+                .iter()
+                .map(|x| gearbounce::sim::spectrum::spectrum_peak(x))
                 .sum::<f64>()
         })
     });

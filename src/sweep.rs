@@ -357,23 +357,6 @@ fn run_point(
     ))
 }
 
-/// Plans the spectra of the sweep's points ahead of the sweep (the plans
-/// last for the process). The points would plan them anyway; a caller with
-/// an idle core can run this while it does other setup.
-pub fn prepare_spectra(base: &Design, plan: &SweepPlan) {
-    let mut lengths: Vec<usize> = plan
-        .frequencies_hz
-        .iter()
-        .filter_map(|&f| point_design(base, base.run.mean_load_n, f, None).ok())
-        .map(|d| crate::sim::summary::spectrum_window_len(d.total_steps(), d.settle_steps()))
-        .collect();
-    lengths.sort_unstable_by(|a, b| b.cmp(a));
-    lengths.dedup();
-    lengths
-        .into_par_iter()
-        .for_each(crate::sim::spectrum::prepare);
-}
-
 /// Runs a sweep. Points are computed in parallel (independent points, or
 /// independent load × direction chains for continuation), and returned in
 /// the same order whatever the number of threads: by load, then direction

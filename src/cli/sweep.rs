@@ -106,13 +106,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
             StartArg::Previous => Start::Previous,
         },
     };
-    // The step check is serial work: the other core plans the spectra
-    // meanwhile (and the thread pool starts).
-    let (_, checked) = rayon::join(
-        || gearbounce::sweep::prepare_spectra(&design, &plan),
-        || super::check_step(&design, false),
-    );
-    checked?;
+    super::check_step(&design, false)?;
     let bar = indicatif::ProgressBar::new(plan.len() as u64);
     if !std::io::stderr().is_terminal() {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());

@@ -128,6 +128,20 @@ impl Pair {
         }
     }
 
+    /// Natural frequencies (Hz) of the four coordinates with the teeth
+    /// apart, when nothing couples them: each support and each shaft with
+    /// its own mass or inertia, `sqrt(k/m)/2π`, in the order
+    /// `[yp, yw, rθp, rθw]`.
+    pub fn separated_natural_frequencies_hz(&self) -> [f64; 4] {
+        let hz = |k: f64, m: f64| (k / m).sqrt() / (2.0 * std::f64::consts::PI);
+        [
+            hz(self.sp, self.mp),
+            hz(self.sw, self.mw),
+            hz(self.kpr, self.iprr),
+            hz(self.kwr, self.iwrr),
+        ]
+    }
+
     /// The book's start: the static deflected position with the mesh
     /// deflection ignored (so the pitch interference is zero), at rest.
     pub fn static_start(&self) -> State {

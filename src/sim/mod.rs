@@ -169,6 +169,16 @@ impl Simulation {
             .mesh_shift_m(self.mesh_position(step), self.steps_per_mesh)
     }
 
+    /// Frequencies (Hz) where the pinion's response should be strongest:
+    /// the simulated mesh frequency and its first harmonics, and the
+    /// natural frequencies of each shaft and support with the teeth apart.
+    pub fn expected_response_hz(&self) -> Vec<f64> {
+        let mesh_hz = self.design.simulated_frequency_hz();
+        let mut hz: Vec<f64> = (1..=4).map(|h| h as f64 * mesh_hz).collect();
+        hz.extend(self.pair.separated_natural_frequencies_hz());
+        hz
+    }
+
     /// What observers are told before the run.
     pub fn info(&self) -> RunInfo {
         RunInfo {
@@ -217,6 +227,7 @@ impl Simulation {
             self.pair.mean_load_n,
             info.simulated_frequency_hz,
             n_steps,
+            &self.expected_response_hz(),
         );
         observer
             .begin(&info)

@@ -70,6 +70,9 @@ pub struct Summarizer {
     pinion_support_n_per_m: f64,
     mean_load_n: f64,
     simulated_frequency_hz: f64,
+    /// Frequencies where the pinion's response should be strongest, in
+    /// cycles per sample (Hz × time step): hints for the spectrum.
+    expected_cycles_per_sample: Vec<f64>,
     max_force_n: f64,
     /// Pinion displacement after settling (µm), for the FFT.
     pinion_um: Vec<f64>,
@@ -88,7 +91,10 @@ pub fn spectrum_window_len(steps: u64, settle_steps: u64) -> usize {
 }
 
 impl Summarizer {
-    /// A summarizer for a run of `expected_steps` steps.
+    /// A summarizer for a run of `expected_steps` steps. `expected_response_hz`
+    /// are the frequencies (Hz) where the pinion's response should be
+    /// strongest; they speed up the bearing-force spectrum and do not change
+    /// it (see [`crate::sim::spectrum`]).
     pub fn new(
         time_step_s: f64,
         settle_steps: u64,
@@ -96,6 +102,7 @@ impl Summarizer {
         mean_load_n: f64,
         simulated_frequency_hz: f64,
         expected_steps: u64,
+        expected_response_hz: &[f64],
     ) -> Summarizer {
         let keep = spectrum_window_len(expected_steps, settle_steps);
         Summarizer {
@@ -104,6 +111,10 @@ impl Summarizer {
             pinion_support_n_per_m,
             mean_load_n,
             simulated_frequency_hz,
+            expected_cycles_per_sample: expected_response_hz
+                .iter()
+                .map(|f| f * time_step_s)
+                .collect(),
             max_force_n: f64::NEG_INFINITY,
             pinion_um: Vec::with_capacity(keep.min(1 << 26)),
             out_of_contact: 0,
@@ -204,6 +215,7 @@ impl Summarizer {
         let pp = crate::sim::spectrum::bearing_force_pp_n(
             &self.pinion_um,
             self.pinion_support_n_per_m / 1e6,
+            &self.expected_cycles_per_sample,
         );
         RunSummary {
             steps,
