@@ -47,6 +47,11 @@ fn smaller(a: f64, b: f64) -> f64 {
     }
 }
 
+/// A line is skipped in the contact sum only when clear of contact by more
+/// than this (m); rounding differences are twenty orders of magnitude
+/// smaller.
+const LINE_SKIP_MARGIN_M: f64 = 1e-12;
+
 /// Precomputed per-slice and per-line terms of the contact model.
 #[derive(Debug, Clone)]
 pub struct ContactModel {
@@ -249,8 +254,11 @@ impl ContactModel {
         self.evaluate_dispatch(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
     }
 
-    /// The same arithmetic compiled for AVX2 (wider vectors; Rust never fuses
-    /// multiply-adds, so the results are the same bits).
+    /// The same operations in AVX2 vectors of four slices: every active
+    /// line is added into a slice group's columns in registers, and the
+    /// columns are then summed in slice order, as the book does. Adds,
+    /// subtractions, compares and masks only (no fused multiply-adds), so
+    /// the results are the same bits as the portable code.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn evaluate_avx2(
@@ -261,7 +269,117 @@ impl ContactModel {
         line_gap_m: &[f64],
         interference_m: Option<&mut [f64]>,
     ) -> ContactForce {
-        self.evaluate_dispatch(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
+        match interference_m {
+            None => self.evaluate_avx2_inner::<false>(
+                ccp_m,
+                ccpv_m_per_s,
+                relief_m,
+                line_gap_m,
+                &mut [],
+            ),
+            Some(out) => {
+                self.evaluate_avx2_inner::<true>(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, out)
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn evaluate_avx2_inner<const STORE: bool>(
+        &self,
+        ccp_m: f64,
+        ccpv_m_per_s: f64,
+        relief_m: &[f64],
+        line_gap_m: &[f64],
+        out: &mut [f64],
+    ) -> ContactForce {
+        use std::arch::x86_64::*;
+        let s = self.slices;
+        let lines = line_gap_m.len();
+        // The vector loads below read within these lengths.
+        assert!(
+            relief_m.len() >= lines * s
+                && self.misalignment_shift_m.len() >= s
+                && (!STORE || out.len() >= lines * s),
+            "contact evaluation: relief, misalignment or output shorter than lines × slices"
+        );
+        let damping_m =
+            self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2;
+        let mut max_i = f64::NEG_INFINITY;
+        let mut active = [0usize; crate::config::MAX_CONTACT_LINES as usize];
+        let mut n_active = 0;
+        for (j, &gap) in line_gap_m.iter().enumerate() {
+            if !STORE && ccp_m < gap - LINE_SKIP_MARGIN_M {
+                max_i = larger(max_i, ccp_m - gap);
+            } else {
+                active[n_active] = j;
+                n_active += 1;
+            }
+        }
+        let active = &active[..n_active];
+        let mis = self.misalignment_shift_m.as_ptr();
+        let relief = relief_m.as_ptr();
+        let zero = _mm256_setzero_pd();
+        let ccp = _mm256_set1_pd(ccp_m);
+        let damping = _mm256_set1_pd(damping_m);
+        let mut lanes_max = _mm256_set1_pd(f64::NEG_INFINITY);
+        let mut touching = _mm256_setzero_si256();
+        let mut total = 0.0;
+        let groups = s / 4;
+        for g in 0..groups {
+            let first = 4 * g;
+            // SAFETY (all loads and stores here): `first + 4 ≤ s` and
+            // `j < lines`, within the lengths asserted above.
+            let pitch = _mm256_add_pd(ccp, _mm256_loadu_pd(mis.add(first)));
+            let mut column = zero;
+            for &j in active {
+                let delta = _mm256_sub_pd(pitch, _mm256_loadu_pd(relief.add(j * s + first)));
+                let hit = _mm256_cmp_pd::<_CMP_GT_OQ>(delta, zero);
+                column = _mm256_add_pd(column, _mm256_and_pd(hit, _mm256_add_pd(delta, damping)));
+                touching = _mm256_sub_epi64(touching, _mm256_castpd_si256(hit));
+                let above = _mm256_cmp_pd::<_CMP_GT_OQ>(delta, lanes_max);
+                lanes_max = _mm256_blendv_pd(lanes_max, delta, above);
+                if STORE {
+                    _mm256_storeu_pd(out.as_mut_ptr().add(j * s + first), delta);
+                }
+            }
+            let low = _mm256_castpd256_pd128(column);
+            let high = _mm256_extractf128_pd::<1>(column);
+            total += _mm_cvtsd_f64(low);
+            total += _mm_cvtsd_f64(_mm_unpackhi_pd(low, low));
+            total += _mm_cvtsd_f64(high);
+            total += _mm_cvtsd_f64(_mm_unpackhi_pd(high, high));
+        }
+        let mut lane = [0.0f64; 4];
+        _mm256_storeu_pd(lane.as_mut_ptr(), lanes_max);
+        for &v in &lane {
+            max_i = larger(max_i, v);
+        }
+        let mut counts = [0u64; 4];
+        _mm256_storeu_si256(counts.as_mut_ptr().cast(), touching);
+        let mut count: u64 = counts.iter().sum();
+        // The last slices, fewer than four, one at a time.
+        for i in 4 * groups..s {
+            let mut column = 0.0;
+            for &j in active {
+                let delta = ccp_m + self.misalignment_shift_m[i] - relief_m[j * s + i];
+                if delta > 0.0 {
+                    column += delta + damping_m;
+                    count += 1;
+                }
+                max_i = larger(max_i, delta);
+                if STORE {
+                    out[j * s + i] = delta;
+                }
+            }
+            total += column;
+        }
+        ContactForce {
+            force_n: total * self.tooth_stiffness_n_per_m2 * self.slice_width_m,
+            slices_in_contact: count as u32,
+            max_interference_m: max_i,
+        }
     }
 
     #[inline(always)]
@@ -294,9 +412,6 @@ impl ContactModel {
         out: &mut [f64],
     ) -> ContactForce {
         const CHUNK: usize = 32;
-        /// A line is skipped only when clear of contact by more than this
-        /// (m); rounding differences are twenty orders of magnitude smaller.
-        const MARGIN_M: f64 = 1e-12;
         let damping_m =
             self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2;
         let s = self.slices;
@@ -309,7 +424,7 @@ impl ContactModel {
         let mut active = [0usize; crate::config::MAX_CONTACT_LINES as usize];
         let mut n_active = 0;
         for (j, &gap) in line_gap_m.iter().enumerate() {
-            if !STORE && ccp_m < gap - MARGIN_M {
+            if !STORE && ccp_m < gap - LINE_SKIP_MARGIN_M {
                 max_i = larger(max_i, ccp_m - gap);
             } else {
                 active[n_active] = j;
@@ -390,5 +505,72 @@ impl ContactModel {
     /// Mesh stiffness when every modelled slice is in contact (N/m).
     pub fn full_contact_stiffness_n_per_m(&self) -> f64 {
         self.tooth_stiffness_n_per_m2 * self.slice_width_m * (self.slices * self.lines) as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn book_mesh(slices: usize, contact_lines: usize) -> Mesh {
+        Mesh {
+            face_width_m: 0.105,
+            base_pitch_m: 0.0177,
+            slices,
+            contact_lines,
+            tan_base_helix: 0.18,
+            tooth_stiffness_n_per_m2: 1.4e10,
+            tooth_damping_n_s_per_m2: 1e5,
+            misalignment_m: 40e-6,
+            tip_relief_m: 25e-6,
+            relief_start_fraction: 0.2,
+        }
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn vector_and_portable_evaluations_agree_bit_for_bit() {
+        if !std::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        // Slice counts with and without a short last group of four; pitch
+        // interferences from clear of contact to deep in it, with closing
+        // and opening velocities; every mesh position of a 25-step mesh.
+        for (slices, lines) in [(21, 4), (8, 2), (3, 1), (33, 3)] {
+            let model = ContactModel::new(&book_mesh(slices, lines));
+            let values = slices * lines;
+            let (mut relief, mut gap) = (vec![0.0; values], vec![0.0; lines]);
+            let (mut a, mut b) = (vec![0.0; values], vec![0.0; values]);
+            for position in 1..=25 {
+                model.relief_pattern(
+                    model.mesh_shift_m(position as f64, 25.0),
+                    &mut relief,
+                    &mut gap,
+                );
+                for ccp_um in [-40.0, -5.0, 0.0, 1.5, 7.0, 12.0, 30.0] {
+                    for ccpv in [-0.02, 0.0, 0.013] {
+                        let ccp = ccp_um * 1e-6;
+                        // SAFETY: AVX2 was checked above.
+                        let fast = unsafe { model.evaluate_avx2(ccp, ccpv, &relief, &gap, None) };
+                        let plain = model.evaluate_dispatch(ccp, ccpv, &relief, &gap, None);
+                        let same = |x: ContactForce, y: ContactForce| {
+                            x.force_n.to_bits() == y.force_n.to_bits()
+                                && x.slices_in_contact == y.slices_in_contact
+                                && x.max_interference_m.to_bits() == y.max_interference_m.to_bits()
+                        };
+                        assert!(
+                            same(fast, plain),
+                            "{slices}×{lines} at {ccp_um} µm: {fast:?} against {plain:?}"
+                        );
+                        // SAFETY: as above.
+                        let fast =
+                            unsafe { model.evaluate_avx2(ccp, ccpv, &relief, &gap, Some(&mut a)) };
+                        let plain = model.evaluate_dispatch(ccp, ccpv, &relief, &gap, Some(&mut b));
+                        assert!(same(fast, plain), "{slices}×{lines} at {ccp_um} µm, stored");
+                        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+                    }
+                }
+            }
+        }
     }
 }
