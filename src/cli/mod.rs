@@ -138,8 +138,8 @@ impl McapOutput {
 /// and warns beyond the book's rule of a tenth of the shortest period.
 pub fn check_step(design: &Design, allow_unstable: bool) -> Result<()> {
     let dt = design.run.time_step_s;
-    let limit = gearbounce::linear::stable_step_limit_s(design);
-    if dt > limit && !allow_unstable {
+    if !allow_unstable && !gearbounce::linear::step_is_stable(design, dt) {
+        let limit = gearbounce::linear::stable_step_limit_s(design);
         anyhow::bail!(
             "run.time_step_s = {dt:e} s is beyond the stability limit of the stepping scheme, {limit:.3e} s (every slice in contact); use a smaller step, or --allow-unstable-step to run anyway"
         );

@@ -20,6 +20,13 @@ pub fn stable_step_limit_s(design: &Design) -> f64 {
     semi_implicit_euler_limit_s(&full_contact_system(design))
 }
 
+/// Whether time steps of `dt_s` (s) are stable with every modelled slice
+/// in contact, that is below [`stable_step_limit_s`]: one eigenvalue
+/// solve, where the limit itself takes a bisection.
+pub fn step_is_stable(design: &Design, dt_s: f64) -> bool {
+    full_contact_system(design).step_is_stable(dt_s)
+}
+
 /// The book's step advice (s): a tenth of the shortest natural period in
 /// full contact, taken as the stiffest mesh position of the cycle at the
 /// static load (book case: about 1460 Hz, a 68 µs step; the book quotes

@@ -121,6 +121,12 @@ impl LinearSystem {
             .map(|l| l.norm())
             .fold(0.0, f64::max)
     }
+
+    /// Whether semi-implicit Euler steps of `dt_s` (s) are stable: no
+    /// eigenvalue of the step grows (spectral radius within 1e-9 of 1).
+    pub fn step_is_stable(&self, dt_s: f64) -> bool {
+        self.step_spectral_radius(dt_s) <= 1.0 + 1e-9
+    }
 }
 
 /// One natural mode.
@@ -140,7 +146,7 @@ pub struct Mode {
 /// grow any solution (spectral radius ≤ 1), found by bisection to 1e-10
 /// relative.
 pub fn semi_implicit_euler_limit_s(system: &LinearSystem) -> f64 {
-    let unstable = |dt: f64| system.step_spectral_radius(dt) > 1.0 + 1e-9;
+    let unstable = |dt: f64| !system.step_is_stable(dt);
     let omega_max = system
         .modes()
         .last()
@@ -175,11 +181,16 @@ pub fn semi_implicit_euler_limit_s(system: &LinearSystem) -> f64 {
 pub fn mesh_stiffness_over_cycle(design: &Design, positions: usize) -> Vec<(f64, f64)> {
     let contact = ContactModel::new(&design.mesh);
     let load = design.run.mean_load_n;
+    let mut relief = vec![0.0; contact.slices * contact.lines];
+    let mut gap = vec![0.0; contact.lines];
     (1..=positions)
         .map(|p| {
             let shift = contact.mesh_shift_m(p as f64, positions as f64);
-            let ccp = crate::linear::receptance::static_interference_m(&contact, load, shift);
-            let f = contact.evaluate(ccp, 0.0, shift, None);
+            contact.relief_pattern(shift, &mut relief, &mut gap);
+            let ccp = crate::linear::receptance::static_interference_relieved_m(
+                &contact, load, &relief, &gap,
+            );
+            let f = contact.evaluate_relieved(ccp, 0.0, &relief, &gap, None);
             (
                 contact.tooth_stiffness_n_per_m2
                     * contact.slice_width_m

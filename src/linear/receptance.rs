@@ -21,8 +21,19 @@ pub fn static_interference_m(contact: &ContactModel, load_n: f64, mesh_shift_m: 
     let mut relief = vec![0.0; contact.slices * contact.lines];
     let mut gap = vec![0.0; contact.lines];
     contact.relief_pattern(mesh_shift_m, &mut relief, &mut gap);
+    static_interference_relieved_m(contact, load_n, &relief, &gap)
+}
+
+/// [`static_interference_m`] with the relief pattern and line gaps already
+/// computed by [`ContactModel::relief_pattern`].
+pub fn static_interference_relieved_m(
+    contact: &ContactModel,
+    load_n: f64,
+    relief: &[f64],
+    gap: &[f64],
+) -> f64 {
     let slice_stiffness_n_per_m = contact.tooth_stiffness_n_per_m2 * contact.slice_width_m;
-    let eval = |ccp: f64| contact.evaluate_relieved(ccp, 0.0, &relief, &gap, None);
+    let eval = |ccp: f64| contact.evaluate_relieved(ccp, 0.0, relief, gap, None);
     let mut lo = -1e-3;
     let mut hi = 1e-6;
     while eval(hi).force_n < load_n && hi < 1.0 {
