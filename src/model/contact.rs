@@ -171,9 +171,13 @@ impl ContactModel {
     }
 
     /// The same arithmetic compiled for AVX2.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn relief_pattern_avx2(
+    #[inline]
+    pub(crate) unsafe fn relief_pattern_avx2(
         &self,
         mesh_shift_m: f64,
         relief_m: &mut [f64],
@@ -182,8 +186,9 @@ impl ContactModel {
         self.relief_pattern_inner(mesh_shift_m, relief_m, line_gap_m);
     }
 
+    /// [`ContactModel::relief_pattern`] without vector extensions.
     #[inline(always)]
-    fn relief_pattern_inner(
+    pub(crate) fn relief_pattern_inner(
         &self,
         mesh_shift_m: f64,
         relief_m: &mut [f64],
@@ -259,9 +264,32 @@ impl ContactModel {
     /// columns are then summed in slice order, as the book does. Adds,
     /// subtractions, compares and masks only (no fused multiply-adds), so
     /// the results are the same bits as the portable code.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn evaluate_avx2(
+    #[inline]
+    pub(crate) unsafe fn evaluate_avx2(
+        &self,
+        ccp_m: f64,
+        ccpv_m_per_s: f64,
+        relief_m: &[f64],
+        line_gap_m: &[f64],
+        interference_m: Option<&mut [f64]>,
+    ) -> ContactForce {
+        self.evaluate_avx2_body(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
+    }
+
+    /// The body of [`ContactModel::evaluate_avx2`], always inlined, so that
+    /// a caller compiled for AVX2 (the time march) gets it in its loop.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2, and the caller must be compiled for it
+    /// (the intrinsics are inlined only there).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub(crate) unsafe fn evaluate_avx2_body(
         &self,
         ccp_m: f64,
         ccpv_m_per_s: f64,
@@ -284,8 +312,7 @@ impl ContactModel {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    #[inline]
+    #[inline(always)]
     unsafe fn evaluate_avx2_inner<const STORE: bool>(
         &self,
         ccp_m: f64,
@@ -382,8 +409,9 @@ impl ContactModel {
         }
     }
 
+    /// [`ContactModel::evaluate_relieved`] without vector extensions.
     #[inline(always)]
-    fn evaluate_dispatch(
+    pub(crate) fn evaluate_dispatch(
         &self,
         ccp_m: f64,
         ccpv_m_per_s: f64,

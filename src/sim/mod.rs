@@ -60,6 +60,54 @@ pub struct RunOutcome {
     pub summary: RunSummary,
 }
 
+/// The contact force, through the AVX2 code when `AVX2` (which the march
+/// sets only after checking the CPU).
+#[inline(always)]
+fn evaluate<const AVX2: bool>(
+    contact: &ContactModel,
+    ccp_m: f64,
+    ccpv_m_per_s: f64,
+    relief_m: &[f64],
+    line_gap_m: &[f64],
+    interference_m: Option<&mut [f64]>,
+) -> crate::model::ContactForce {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if AVX2 {
+            // SAFETY: AVX2 is set only in the march compiled for AVX2
+            // (`run_from_avx2`), entered after the CPU was checked.
+            return unsafe {
+                contact.evaluate_avx2_body(
+                    ccp_m,
+                    ccpv_m_per_s,
+                    relief_m,
+                    line_gap_m,
+                    interference_m,
+                )
+            };
+        }
+    }
+    contact.evaluate_dispatch(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
+}
+
+/// The relief pattern, through the AVX2 code when `AVX2` (as [`evaluate`]).
+#[inline(always)]
+fn relief_pattern<const AVX2: bool>(
+    contact: &ContactModel,
+    mesh_shift_m: f64,
+    relief_m: &mut [f64],
+    line_gap_m: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if AVX2 {
+            // SAFETY: as in `evaluate`.
+            return unsafe { contact.relief_pattern_avx2(mesh_shift_m, relief_m, line_gap_m) };
+        }
+    }
+    contact.relief_pattern_inner(mesh_shift_m, relief_m, line_gap_m);
+}
+
 /// A design made ready to step.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -212,6 +260,45 @@ impl Simulation {
         observer: &mut O,
         stop: Option<&AtomicBool>,
     ) -> Result<RunOutcome, SimError> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU was just checked to support AVX2.
+                return unsafe { self.run_from_avx2(start, first_step, observer, stop) };
+            }
+        }
+        self.march::<O, false>(start, first_step, observer, stop)
+    }
+
+    /// [`Simulation::run_from`] with the whole step compiled for AVX2, so
+    /// that the contact evaluation is inlined into the loop and the state
+    /// stays in registers (the same operations, no fused multiply-adds: the
+    /// same bits).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_from_avx2<O: Observer + ?Sized>(
+        &self,
+        start: State,
+        first_step: u64,
+        observer: &mut O,
+        stop: Option<&AtomicBool>,
+    ) -> Result<RunOutcome, SimError> {
+        self.march::<O, true>(start, first_step, observer, stop)
+    }
+
+    /// The time march. `AVX2` is true only when entered through
+    /// [`Simulation::run_from_avx2`], after the CPU was checked.
+    #[inline(always)]
+    fn march<O: Observer + ?Sized, const AVX2: bool>(
+        &self,
+        start: State,
+        first_step: u64,
+        observer: &mut O,
+        stop: Option<&AtomicBool>,
+    ) -> Result<RunOutcome, SimError> {
         let dt = self.time_step_s;
         let n_steps = self.total_steps;
         let info = self.info();
@@ -244,8 +331,7 @@ impl Simulation {
             let (relief, gap) = match &self.relief_table {
                 Some(t) => t.at(position),
                 None => {
-                    self.contact
-                        .relief_pattern(shift, &mut relief_buf, &mut gap_buf);
+                    relief_pattern::<AVX2>(&self.contact, shift, &mut relief_buf, &mut gap_buf);
                     (&relief_buf[..], &gap_buf[..])
                 }
             };
@@ -254,7 +340,7 @@ impl Simulation {
             } else {
                 None
             };
-            let contact = self.contact.evaluate_relieved(ccp, ccpv, relief, gap, out);
+            let contact = evaluate::<AVX2>(&self.contact, ccp, ccpv, relief, gap, out);
             let is_last = k == n_steps || termination != Termination::Completed;
             summarizer.sample(
                 k,
