@@ -217,13 +217,16 @@ impl Simulation {
             .mesh_shift_m(self.mesh_position(step), self.steps_per_mesh)
     }
 
-    /// Frequencies (Hz) where the pinion's response should be strongest:
-    /// the simulated mesh frequency and its first harmonics, and the
-    /// natural frequencies of each shaft and support with the teeth apart.
+    /// Frequencies (Hz) where the pinion's response should be strongest,
+    /// likeliest first: the simulated mesh frequency and its second
+    /// harmonic, the natural frequencies of each shaft and support with the
+    /// teeth apart (where start-up transients and bouncing ring), and the
+    /// third and fourth harmonics.
     pub fn expected_response_hz(&self) -> Vec<f64> {
         let mesh_hz = self.design.simulated_frequency_hz();
-        let mut hz: Vec<f64> = (1..=4).map(|h| h as f64 * mesh_hz).collect();
+        let mut hz = vec![mesh_hz, 2.0 * mesh_hz];
         hz.extend(self.pair.separated_natural_frequencies_hz());
+        hz.extend([3.0 * mesh_hz, 4.0 * mesh_hz]);
         hz
     }
 

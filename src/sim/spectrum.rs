@@ -45,7 +45,8 @@ fn uses_bluestein(n: usize) -> bool {
 /// amplitude is `2|X_m|/n`, so this is the peak-to-peak force of the
 /// strongest non-constant harmonic, as the book computes it.
 /// `expected_cycles_per_sample` are the frequencies (cycles per sample,
-/// that is Hz × time step) where the strongest components are likely; they
+/// that is Hz × time step) where the strongest components are likely,
+/// likeliest first; they
 /// make the calculation faster when right and cost little when wrong, and
 /// never change the result.
 pub fn bearing_force_pp_n(
@@ -100,37 +101,57 @@ const MAX_DIRECT_BINS: usize = 96;
 /// bins (each standing for its pair; the Nyquist bin, when there is one, is
 /// always evaluated) leave energy `R`, every other pair holds at most `R`,
 /// so no other bin exceeds `sqrt(R/2)`. When that is below the largest
-/// evaluated bin, the largest evaluated bin is the answer.
+/// evaluated bin, the largest evaluated bin is the answer. Candidates are
+/// evaluated four at a time, the likeliest first (around the first
+/// expected frequency, then the lowest bins, then around the others), and
+/// the bound is tested after each four, so a clear peak is proved early.
 fn certified_peak(x: &[f64], expected_cycles_per_sample: &[f64]) -> Option<f64> {
     let n = x.len();
     if n < 2 {
         return Some(0.0);
     }
     let half = n / 2;
-    let mut bins: Vec<usize> = (1..=LOW_BINS.min(half)).collect();
-    for &nu in expected_cycles_per_sample {
+    // Bins `1..=n/2` other than the Nyquist bin, which is summed apart.
+    let last = if n % 2 == 0 { half - 1 } else { half };
+    let around = |nu: f64| {
         // The bins around frequency ν, folded into 1..=n/2.
         let folded = (nu.abs() * n as f64) % n as f64;
-        if !folded.is_finite() {
-            continue;
-        }
         let centre = if folded > half as f64 {
             n as f64 - folded
         } else {
             folded
         };
+        if !centre.is_finite() {
+            return None;
+        }
         let lo = (centre.floor() as usize).saturating_sub(BINS_AROUND_EXPECTED);
         let hi = centre.ceil() as usize + BINS_AROUND_EXPECTED;
-        bins.extend(lo.max(1)..=hi.min(half));
+        Some(lo.max(1)..=hi.min(last))
+    };
+    let mut bins: Vec<usize> = Vec::new();
+    let mut chosen = vec![false; last + 1];
+    let mut take = |range: Option<std::ops::RangeInclusive<usize>>, bins: &mut Vec<usize>| {
+        for m in range.into_iter().flatten() {
+            if !chosen[m] {
+                chosen[m] = true;
+                bins.push(m);
+            }
+        }
+    };
+    let (first, others) = match expected_cycles_per_sample.split_first() {
+        Some((&first, others)) => (Some(first), others),
+        None => (None, &[][..]),
+    };
+    if let Some(nu) = first {
+        take(around(nu), &mut bins);
     }
-    if n % 2 == 0 {
-        bins.push(half);
+    take(Some(1..=LOW_BINS.min(last)), &mut bins);
+    for &nu in others {
+        take(around(nu), &mut bins);
     }
-    bins.sort_unstable();
-    bins.dedup();
-    if half <= 2 * bins.len() && half <= 2 * MAX_DIRECT_BINS {
+    if last <= 2 * bins.len() && last <= 2 * MAX_DIRECT_BINS {
         // Nearly every bin is wanted anyway: take them all.
-        bins = (1..=half).collect();
+        bins = (1..=last).collect();
     } else if bins.len() > MAX_DIRECT_BINS {
         return None;
     }
@@ -138,18 +159,35 @@ fn certified_peak(x: &[f64], expected_cycles_per_sample: &[f64]) -> Option<f64> 
     let y: Vec<f64> = x.iter().map(|&v| v - mean).collect();
     let (sum, sum_sq) = y.iter().fold((0.0, 0.0), |(s, q), &v| (s + v, q + v * v));
     let energy = n as f64 * sum_sq - sum * sum;
-    let powers = bin_powers(&y, &bins);
-    let mut accounted = 0.0;
-    let mut largest: f64 = 0.0;
-    for (&m, &p) in bins.iter().zip(&powers) {
-        accounted += if 2 * m == n { p } else { 2.0 * p };
-        largest = largest.max(p);
-    }
     // Rounding in the sums is far below this margin (about n·ε of the
     // energy at worst).
     let margin = energy * (1e-9f64).max(16.0 * n as f64 * f64::EPSILON);
-    let unaccounted = energy - accounted;
-    (largest > 0.0 && unaccounted + margin < 2.0 * largest).then(|| largest.sqrt())
+    let (mut accounted, mut largest) = (0.0, 0.0f64);
+    if n % 2 == 0 {
+        // X_{n/2} = Σ (−1)^k y_k, real, and unpaired.
+        let nyquist: f64 = y
+            .chunks(2)
+            .map(|p| p[0] - p.get(1).copied().unwrap_or(0.0))
+            .sum();
+        accounted = nyquist * nyquist;
+        largest = accounted;
+    }
+    let proved =
+        |accounted: f64, largest: f64| largest > 0.0 && energy - accounted + margin < 2.0 * largest;
+    if proved(accounted, largest) {
+        return Some(largest.sqrt());
+    }
+    for group in bins.chunks(LANES) {
+        let powers = group_powers(&y, group);
+        for &p in &powers[..group.len()] {
+            accounted += 2.0 * p;
+            largest = largest.max(p);
+        }
+        if proved(accounted, largest) {
+            return Some(largest.sqrt());
+        }
+    }
+    None
 }
 
 /// Bins evaluated together, one per vector lane.
@@ -176,95 +214,96 @@ fn unit_root(r: u64, n: u64) -> (f64, f64) {
     (c, -s)
 }
 
-/// `|Y_m|²` for each bin `m` of `bins` (each below `y.len()`), Y the DFT
-/// of `y`, evaluated directly: `Y_m = Σ_b p_b Σ_j y_{bB+j} u_j` with the
-/// block phase `p_b = exp(−2πi·m·bB/n)` and the in-block twiddle
-/// `u_j = exp(−2πi·m·j/n)`.
-fn bin_powers(y: &[f64], bins: &[usize]) -> Vec<f64> {
+/// `|Y_m|²` for each bin `m` of `group` (at most four, each below
+/// `y.len()`; unused lanes are zero), Y the DFT of `y`, evaluated directly:
+/// `Y_m = Σ_b p_b Σ_j y_{bB+j} u_j` with the block phase
+/// `p_b = exp(−2πi·m·bB/n)` and the in-block twiddle `u_j = exp(−2πi·m·j/n)`.
+fn group_powers(y: &[f64], group: &[usize]) -> [f64; LANES] {
     #[cfg(target_arch = "x86_64")]
     {
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU was just checked to support AVX2.
-            return unsafe { bin_powers_avx2(y, bins) };
+            return unsafe { group_powers_avx2(y, group) };
         }
     }
-    bin_powers_lanes(y, bins)
+    group_powers_lanes(y, group)
 }
 
-/// [`bin_powers`] compiled for AVX2 (four bins to a vector; no fused
-/// multiply-adds, so the same bits as the portable build).
+/// [`group_powers`] compiled for AVX2 (the four bins in one vector; no
+/// fused multiply-adds, so the same bits as the portable build).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn bin_powers_avx2(y: &[f64], bins: &[usize]) -> Vec<f64> {
-    bin_powers_lanes(y, bins)
+unsafe fn group_powers_avx2(y: &[f64], group: &[usize]) -> [f64; LANES] {
+    group_powers_lanes(y, group)
 }
 
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // indexed lane loops vectorise here
-fn bin_powers_lanes(y: &[f64], bins: &[usize]) -> Vec<f64> {
+fn group_powers_lanes(y: &[f64], group: &[usize]) -> [f64; LANES] {
+    let mut out = [0.0; LANES];
+    if group.is_empty() {
+        return out;
+    }
     let n = y.len() as u64;
-    let mut out = Vec::with_capacity(bins.len());
+    // Unused lanes repeat the group's last bin.
+    let m: [u64; LANES] = std::array::from_fn(|l| group[l.min(group.len() - 1)] as u64);
     let mut u_re = [[0.0f64; LANES]; BLOCK];
     let mut u_im = [[0.0f64; LANES]; BLOCK];
-    for group in bins.chunks(LANES) {
-        // Unused lanes repeat the group's last bin.
-        let m: [u64; LANES] = std::array::from_fn(|l| group[l.min(group.len() - 1)] as u64);
-        for l in 0..LANES {
-            let (c1, s1) = unit_root(m[l], n);
-            let (mut c, mut s) = (1.0, 0.0);
-            for j in 0..BLOCK {
-                u_re[j][l] = c;
-                u_im[j][l] = s;
-                (c, s) = (c * c1 - s * s1, c * s1 + s * c1);
-            }
+    for l in 0..LANES {
+        let (c1, s1) = unit_root(m[l], n);
+        let (mut c, mut s) = (1.0, 0.0);
+        for j in 0..BLOCK {
+            u_re[j][l] = c;
+            u_im[j][l] = s;
+            (c, s) = (c * c1 - s * s1, c * s1 + s * c1);
         }
-        let mut step = [(0.0, 0.0); LANES];
-        for l in 0..LANES {
-            step[l] = unit_root(m[l] * BLOCK as u64, n);
-        }
-        let mut p_re = [0.0f64; LANES];
-        let mut p_im = [0.0f64; LANES];
-        let mut t_re = [0.0f64; LANES];
-        let mut t_im = [0.0f64; LANES];
-        for (b, block) in y.chunks(BLOCK).enumerate() {
-            if b % PHASE_ANCHOR_EVERY == 0 {
-                for l in 0..LANES {
-                    (p_re[l], p_im[l]) = unit_root(m[l] * (b * BLOCK) as u64, n);
-                }
-            }
-            // Four partial sums per lane, so that the additions overlap.
-            let mut a_re = [[0.0f64; LANES]; 4];
-            let mut a_im = [[0.0f64; LANES]; 4];
-            let quads = block.chunks_exact(4);
-            let rest = quads.remainder();
-            for (q, quad) in quads.enumerate() {
-                for (i, &v) in quad.iter().enumerate() {
-                    let j = 4 * q + i;
-                    for l in 0..LANES {
-                        a_re[i][l] += v * u_re[j][l];
-                        a_im[i][l] += v * u_im[j][l];
-                    }
-                }
-            }
-            let done = block.len() - rest.len();
-            for (i, &v) in rest.iter().enumerate() {
-                for l in 0..LANES {
-                    a_re[i][l] += v * u_re[done + i][l];
-                    a_im[i][l] += v * u_im[done + i][l];
-                }
-            }
+    }
+    let mut step = [(0.0, 0.0); LANES];
+    for l in 0..LANES {
+        step[l] = unit_root(m[l] * BLOCK as u64, n);
+    }
+    let mut p_re = [0.0f64; LANES];
+    let mut p_im = [0.0f64; LANES];
+    let mut t_re = [0.0f64; LANES];
+    let mut t_im = [0.0f64; LANES];
+    for (b, block) in y.chunks(BLOCK).enumerate() {
+        if b % PHASE_ANCHOR_EVERY == 0 {
             for l in 0..LANES {
-                let s_re = (a_re[0][l] + a_re[1][l]) + (a_re[2][l] + a_re[3][l]);
-                let s_im = (a_im[0][l] + a_im[1][l]) + (a_im[2][l] + a_im[3][l]);
-                t_re[l] += s_re * p_re[l] - s_im * p_im[l];
-                t_im[l] += s_re * p_im[l] + s_im * p_re[l];
-                let (c, s) = step[l];
-                (p_re[l], p_im[l]) = (p_re[l] * c - p_im[l] * s, p_re[l] * s + p_im[l] * c);
+                (p_re[l], p_im[l]) = unit_root(m[l] * (b * BLOCK) as u64, n);
             }
         }
-        for l in 0..group.len() {
-            out.push(t_re[l] * t_re[l] + t_im[l] * t_im[l]);
+        // Four partial sums per lane, so that the additions overlap.
+        let mut a_re = [[0.0f64; LANES]; 4];
+        let mut a_im = [[0.0f64; LANES]; 4];
+        let quads = block.chunks_exact(4);
+        let rest = quads.remainder();
+        for (q, quad) in quads.enumerate() {
+            for (i, &v) in quad.iter().enumerate() {
+                let j = 4 * q + i;
+                for l in 0..LANES {
+                    a_re[i][l] += v * u_re[j][l];
+                    a_im[i][l] += v * u_im[j][l];
+                }
+            }
         }
+        let done = block.len() - rest.len();
+        for (i, &v) in rest.iter().enumerate() {
+            for l in 0..LANES {
+                a_re[i][l] += v * u_re[done + i][l];
+                a_im[i][l] += v * u_im[done + i][l];
+            }
+        }
+        for l in 0..LANES {
+            let s_re = (a_re[0][l] + a_re[1][l]) + (a_re[2][l] + a_re[3][l]);
+            let s_im = (a_im[0][l] + a_im[1][l]) + (a_im[2][l] + a_im[3][l]);
+            t_re[l] += s_re * p_re[l] - s_im * p_im[l];
+            t_im[l] += s_re * p_im[l] + s_im * p_re[l];
+            let (c, s) = step[l];
+            (p_re[l], p_im[l]) = (p_re[l] * c - p_im[l] * s, p_re[l] * s + p_im[l] * c);
+        }
+    }
+    for l in 0..group.len() {
+        out[l] = t_re[l] * t_re[l] + t_im[l] * t_im[l];
     }
     out
 }
