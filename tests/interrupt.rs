@@ -1,6 +1,6 @@
-//! Ctrl-C during a long run: the process finishes its files with what was
-//! computed, marks them interrupted, leaves no `.partial` behind and exits
-//! with status 130.
+//! Ctrl-C during a long run: the process says so at once, finishes its
+//! files with what was computed, marks them interrupted, leaves no
+//! `.partial` behind and exits with status 130.
 #![cfg(unix)]
 
 mod common;
@@ -57,6 +57,10 @@ fn ctrl_c_finishes_the_files_and_marks_them_interrupted() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("interrupted after"), "{stderr}");
+    assert!(
+        stderr.contains("interrupted: finishing the files with what was computed"),
+        "the notice is printed as soon as Ctrl-C arrives: {stderr}"
+    );
     let left = common::partial_files(dir.path());
     assert!(left.is_empty(), "left behind: {left:?}");
     let mut steps = Vec::new();
