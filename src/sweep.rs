@@ -225,6 +225,41 @@ fn point_design(
     Ok(d)
 }
 
+/// The points of `jobs` (load, direction, frequency) in order, each from
+/// the point that ran for it (`source[j]`, whose result is in `ran`). A
+/// copy comes after the point it copies, so the first error in job order
+/// is the one reported.
+fn copy_points(
+    jobs: &[(f64, Direction, f64)],
+    source: &[usize],
+    mut ran: Vec<Option<Result<SweepPoint, SweepError>>>,
+) -> Result<Vec<SweepPoint>, SweepError> {
+    let mut points: Vec<SweepPoint> = Vec::with_capacity(jobs.len());
+    for (j, &(_, direction, frequency_hz)) in jobs.iter().enumerate() {
+        let p = match source[j] {
+            s if s == j => ran[j].take().unwrap_or(Err(SweepError::Interrupted))?,
+            s => points[s].clone(),
+        };
+        points.push(SweepPoint {
+            mesh_frequency_hz: frequency_hz,
+            direction,
+            ..p
+        });
+    }
+    Ok(points)
+}
+
+/// What a point's simulation from the static start depends on besides
+/// the base design: the load, and the simulated mesh frequency (whole
+/// steps per mesh in book phase, the frequency itself in exact phase).
+fn simulation_key(d: &Design) -> (u64, u64) {
+    let frequency = match d.run.phase {
+        Phase::Book => d.steps_per_mesh(),
+        Phase::Exact => d.run.mesh_frequency_hz,
+    };
+    (d.run.mean_load_n.to_bits(), frequency.to_bits())
+}
+
 fn close(a: &RunSummary, b: &RunSummary, load_n: f64) -> bool {
     let force = (a.max_contact_force_n - b.max_contact_force_n).abs() <= SETTLE_TOLERANCE * load_n;
     let scale = a
@@ -413,18 +448,52 @@ pub fn run_sweep_with(
                 .iter()
                 .flat_map(|&(l, d)| ordered(d).into_iter().map(move |f| (l, d, f)))
                 .collect();
-            let points: Result<Vec<SweepPoint>, SweepError> = jobs
+            // Points that simulate the same thing run once: from the static
+            // start a point depends on its load and simulated frequency only,
+            // not on the direction, and book phase gives every frequency
+            // with the same whole steps per mesh the same simulation. (Not
+            // when each point's detail is stored under its own name.)
+            let mut source = Vec::with_capacity(jobs.len());
+            let mut unique: Vec<usize> = Vec::new();
+            let mut seen = std::collections::HashMap::new();
+            for (i, &(l, _, f)) in jobs.iter().enumerate() {
+                let key = point_design(base, l, f, None)
+                    .ok()
+                    .filter(|_| detail.is_none())
+                    .map(|d| simulation_key(&d));
+                let first = match key {
+                    Some(k) => *seen.entry(k).or_insert(i),
+                    None => i,
+                };
+                if first == i {
+                    unique.push(i);
+                }
+                source.push(first);
+            }
+            let mut copies = vec![0usize; jobs.len()];
+            for &s in &source {
+                copies[s] += 1;
+            }
+            let computed: Vec<Result<SweepPoint, SweepError>> = unique
                 .par_iter()
-                .map(|&(l, d, f)| {
+                .map(|&i| {
                     if stopped() {
                         return Err(SweepError::Interrupted);
                     }
+                    let (l, d, f) = jobs[i];
                     let p = point(l, f, d, None).map(|r| r.0);
-                    on_point();
+                    for _ in 0..copies[i] {
+                        on_point();
+                    }
                     p
                 })
                 .collect();
-            vec![points]
+            let mut ran: Vec<Option<Result<SweepPoint, SweepError>>> =
+                (0..jobs.len()).map(|_| None).collect();
+            for (&i, r) in unique.iter().zip(computed) {
+                ran[i] = Some(r);
+            }
+            vec![copy_points(&jobs, &source, ran)]
         }
         Start::Previous => chains
             .par_iter()

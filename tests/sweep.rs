@@ -1,11 +1,14 @@
 //! Sweeps: book-mode parity with the book's sweep listing run in Octave,
-//! jump hysteresis between up and down continuation sweeps, and results
-//! independent of the number of threads.
+//! jump hysteresis between up and down continuation sweeps, results
+//! independent of the number of threads, and points that simulate the same
+//! thing (computed once) equal to each computed on its own.
 
 mod common;
 
 use common::{design, fixture, numbers_csv};
-use gearbounce::sweep::{jumps, run_sweep, Direction, Start, SweepPlan};
+use gearbounce::sweep::{
+    jumps, run_sweep, run_sweep_with, Direction, PointRecord, Start, SweepPlan, SweepPoint,
+};
 
 fn book_plan(load: f64) -> SweepPlan {
     SweepPlan {
@@ -111,6 +114,47 @@ fn results_do_not_depend_on_the_number_of_threads() {
         .expect("pool")
         .install(|| run_sweep(&d, &static_plan, None, &|| {}).expect("s"));
     assert_eq!(a, b);
+}
+
+/// From the static start a point depends only on its load and simulated
+/// frequency, and book phase rounds the frequency to whole steps per mesh
+/// (1000 to 1020 Hz all simulate 1000 Hz at 50 µs): such points are run
+/// once. Each must equal the point computed on its own, which a sweep
+/// storing every point's detail does (its points are never shared).
+#[test]
+fn points_that_simulate_the_same_thing_equal_those_computed_alone() {
+    let plan = SweepPlan {
+        frequencies_hz: vec![1000.0, 1010.0, 1020.0, 1030.0, 1100.0],
+        loads_n: vec![3000.0, 6000.0],
+        directions: vec![Direction::Up, Direction::Down],
+        start: Start::Static,
+    };
+    for phase in ["run.phase=book", "run.phase=exact"] {
+        let d = design(&[phase]);
+        let shared = run_sweep(&d, &plan, None, &|| {}).expect("sweep");
+        let keep = |_: &SweepPoint, _: &PointRecord| Ok(());
+        let alone = run_sweep_with(&d, &plan, None, &|| {}, Some(&keep)).expect("sweep");
+        assert_eq!(shared.len(), plan.len());
+        assert_eq!(shared, alone, "{phase}");
+        let at = |f: f64, dir: Direction| {
+            shared
+                .iter()
+                .find(|p| p.mesh_frequency_hz == f && p.direction == dir && p.mean_load_n == 3000.0)
+                .expect("point")
+        };
+        assert_eq!(at(1010.0, Direction::Down).direction, Direction::Down);
+        if phase == "run.phase=book" {
+            // Same simulation, its own frequency label.
+            assert_eq!(
+                at(1000.0, Direction::Up).max_contact_force_n,
+                at(1020.0, Direction::Down).max_contact_force_n
+            );
+            assert_ne!(
+                at(1000.0, Direction::Up).max_contact_force_n,
+                at(1030.0, Direction::Up).max_contact_force_n
+            );
+        }
+    }
 }
 
 /// `gearbounce sweep --detail` writes every point's instants into the sweep
