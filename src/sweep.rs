@@ -10,6 +10,11 @@
 //! of the two bearing figures) or [`MAX_BLOCKS`] blocks have run; the figures
 //! reported are those of the last block, and `settled` says whether the rule
 //! was met. Book phase runs exactly `run.meshes` meshes per point, as printed.
+//!
+//! From the static start, points that simulate the same thing (the same
+//! load and simulated frequency, whatever the direction; in book phase every
+//! frequency with the same whole steps per mesh) are run once and reported at
+//! each requested frequency.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
