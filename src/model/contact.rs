@@ -52,6 +52,36 @@ fn smaller(a: f64, b: f64) -> f64 {
 /// smaller.
 const LINE_SKIP_MARGIN_M: f64 = 1e-12;
 
+/// The lines that may touch at pitch interference `ccp_m` (m), given each
+/// line's gap (smallest `relief − misalignment`, m): their indices, their
+/// number, and the largest interference of the others, which is `ccp − gap`
+/// to rounding (−∞ when none is skipped). Lines that cannot touch add
+/// exactly +0 to every column, so they are skipped, unless every value is
+/// wanted (`keep_all`).
+#[inline(always)]
+fn active_lines(
+    ccp_m: f64,
+    line_gap_m: &[f64],
+    keep_all: bool,
+) -> (
+    [usize; crate::config::MAX_CONTACT_LINES as usize],
+    usize,
+    f64,
+) {
+    let mut active = [0usize; crate::config::MAX_CONTACT_LINES as usize];
+    let mut n_active = 0;
+    let mut max_skipped = f64::NEG_INFINITY;
+    for (j, &gap) in line_gap_m.iter().enumerate() {
+        if !keep_all && ccp_m < gap - LINE_SKIP_MARGIN_M {
+            max_skipped = larger(max_skipped, ccp_m - gap);
+        } else {
+            active[n_active] = j;
+            n_active += 1;
+        }
+    }
+    (active, n_active, max_skipped)
+}
+
 /// Precomputed per-slice and per-line terms of the contact model.
 #[derive(Debug, Clone)]
 pub struct ContactModel {
@@ -331,19 +361,8 @@ impl ContactModel {
                 && (!STORE || out.len() >= lines * s),
             "contact evaluation: relief, misalignment or output shorter than lines × slices"
         );
-        let damping_m =
-            self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2;
-        let mut max_i = f64::NEG_INFINITY;
-        let mut active = [0usize; crate::config::MAX_CONTACT_LINES as usize];
-        let mut n_active = 0;
-        for (j, &gap) in line_gap_m.iter().enumerate() {
-            if !STORE && ccp_m < gap - LINE_SKIP_MARGIN_M {
-                max_i = larger(max_i, ccp_m - gap);
-            } else {
-                active[n_active] = j;
-                n_active += 1;
-            }
-        }
+        let damping_m = self.damping_shift_m(ccpv_m_per_s);
+        let (active, n_active, mut max_i) = active_lines(ccp_m, line_gap_m, STORE);
         let active = &active[..n_active];
         let mis = self.misalignment_shift_m.as_ptr();
         let relief = relief_m.as_ptr();
@@ -440,25 +459,11 @@ impl ContactModel {
         out: &mut [f64],
     ) -> ContactForce {
         const CHUNK: usize = 32;
-        let damping_m =
-            self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2;
+        let damping_m = self.damping_shift_m(ccpv_m_per_s);
         let s = self.slices;
         let mut total = 0.0;
         let mut count = 0u64;
-        let mut max_i = f64::NEG_INFINITY;
-        // Lines that cannot touch add exactly +0 to every column: skip them
-        // (unless every value is wanted). Their largest interference is
-        // `ccp − gap` to rounding.
-        let mut active = [0usize; crate::config::MAX_CONTACT_LINES as usize];
-        let mut n_active = 0;
-        for (j, &gap) in line_gap_m.iter().enumerate() {
-            if !STORE && ccp_m < gap - LINE_SKIP_MARGIN_M {
-                max_i = larger(max_i, ccp_m - gap);
-            } else {
-                active[n_active] = j;
-                n_active += 1;
-            }
-        }
+        let (active, n_active, mut max_i) = active_lines(ccp_m, line_gap_m, STORE);
         let mut first = 0;
         while first < s {
             let end = (first + CHUNK).min(s);
@@ -524,10 +529,17 @@ impl ContactModel {
     /// interference: `δ + c·ccpv/k` where `δ > 0`, else 0.
     pub fn equivalent_interference_m(&self, delta_m: f64, ccpv_m_per_s: f64) -> f64 {
         if delta_m > 0.0 {
-            delta_m + self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2
+            delta_m + self.damping_shift_m(ccpv_m_per_s)
         } else {
             0.0
         }
+    }
+
+    /// The damping term folded into a touching slice's interference,
+    /// `c·ccpv/k` (m), for relative velocity `ccpv_m_per_s` (m/s).
+    #[inline(always)]
+    fn damping_shift_m(&self, ccpv_m_per_s: f64) -> f64 {
+        self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2
     }
 
     /// Mesh stiffness when every modelled slice is in contact (N/m).
