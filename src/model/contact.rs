@@ -207,7 +207,7 @@ impl ContactModel {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline]
-    pub(crate) unsafe fn relief_pattern_avx2(
+    unsafe fn relief_pattern_avx2(
         &self,
         mesh_shift_m: f64,
         relief_m: &mut [f64],
@@ -218,7 +218,7 @@ impl ContactModel {
 
     /// [`ContactModel::relief_pattern`] without vector extensions.
     #[inline(always)]
-    pub(crate) fn relief_pattern_inner(
+    fn relief_pattern_inner(
         &self,
         mesh_shift_m: f64,
         relief_m: &mut [f64],
@@ -289,6 +289,59 @@ impl ContactModel {
         self.evaluate_dispatch(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
     }
 
+    /// [`ContactModel::evaluate_relieved`] without the CPU check, for a
+    /// caller that made it once: the AVX2 code when `AVX2`, else the
+    /// portable code. Inlined, so a caller compiled for AVX2 (the time
+    /// march) gets the evaluation in its loop.
+    ///
+    /// # Safety
+    /// With `AVX2`, the CPU must support AVX2 and the caller must be
+    /// compiled for it.
+    #[inline(always)]
+    pub(crate) unsafe fn evaluate_in<const AVX2: bool>(
+        &self,
+        ccp_m: f64,
+        ccpv_m_per_s: f64,
+        relief_m: &[f64],
+        line_gap_m: &[f64],
+        interference_m: Option<&mut [f64]>,
+    ) -> ContactForce {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if AVX2 {
+                return self.evaluate_avx2_body(
+                    ccp_m,
+                    ccpv_m_per_s,
+                    relief_m,
+                    line_gap_m,
+                    interference_m,
+                );
+            }
+        }
+        self.evaluate_dispatch(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
+    }
+
+    /// [`ContactModel::relief_pattern`] without the CPU check (as
+    /// [`ContactModel::evaluate_in`]).
+    ///
+    /// # Safety
+    /// With `AVX2`, the CPU must support AVX2.
+    #[inline(always)]
+    pub(crate) unsafe fn relief_pattern_in<const AVX2: bool>(
+        &self,
+        mesh_shift_m: f64,
+        relief_m: &mut [f64],
+        line_gap_m: &mut [f64],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if AVX2 {
+                return self.relief_pattern_avx2(mesh_shift_m, relief_m, line_gap_m);
+            }
+        }
+        self.relief_pattern_inner(mesh_shift_m, relief_m, line_gap_m);
+    }
+
     /// The same operations in AVX2 vectors of four slices: every active
     /// line is added into a slice group's columns in registers, and the
     /// columns are then summed in slice order, as the book does. Adds,
@@ -300,7 +353,7 @@ impl ContactModel {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline]
-    pub(crate) unsafe fn evaluate_avx2(
+    unsafe fn evaluate_avx2(
         &self,
         ccp_m: f64,
         ccpv_m_per_s: f64,
@@ -319,7 +372,7 @@ impl ContactModel {
     /// (the intrinsics are inlined only there).
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    pub(crate) unsafe fn evaluate_avx2_body(
+    unsafe fn evaluate_avx2_body(
         &self,
         ccp_m: f64,
         ccpv_m_per_s: f64,
@@ -430,7 +483,7 @@ impl ContactModel {
 
     /// [`ContactModel::evaluate_relieved`] without vector extensions.
     #[inline(always)]
-    pub(crate) fn evaluate_dispatch(
+    fn evaluate_dispatch(
         &self,
         ccp_m: f64,
         ccpv_m_per_s: f64,

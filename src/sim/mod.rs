@@ -60,54 +60,6 @@ pub struct RunOutcome {
     pub summary: RunSummary,
 }
 
-/// The contact force, through the AVX2 code when `AVX2` (which the march
-/// sets only after checking the CPU).
-#[inline(always)]
-fn evaluate<const AVX2: bool>(
-    contact: &ContactModel,
-    ccp_m: f64,
-    ccpv_m_per_s: f64,
-    relief_m: &[f64],
-    line_gap_m: &[f64],
-    interference_m: Option<&mut [f64]>,
-) -> crate::model::ContactForce {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if AVX2 {
-            // SAFETY: AVX2 is set only in the march compiled for AVX2
-            // (`run_from_avx2`), entered after the CPU was checked.
-            return unsafe {
-                contact.evaluate_avx2_body(
-                    ccp_m,
-                    ccpv_m_per_s,
-                    relief_m,
-                    line_gap_m,
-                    interference_m,
-                )
-            };
-        }
-    }
-    contact.evaluate_dispatch(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
-}
-
-/// The relief pattern, through the AVX2 code when `AVX2` (as [`evaluate`]).
-#[inline(always)]
-fn relief_pattern<const AVX2: bool>(
-    contact: &ContactModel,
-    mesh_shift_m: f64,
-    relief_m: &mut [f64],
-    line_gap_m: &mut [f64],
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if AVX2 {
-            // SAFETY: as in `evaluate`.
-            return unsafe { contact.relief_pattern_avx2(mesh_shift_m, relief_m, line_gap_m) };
-        }
-    }
-    contact.relief_pattern_inner(mesh_shift_m, relief_m, line_gap_m);
-}
-
 /// A design made ready to step.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -334,7 +286,12 @@ impl Simulation {
             let (relief, gap) = match &self.relief_table {
                 Some(t) => t.at(position),
                 None => {
-                    relief_pattern::<AVX2>(&self.contact, shift, &mut relief_buf, &mut gap_buf);
+                    // SAFETY: `AVX2` only in the march compiled for AVX2,
+                    // entered after the CPU was checked.
+                    unsafe {
+                        self.contact
+                            .relief_pattern_in::<AVX2>(shift, &mut relief_buf, &mut gap_buf)
+                    };
                     (&relief_buf[..], &gap_buf[..])
                 }
             };
@@ -343,7 +300,11 @@ impl Simulation {
             } else {
                 None
             };
-            let contact = evaluate::<AVX2>(&self.contact, ccp, ccpv, relief, gap, out);
+            // SAFETY: as for the relief pattern above.
+            let contact = unsafe {
+                self.contact
+                    .evaluate_in::<AVX2>(ccp, ccpv, relief, gap, out)
+            };
             let is_last = k == n_steps || termination != Termination::Completed;
             summarizer.sample(
                 k,
