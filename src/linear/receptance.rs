@@ -89,11 +89,14 @@ pub fn static_transmission_error(design: &Design, positions: usize) -> Vec<Stati
     let contact = ContactModel::new(&design.mesh);
     let load = design.run.mean_load_n;
     let mut delta = vec![0.0; contact.slices * contact.lines];
+    let mut relief = vec![0.0; contact.slices * contact.lines];
+    let mut gap = vec![0.0; contact.lines];
     (1..=positions)
         .map(|p| {
             let shift = contact.mesh_shift_m(p as f64, positions as f64);
-            let ccp = static_interference_m(&contact, load, shift);
-            let f = contact.evaluate(ccp, 0.0, shift, Some(&mut delta));
+            contact.relief_pattern(shift, &mut relief, &mut gap);
+            let ccp = static_interference_relieved_m(&contact, load, &relief, &gap);
+            let f = contact.evaluate_relieved(ccp, 0.0, &relief, &gap, Some(&mut delta));
             let per_slice = contact.tooth_stiffness_n_per_m2 * contact.slice_width_m;
             StaticPoint {
                 mesh_fraction: p as f64 / positions as f64,
