@@ -49,31 +49,30 @@ impl PartialFile {
         &self.final_path
     }
 
-    /// Renames the finished file into place. A file already there (an
-    /// earlier run's) is removed first rather than renamed over: replacing
-    /// a file by rename makes ext4 start writing the new file's data out
-    /// within the rename (its `auto_da_alloc` guard against empty files
-    /// after a power cut), about 0.3 ms for a small file here, a tenth of a
-    /// short sweep. A process that fails still leaves no file under the
-    /// final name that looks complete.
+    /// Renames the finished file into place (see [`move_into_place`]).
     pub fn commit(mut self) -> Result<PathBuf, RecordError> {
-        match std::fs::remove_file(&self.final_path) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(source) => {
-                return Err(RecordError::Io {
-                    path: self.final_path.clone(),
-                    source,
-                })
-            }
-        }
-        std::fs::rename(&self.temp_path, &self.final_path).map_err(|source| RecordError::Io {
-            path: self.final_path.clone(),
-            source,
-        })?;
+        move_into_place(&self.temp_path, &self.final_path)?;
         self.committed = true;
         Ok(self.final_path.clone())
     }
+}
+
+/// Renames `from` to `to`. A file already at `to` (an earlier run's) is
+/// removed first rather than renamed over: replacing a file by rename makes
+/// ext4 start writing the new file's data out within the rename (its
+/// `auto_da_alloc` guard against empty files after a power cut), about
+/// 0.3 ms for a small file here, a tenth of a short sweep. A process that
+/// fails still leaves no file under the final name that looks complete.
+fn move_into_place(from: &Path, to: &Path) -> Result<(), RecordError> {
+    let io = |source| RecordError::Io {
+        path: to.to_path_buf(),
+        source,
+    };
+    match std::fs::remove_file(to) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io(e)),
+        _ => {}
+    }
+    std::fs::rename(from, to).map_err(io)
 }
 
 impl PartialFile {
@@ -93,10 +92,7 @@ impl PartialFile {
         let failed = self
             .final_path
             .with_file_name(format!("{stem}.failed{ext}"));
-        std::fs::rename(&self.temp_path, &failed).map_err(|source| RecordError::Io {
-            path: failed.clone(),
-            source,
-        })?;
+        move_into_place(&self.temp_path, &failed)?;
         self.committed = true;
         Ok(failed)
     }
