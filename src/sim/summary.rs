@@ -84,12 +84,6 @@ pub struct Summarizer {
     last_force_n: f64,
 }
 
-/// Samples of pinion displacement in the bearing-force spectrum of a
-/// completed run of `steps` steps: the instants from `settle_steps` on.
-pub fn spectrum_window_len(steps: u64, settle_steps: u64) -> usize {
-    steps.saturating_sub(settle_steps) as usize + 1
-}
-
 impl Summarizer {
     /// A summarizer for a run of `expected_steps` steps. `expected_response_hz`
     /// are the frequencies (Hz) where the pinion's response should be
@@ -104,7 +98,8 @@ impl Summarizer {
         expected_steps: u64,
         expected_response_hz: &[f64],
     ) -> Summarizer {
-        let keep = spectrum_window_len(expected_steps, settle_steps);
+        // The spectrum's window: the instants from `settle_steps` on.
+        let keep = expected_steps.saturating_sub(settle_steps) as usize + 1;
         Summarizer {
             time_step_s,
             settle_steps,
