@@ -128,27 +128,20 @@ fn certified_peak(x: &[f64], expected_cycles_per_sample: &[f64]) -> Option<f64> 
         let hi = centre.ceil() as usize + BINS_AROUND_EXPECTED;
         Some(lo.max(1)..=hi.min(last))
     };
-    let mut bins: Vec<usize> = Vec::new();
+    // Likeliest first: around the first expected frequency, the lowest
+    // bins, then around the other expected frequencies; each bin once.
+    let (first, others) =
+        expected_cycles_per_sample.split_at(expected_cycles_per_sample.len().min(1));
     let mut chosen = vec![false; last + 1];
-    let mut take = |range: Option<std::ops::RangeInclusive<usize>>, bins: &mut Vec<usize>| {
-        for m in range.into_iter().flatten() {
-            if !chosen[m] {
-                chosen[m] = true;
-                bins.push(m);
-            }
-        }
-    };
-    let (first, others) = match expected_cycles_per_sample.split_first() {
-        Some((&first, others)) => (Some(first), others),
-        None => (None, &[][..]),
-    };
-    if let Some(nu) = first {
-        take(around(nu), &mut bins);
-    }
-    take(Some(1..=LOW_BINS.min(last)), &mut bins);
-    for &nu in others {
-        take(around(nu), &mut bins);
-    }
+    let mut bins: Vec<usize> = first
+        .iter()
+        .map(|&nu| around(nu))
+        .chain([Some(1..=LOW_BINS.min(last))])
+        .chain(others.iter().map(|&nu| around(nu)))
+        .flatten()
+        .flatten()
+        .filter(|&m| !std::mem::replace(&mut chosen[m], true))
+        .collect();
     if last <= 2 * bins.len() && last <= 2 * MAX_DIRECT_BINS {
         // Nearly every bin is wanted anyway: take them all.
         bins = (1..=last).collect();
