@@ -175,9 +175,10 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
         let f = flag.clone();
         const NOTICE: &[u8] =
             b"\ninterrupted: finishing the files with what was computed (Ctrl-C again to abort)\n";
+        // If a handler cannot be installed, Ctrl-C simply ends the process.
         // SAFETY: the action only swaps an atomic, writes a static buffer
         // with `write(2)` and calls `_exit`, all async-signal-safe.
-        let installed = unsafe {
+        let _ = unsafe {
             signal_hook::low_level::register(signal_hook::consts::SIGINT, move || {
                 if f.swap(true, Ordering::SeqCst) {
                     signal_hook::low_level::exit(130);
@@ -185,8 +186,6 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
                 libc::write(2, NOTICE.as_ptr().cast(), NOTICE.len());
             })
         };
-        // If a handler cannot be installed, Ctrl-C simply ends the process.
-        let _ = installed;
         flag
     })
     .clone()
