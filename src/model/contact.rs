@@ -52,34 +52,34 @@ fn smaller(a: f64, b: f64) -> f64 {
 /// smaller.
 const LINE_SKIP_MARGIN_M: f64 = 1e-12;
 
-/// The lines that may touch at pitch interference `ccp_m` (m), given each
-/// line's gap (smallest `relief − misalignment`, m): their indices, their
-/// number, and the largest interference of the others, which is `ccp − gap`
-/// to rounding (−∞ when none is skipped). Lines that cannot touch add
-/// exactly +0 to every column, so they are skipped, unless every value is
-/// wanted (`keep_all`).
+/// Lines that may touch, per contact evaluation (at most
+/// [`crate::config::MAX_CONTACT_LINES`]).
+type ActiveLines = [usize; crate::config::MAX_CONTACT_LINES as usize];
+
+/// Writes into `active` the lines that may touch at pitch interference
+/// `ccp_m` (m), given each line's gap (smallest `relief − misalignment`,
+/// m), and returns their number. Lines that cannot touch add exactly +0 to
+/// every column, so they are skipped, unless every value is wanted
+/// (`keep_all`); `max_i` takes their largest interference, `ccp − gap` to
+/// rounding.
 #[inline(always)]
 fn active_lines(
     ccp_m: f64,
     line_gap_m: &[f64],
     keep_all: bool,
-) -> (
-    [usize; crate::config::MAX_CONTACT_LINES as usize],
-    usize,
-    f64,
-) {
-    let mut active = [0usize; crate::config::MAX_CONTACT_LINES as usize];
+    active: &mut ActiveLines,
+    max_i: &mut f64,
+) -> usize {
     let mut n_active = 0;
-    let mut max_skipped = f64::NEG_INFINITY;
     for (j, &gap) in line_gap_m.iter().enumerate() {
         if !keep_all && ccp_m < gap - LINE_SKIP_MARGIN_M {
-            max_skipped = larger(max_skipped, ccp_m - gap);
+            *max_i = larger(*max_i, ccp_m - gap);
         } else {
             active[n_active] = j;
             n_active += 1;
         }
     }
-    (active, n_active, max_skipped)
+    n_active
 }
 
 /// Precomputed per-slice and per-line terms of the contact model.
@@ -415,7 +415,9 @@ impl ContactModel {
             "contact evaluation: relief, misalignment or output shorter than lines × slices"
         );
         let damping_m = self.damping_shift_m(ccpv_m_per_s);
-        let (active, n_active, mut max_i) = active_lines(ccp_m, line_gap_m, STORE);
+        let mut max_i = f64::NEG_INFINITY;
+        let mut active: ActiveLines = [0; crate::config::MAX_CONTACT_LINES as usize];
+        let n_active = active_lines(ccp_m, line_gap_m, STORE, &mut active, &mut max_i);
         let active = &active[..n_active];
         let mis = self.misalignment_shift_m.as_ptr();
         let relief = relief_m.as_ptr();
@@ -516,7 +518,9 @@ impl ContactModel {
         let s = self.slices;
         let mut total = 0.0;
         let mut count = 0u64;
-        let (active, n_active, mut max_i) = active_lines(ccp_m, line_gap_m, STORE);
+        let mut max_i = f64::NEG_INFINITY;
+        let mut active: ActiveLines = [0; crate::config::MAX_CONTACT_LINES as usize];
+        let n_active = active_lines(ccp_m, line_gap_m, STORE, &mut active, &mut max_i);
         let mut first = 0;
         while first < s {
             let end = (first + CHUNK).min(s);
