@@ -2,7 +2,7 @@
 //! relief pattern alone, whole runs of the book case with no observer (time
 //! per step = time per run / steps), the bearing-force spectra of the book
 //! sweep's windows (from the expected bins, and by whole FFT), and the book
-//! sweep itself (in process).
+//! sweep itself and the 200-frequency × 20-load map (in process).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use gearbounce::config::{self, Override};
@@ -114,5 +114,25 @@ fn sweep(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, contact, stepping, spectra, sweep);
+/// The load × frequency map: 10 to 2000 Hz by 10 at 1 to 20 kN by 1 kN,
+/// exact phase, each point settled (4000 points).
+fn map(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
+    let o: Vec<Override> = vec!["run.phase=exact".parse().expect("override")];
+    let (design, _) = config::load(&path, &o).expect("book config");
+    let plan = SweepPlan {
+        frequencies_hz: SweepPlan::frequency_range(10.0, 2000.0, 10.0).expect("range"),
+        loads_n: (1..=20).map(|k| k as f64 * 1000.0).collect(),
+        directions: vec![Direction::Up],
+        start: Start::Static,
+    };
+    let mut g = c.benchmark_group("map");
+    g.sample_size(10);
+    g.bench_function("map_200_frequencies_x_20_loads", |b| {
+        b.iter(|| black_box(run_sweep(&design, &plan, None, &|| {}).expect("map")))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, contact, stepping, spectra, sweep, map);
 criterion_main!(benches);
