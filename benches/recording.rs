@@ -6,7 +6,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use gearbounce::archive::{rrd, ReadOptions};
 use gearbounce::config::{self, Override};
 use gearbounce::model::ContactModel;
-use gearbounce::record::rrd::{RecordingMeta, RrdRecorder};
+use gearbounce::record::rrd::RrdRecorder;
+use gearbounce::record::RecordingMeta;
 use gearbounce::sim::{NoObserver, Simulation};
 use std::hint::black_box;
 use std::path::Path;
@@ -14,13 +15,12 @@ use std::path::Path;
 fn design() -> (config::Design, String) {
     let o: Vec<Override> = vec!["run.meshes=4000".parse().expect("override")];
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
-    let (design, file) = config::load(&path, &o).expect("book config");
-    (design, config::to_toml(&file))
+    let design = config::load(&path, &o).expect("book config");
+    let toml = design.config_toml();
+    (design, toml)
 }
 
 fn record(c: &mut Criterion) {
-    // As the binary does at start.
-    gearbounce::record::tune_allocator();
     let (design, toml) = design();
     let sim = Simulation::new(&design);
     let dir = tempfile::tempdir().expect("tempdir");
@@ -33,14 +33,15 @@ fn record(c: &mut Criterion) {
     g.bench_function("recording_rrd", |b| {
         b.iter(|| {
             let meta = RecordingMeta {
-                variant: design.name.clone(),
-                mean_load_n: design.run.mean_load_n,
-                mesh_frequency_hz: design.run.mesh_frequency_hz,
+                variant: design.name().to_string(),
+                mean_load_n: design.run().mean_load_n(),
+                mesh_frequency_hz: design.run().mesh_frequency_hz(),
                 config_toml: toml.clone(),
                 design_values: Vec::new(),
             };
-            let mut rec =
-                RrdRecorder::new(&out, meta, ContactModel::new(&design.mesh)).expect("recorder");
+            let file = std::fs::File::create(&out).expect("file");
+            let mut rec = RrdRecorder::new(file, &out, meta, ContactModel::new(design.mesh()))
+                .expect("recorder");
             black_box(sim.run(&mut rec, None).expect("run"))
         })
     });

@@ -17,7 +17,7 @@ fn book(overrides: &[&str]) -> Simulation {
         .map(|s| s.parse().expect("override"))
         .collect();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
-    let (design, _) = config::load(&path, &o).expect("book config");
+    let design = config::load(&path, &o).expect("book config");
     Simulation::new(&design)
 }
 
@@ -26,17 +26,17 @@ fn contact(c: &mut Criterion) {
     let shift = sim.mesh_shift_m(7);
     let mut relief = vec![0.0; 84];
     let mut gap = vec![0.0; 4];
-    sim.contact.relief_pattern(shift, &mut relief, &mut gap);
+    sim.contact().relief_pattern(shift, &mut relief, &mut gap);
     c.bench_function("contact_relief_pattern_4x21", |b| {
         b.iter(|| {
-            sim.contact
+            sim.contact()
                 .relief_pattern(black_box(shift), &mut relief, &mut gap);
             black_box(gap[0])
         })
     });
     c.bench_function("contact_evaluate_relieved_4x21", |b| {
         b.iter(|| {
-            black_box(sim.contact.evaluate_relieved(
+            black_box(sim.contact().evaluate_relieved(
                 black_box(1.2e-5),
                 black_box(0.01),
                 &relief,
@@ -51,9 +51,9 @@ fn stepping(c: &mut Criterion) {
     let mut g = c.benchmark_group("run_no_observer");
     for meshes in [20u32, 4000] {
         let sim = book(&[&format!("run.meshes={meshes}")]);
-        g.throughput(Throughput::Elements(sim.total_steps));
+        g.throughput(Throughput::Elements(sim.total_steps()));
         g.bench_with_input(
-            BenchmarkId::new("book_800Hz_steps", sim.total_steps),
+            BenchmarkId::new("book_800Hz_steps", sim.total_steps()),
             &sim,
             |b, sim| b.iter(|| black_box(sim.run(&mut NoObserver, None).expect("run"))),
         );
@@ -63,19 +63,20 @@ fn stepping(c: &mut Criterion) {
 
 /// The book sweep: 50 to 2000 Hz by 50 at 3 kN, book phase.
 fn book_sweep_plan() -> SweepPlan {
-    SweepPlan {
-        frequencies_hz: SweepPlan::frequency_range(50.0, 2000.0, 50.0).expect("range"),
-        loads_n: vec![3000.0],
-        directions: vec![Direction::Up],
-        start: Start::Static,
-    }
+    SweepPlan::new(
+        SweepPlan::frequency_range(50.0, 2000.0, 50.0).expect("range"),
+        vec![3000.0],
+        vec![Direction::Up],
+        Start::Static,
+    )
+    .expect("plan")
 }
 
 fn spectra(c: &mut Criterion) {
     // The pinion-displacement windows of the book sweep: 20 meshes of
     // round(20000/f) steps, from step 100 on (7901 samples at 50 Hz).
     let windows: Vec<Vec<f64>> = book_sweep_plan()
-        .frequencies_hz
+        .frequencies_hz()
         .iter()
         .map(|f| {
             let n = 20 * (20000.0 / f).round() as usize - 99;
@@ -90,7 +91,7 @@ fn spectra(c: &mut Criterion) {
         b.iter(|| {
             windows
                 .iter()
-                .map(|x| gearbounce::sim::spectrum::bearing_force_pp_n(x, 20.0, &tones))
+                .map(|x| gearbounce::__bench::bearing_force_pp_n(x, 20.0, &tones))
                 .sum::<f64>()
         })
     });
@@ -98,7 +99,7 @@ fn spectra(c: &mut Criterion) {
         b.iter(|| {
             windows
                 .iter()
-                .map(|x| gearbounce::sim::spectrum::spectrum_peak(x))
+                .map(|x| gearbounce::__bench::spectrum_peak(x))
                 .sum::<f64>()
         })
     });
@@ -107,7 +108,7 @@ fn spectra(c: &mut Criterion) {
 fn sweep(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
     let o: Vec<Override> = vec!["run.phase=book".parse().expect("override")];
-    let (design, _) = config::load(&path, &o).expect("book config");
+    let design = config::load(&path, &o).expect("book config");
     let plan = book_sweep_plan();
     c.bench_function("book_sweep_40_points", |b| {
         b.iter(|| black_box(run_sweep(&design, &plan, None, &|| {}).expect("sweep")))
@@ -119,13 +120,14 @@ fn sweep(c: &mut Criterion) {
 fn map(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
     let o: Vec<Override> = vec!["run.phase=exact".parse().expect("override")];
-    let (design, _) = config::load(&path, &o).expect("book config");
-    let plan = SweepPlan {
-        frequencies_hz: SweepPlan::frequency_range(10.0, 2000.0, 10.0).expect("range"),
-        loads_n: (1..=20).map(|k| k as f64 * 1000.0).collect(),
-        directions: vec![Direction::Up],
-        start: Start::Static,
-    };
+    let design = config::load(&path, &o).expect("book config");
+    let plan = SweepPlan::new(
+        SweepPlan::frequency_range(10.0, 2000.0, 10.0).expect("range"),
+        (1..=20).map(|k| k as f64 * 1000.0).collect(),
+        vec![Direction::Up],
+        Start::Static,
+    )
+    .expect("plan");
     let mut g = c.benchmark_group("map");
     g.sample_size(10);
     g.bench_function("map_200_frequencies_x_20_loads", |b| {

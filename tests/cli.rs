@@ -77,7 +77,12 @@ fn bad_configs_get_clear_errors() {
     expect_error(
         |t| t.replace("lateral_mass_kg = 30.0", "lateral_mass_kg = -30.0"),
         &[],
-        &["variant.toml", "pinion.lateral_mass_kg", "-30", "positive"],
+        &[
+            "variant.toml",
+            "pinion.lateral_mass_kg",
+            "-30",
+            "from 1e-4 to 1e5 kg",
+        ],
     );
     expect_error(
         |t| t.replace("slices = 21", "slices = 0"),

@@ -82,6 +82,6 @@ fn ctrl_c_finishes_the_files_and_marks_them_interrupted() {
         steps.push(taken);
     }
     assert_eq!(steps[0], steps[1], "both files stop at the same step");
-    let trace = gearbounce::record::csv::read_trace(&csv).expect("csv");
+    let trace = gearbounce::archive::csv::read_trace(&csv).expect("csv");
     assert_eq!(trace.len(), steps[0] + 1);
 }

@@ -21,11 +21,11 @@ fn two_torsional_masses_match_the_closed_form() {
     // shafts coupled by the mesh spring, whose eigenvalues are
     // ω² = ((a+d) ± √((a−d)² + 4b²))/2, a = (K1+k)/I1, d = (K2+k)/I2, b² = k²/(I1·I2).
     let d = design(&[
-        "pinion.lateral_stiffness_n_per_m=1e17",
-        "wheel.lateral_stiffness_n_per_m=1e17",
+        "pinion.lateral_stiffness_n_per_m=1e16",
+        "wheel.lateral_stiffness_n_per_m=1e16",
     ]);
     let k = 5e8;
-    let modes = LinearSystem::new(&d, k, 0.0).modes();
+    let modes = LinearSystem::new(&d, k, 0.0).modes().expect("modes");
     let (k1, i1, k2, i2) = (4e6, 20.0, 1.5e7, 90.0);
     let (a, dd) = ((k1 + k) / i1, (k2 + k) / i2);
     let b2 = k * k / (i1 * i2);
@@ -107,7 +107,7 @@ fn matrices_equal_the_derivatives_of_the_stepping_equations() {
         .copied()
         .collect();
     w2.sort_by(f64::total_cmp);
-    for (m, w2) in system.modes().iter().zip(w2) {
+    for (m, w2) in system.modes().expect("modes").iter().zip(w2) {
         let f = w2.sqrt() / (2.0 * std::f64::consts::PI);
         assert!(
             (m.natural_frequency_hz - f).abs() <= 1e-6 * f,
@@ -128,10 +128,11 @@ fn undamped_stability_limit_is_two_over_the_highest_frequency() {
     let system = LinearSystem::new(&d, 7e8, 0.0);
     let w = system
         .modes()
-        .last()
         .expect("modes")
+        .last()
+        .expect("a mode")
         .angular_frequency_rad_per_s;
-    let limit = semi_implicit_euler_limit_s(&system);
+    let limit = semi_implicit_euler_limit_s(&system).expect("limit");
     assert!(
         (limit - 2.0 / w).abs() <= 1e-6 * limit,
         "{limit} vs {}",
@@ -142,9 +143,12 @@ fn undamped_stability_limit_is_two_over_the_highest_frequency() {
 #[test]
 fn the_books_step_is_within_its_rule_and_the_stability_limit() {
     let d = design(&[]);
-    let rule = gearbounce::linear::book_rule_step_s(&d);
-    let limit = gearbounce::linear::stable_step_limit_s(&d);
-    assert!(d.run.time_step_s < rule && rule < limit, "{rule} {limit}");
+    let rule = gearbounce::linear::book_rule_step_s(&d).expect("rule");
+    let limit = gearbounce::linear::stable_step_limit_s(&d).expect("limit");
+    assert!(
+        d.run().time_step_s() < rule && rule < limit,
+        "{rule} {limit}"
+    );
     // Full contact (stiffest static mesh position): about 1460 Hz, a 68.5 µs
     // rule; the book says "of the order of 1600 Hz" and took 50 µs.
     assert!((rule - 68.5e-6).abs() < 0.5e-6, "{rule}");
@@ -164,7 +168,7 @@ fn simulated_mesh_harmonic_n(f: f64) -> (f64, f64) {
     );
     let points = static_transmission_error(&d, 400);
     let (k, te1) = mean_stiffness_and_te_harmonic(&points);
-    let c = k / d.mesh.tooth_stiffness_n_per_m2 * d.mesh.tooth_damping_n_s_per_m2;
+    let c = k / d.mesh().tooth_stiffness_n_per_m2() * d.mesh().tooth_damping_n_s_per_m2();
     let predicted = force_per_te(&d, f, k, c).norm() * te1;
     let sim = Simulation::new(&d);
     let mut rec = MemoryRecorder::default();
@@ -178,7 +182,7 @@ fn simulated_mesh_harmonic_n(f: f64) -> (f64, f64) {
         "stays in contact"
     );
     let n = rec.rows.len();
-    let m = (100.0 * sim.steps_per_mesh).round() as usize;
+    let m = (100.0 * sim.steps_per_mesh()).round() as usize;
     let rows = &rec.rows[n - 1 - m..n - 1];
     let (mut re, mut im) = (0.0, 0.0);
     for r in rows {

@@ -4,8 +4,8 @@
 
 mod common;
 
-use gearbounce::record::csv::read_trace;
-use gearbounce::record::mcap::CdrReader;
+use common::CdrReader;
+use gearbounce::archive::csv::read_trace;
 
 #[test]
 fn mcap_decodes_and_matches_the_csv() {

@@ -17,7 +17,7 @@ fn check_trace(design: &Design, trace: &str) -> usize {
     let reference = octave_trace(&fixture(trace));
     let sim = Simulation::new(design);
     assert_eq!(
-        sim.total_steps as usize,
+        sim.total_steps() as usize,
         reference.len(),
         "{trace}: step count"
     );
@@ -55,10 +55,10 @@ fn pattern_at(design: &Design, step: u64) -> Vec<Vec<f64>> {
     let i = (step - 1) as usize;
     let v = rec.rows[i].relative_velocity_m_per_s;
     rec.interference_m[i]
-        .chunks(sim.contact.slices)
+        .chunks(sim.contact().slices)
         .map(|line| {
             line.iter()
-                .map(|&d| (sim.contact.equivalent_interference_m(d, v) * 1e6).round())
+                .map(|&d| (sim.contact().equivalent_interference_m(d, v) * 1e6).round())
                 .collect()
         })
         .collect()
@@ -173,5 +173,5 @@ fn exact_phase_differs_from_book_where_book_quantises() {
     assert!((book.simulated_frequency_hz() - 20000.0 / 17.0).abs() < 1e-9);
     assert_eq!(exact.simulated_frequency_hz(), 1150.0);
     // The run covers the same number of meshes: 20 × 17.39 steps.
-    assert_eq!(Simulation::new(&exact).total_steps, 348);
+    assert_eq!(Simulation::new(&exact).total_steps(), 348);
 }

@@ -4,8 +4,8 @@
 
 mod common;
 
+use gearbounce::archive::csv::read_trace;
 use gearbounce::archive::{mcap, rrd, ReadOptions};
-use gearbounce::record::csv::read_trace;
 
 use common::run_cli as run;
 

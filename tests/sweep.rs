@@ -11,17 +11,28 @@ use gearbounce::sweep::{
 };
 
 fn book_plan(load: f64) -> SweepPlan {
-    SweepPlan {
-        frequencies_hz: SweepPlan::frequency_range(50.0, 2000.0, 50.0).expect("range"),
-        loads_n: vec![load],
-        directions: vec![Direction::Up],
-        start: Start::Static,
-    }
+    plan(
+        SweepPlan::frequency_range(50.0, 2000.0, 50.0).expect("range"),
+        vec![load],
+        vec![Direction::Up],
+        Start::Static,
+    )
+}
+
+fn plan(f: Vec<f64>, loads: Vec<f64>, directions: Vec<Direction>, start: Start) -> SweepPlan {
+    SweepPlan::new(f, loads, directions, start).expect("plan")
+}
+
+/// The points of a sweep that ran to the end.
+fn points(d: &gearbounce::config::Design, plan: &SweepPlan) -> Vec<SweepPoint> {
+    let out = run_sweep(d, plan, None, &|| {}).expect("sweep");
+    assert!(!out.interrupted);
+    out.points
 }
 
 fn check_book_sweep(load: f64, fixture_name: &str) {
     let d = design(&["run.phase=book"]);
-    let points = run_sweep(&d, &book_plan(load), None, &|| {}).expect("sweep");
+    let points = points(&d, &book_plan(load));
     let reference = numbers_csv(&fixture(fixture_name), true);
     assert_eq!(points.len(), reference.len());
     for (p, r) in points.iter().zip(&reference) {
@@ -57,13 +68,13 @@ fn book_sweep_at_6000_n_matches_octave() {
 #[test]
 fn up_and_down_continuation_sweeps_show_jump_hysteresis() {
     let d = design(&["run.phase=exact"]);
-    let plan = SweepPlan {
-        frequencies_hz: SweepPlan::frequency_range(400.0, 1800.0, 50.0).expect("range"),
-        loads_n: vec![3000.0],
-        directions: vec![Direction::Up, Direction::Down],
-        start: Start::Previous,
-    };
-    let points = run_sweep(&d, &plan, None, &|| {}).expect("sweep");
+    let plan = plan(
+        SweepPlan::frequency_range(400.0, 1800.0, 50.0).expect("range"),
+        vec![3000.0],
+        vec![Direction::Up, Direction::Down],
+        Start::Previous,
+    );
+    let points = points(&d, &plan);
     // Rising, the pair jumps onto the violent bouncing branch at 1600 Hz;
     // falling, it stays there down to 1200 Hz and drops off at 1150 Hz.
     assert_eq!(jumps(&points, 3000.0, Direction::Up, 4.5), vec![1600.0]);
@@ -84,35 +95,29 @@ fn up_and_down_continuation_sweeps_show_jump_hysteresis() {
 #[test]
 fn results_do_not_depend_on_the_number_of_threads() {
     let d = design(&["run.phase=exact"]);
-    let plan = SweepPlan {
-        frequencies_hz: SweepPlan::frequency_range(300.0, 1500.0, 75.0).expect("range"),
-        loads_n: vec![2000.0, 3000.0, 6000.0],
-        directions: vec![Direction::Up, Direction::Down],
-        start: Start::Previous,
-    };
-    let on = |threads: usize| {
+    let frequencies = SweepPlan::frequency_range(300.0, 1500.0, 75.0).expect("range");
+    let loads = vec![2000.0, 3000.0, 6000.0];
+    let both = vec![Direction::Up, Direction::Down];
+    let plan = plan(
+        frequencies.clone(),
+        loads.clone(),
+        both.clone(),
+        Start::Previous,
+    );
+    let on = |threads: usize, plan: &SweepPlan| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .expect("pool")
-            .install(|| run_sweep(&d, &plan, None, &|| {}).expect("sweep"))
+            .install(|| points(&d, plan))
     };
-    let one = on(1);
-    let four = on(4);
+    let one = on(1, &plan);
+    let four = on(4, &plan);
     assert_eq!(one.len(), plan.len());
     assert_eq!(one, four);
-    let mut static_plan = plan.clone();
-    static_plan.start = Start::Static;
-    let a = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .expect("pool")
-        .install(|| run_sweep(&d, &static_plan, None, &|| {}).expect("s"));
-    let b = rayon::ThreadPoolBuilder::new()
-        .num_threads(3)
-        .build()
-        .expect("pool")
-        .install(|| run_sweep(&d, &static_plan, None, &|| {}).expect("s"));
+    let static_plan = SweepPlan::new(frequencies, loads, both, Start::Static).expect("plan");
+    let a = on(1, &static_plan);
+    let b = on(3, &static_plan);
     assert_eq!(a, b);
 }
 
@@ -123,17 +128,19 @@ fn results_do_not_depend_on_the_number_of_threads() {
 /// storing every point's detail does (its points are never shared).
 #[test]
 fn points_that_simulate_the_same_thing_equal_those_computed_alone() {
-    let plan = SweepPlan {
-        frequencies_hz: vec![1000.0, 1010.0, 1020.0, 1030.0, 1100.0],
-        loads_n: vec![3000.0, 6000.0],
-        directions: vec![Direction::Up, Direction::Down],
-        start: Start::Static,
-    };
+    let plan = plan(
+        vec![1000.0, 1010.0, 1020.0, 1030.0, 1100.0],
+        vec![3000.0, 6000.0],
+        vec![Direction::Up, Direction::Down],
+        Start::Static,
+    );
     for phase in ["run.phase=book", "run.phase=exact"] {
         let d = design(&[phase]);
-        let shared = run_sweep(&d, &plan, None, &|| {}).expect("sweep");
+        let shared = points(&d, &plan);
         let keep = |_: &SweepPoint, _: &PointRecord| Ok(());
-        let alone = run_sweep_with(&d, &plan, None, &|| {}, Some(&keep)).expect("sweep");
+        let alone = run_sweep_with(&d, &plan, None, &|| {}, Some(&keep))
+            .expect("sweep")
+            .points;
         assert_eq!(shared.len(), plan.len());
         assert_eq!(shared, alone, "{phase}");
         let at = |f: f64, dir: Direction| {
@@ -198,7 +205,7 @@ fn sweep_files_hold_the_points_and_the_detail_of_each() {
         &path("p.csv"),
     ]);
     let alone =
-        gearbounce::record::csv::read_trace(std::path::Path::new(&path("p.csv"))).expect("csv");
+        gearbounce::archive::csv::read_trace(std::path::Path::new(&path("p.csv"))).expect("csv");
     let detail = rrd::read_point_trace(
         std::path::Path::new(&path("s.rrd")),
         "/detail/3000N/up/800Hz",

@@ -131,6 +131,7 @@ pub struct Comparison {
 
 /// Why files cannot be compared.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum CompareError {
     /// A file could not be read.
     #[error(transparent)]
@@ -152,7 +153,7 @@ pub enum CompareError {
 
 /// Reads the files (never re-simulating), in parallel; the first error in
 /// argument order is the one reported.
-pub fn load(paths: &[PathBuf]) -> Result<Vec<Labelled>, CompareError> {
+pub fn load(paths: &[PathBuf], max_file_bytes: u64) -> Result<Vec<Labelled>, CompareError> {
     use rayon::prelude::*;
     if paths.len() < 2 {
         return Err(CompareError::TooFew);
@@ -166,7 +167,13 @@ pub fn load(paths: &[PathBuf]) -> Result<Vec<Labelled>, CompareError> {
                     |n| n.to_string_lossy().into_owned(),
                 ),
                 path: p.clone(),
-                archived: super::open_with(p, super::ReadOptions::TRACES)?,
+                archived: super::open_with(
+                    p,
+                    super::ReadOptions {
+                        max_file_bytes,
+                        ..super::ReadOptions::TRACES
+                    },
+                )?,
             })
         })
         .collect()
@@ -271,8 +278,8 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
             for (quantity, get) in [
                 (
                     "contact force (N)",
-                    (|t: &crate::record::TraceRow| t.contact_force_n)
-                        as fn(&crate::record::TraceRow) -> f64,
+                    (|t: &crate::schema::TraceRow| t.contact_force_n)
+                        as fn(&crate::schema::TraceRow) -> f64,
                 ),
                 ("pinion lateral displacement (µm)", |t| {
                     t.pinion_lateral_m * 1e6

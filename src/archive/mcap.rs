@@ -2,15 +2,28 @@
 //! design metadata, the config attachment, the final summary, the scalar
 //! traces, the interference arrays and the event log of a run, or the
 //! points of a sweep. Never re-simulates.
+//!
+//! The file is read in one pass, record by record with the chunks
+//! unpacked, so that a file cut short is read as far as it goes: it is
+//! reported as truncated (the summary message a run writes last is then
+//! usually lost with the rest), never as complete.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
+use mcap::read::{ChunkFlattener, Options};
+use mcap::records::Record;
+
 use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
-use crate::record::mcap::{CdrReader, EVENTS_TOPIC, INTERFERENCE_TOPIC, SUMMARY_TOPIC};
-use crate::record::trace::SCALAR_TRACES;
-use crate::record::TraceRow;
+use crate::schema::cdr::{level, CdrReader};
+use crate::schema::{
+    key, TraceRow, EVENTS, INTERFERENCE, MCAP_CONFIG_ATTACHMENT, MCAP_DESIGN_METADATA,
+    SCALAR_TRACES, SUMMARY_TOPIC,
+};
 use crate::sim::RunSummary;
+
+/// The last bytes of a finished MCAP file.
+const END_MAGIC: &[u8] = b"\x89MCAP0\r\n";
 
 /// Reads a run recording.
 pub fn read_run(path: &Path) -> Result<ArchivedRun, ArchiveError> {
@@ -24,101 +37,142 @@ pub fn read_run_with(path: &Path, options: ReadOptions) -> Result<ArchivedRun, A
 
 /// Reads a run or sweep `.mcap`, reading only what `options` asks for.
 pub fn read_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
-    if !path.exists() {
-        return Err(ArchiveError::Missing(path.to_path_buf()));
-    }
-    let bad = |message: String| ArchiveError::Unreadable {
-        path: path.to_path_buf(),
-        message,
-    };
+    let bytes = super::read_regular(path, options.max_file_bytes)?;
+    read_bytes(&bytes, path, options)
+}
+
+/// Reads an `.mcap` held in memory (`path` names it in messages).
+pub fn read_bytes(
+    bytes: &[u8],
+    path: &Path,
+    options: ReadOptions,
+) -> Result<Archived, ArchiveError> {
+    let bad = |message: String| ArchiveError::unreadable(path, message);
     let not_ours = |why: &str| ArchiveError::NotGearbounce {
         path: path.to_path_buf(),
         why: why.to_string(),
     };
-    let bytes = std::fs::read(path).map_err(|e| bad(e.to_string()))?;
-    let summary = mcap::Summary::read(&bytes)
-        .map_err(|e| bad(e.to_string()))?
-        .ok_or_else(|| bad("no summary section (the file was not finished)".into()))?;
-    // Design metadata and the config attachment, through the summary's indexes.
-    let mut design = Vec::new();
-    let mut version = String::new();
-    let mut variant = String::new();
-    for index in &summary.metadata_indexes {
-        let m = mcap::read::metadata(&bytes, index).map_err(|e| bad(e.to_string()))?;
-        if m.name == "design" {
-            for (k, v) in &m.metadata {
-                match k.as_str() {
-                    "gearbounce_version" => version = v.clone(),
-                    "variant" => variant = v.clone(),
-                    _ => {
-                        if let Ok(x) = v.parse::<f64>() {
-                            design.push((k.clone(), x));
-                        }
-                    }
-                }
-            }
-        }
-    }
-    if variant.is_empty() {
-        return Err(not_ours("it has no gearbounce design metadata"));
-    }
-    super::check_version(path, &version)?;
-    let mut config_toml = String::new();
-    for index in &summary.attachment_indexes {
-        if index.name == "config.toml" {
-            let a = mcap::read::attachment(&bytes, index).map_err(|e| bad(e.to_string()))?;
-            config_toml = String::from_utf8_lossy(&a.data).into_owned();
-        }
-    }
     let topics: BTreeMap<&str, usize> = SCALAR_TRACES
         .iter()
         .enumerate()
-        .map(|(k, t)| (t.0, k))
+        .map(|(k, t)| (t.path, k))
         .collect();
+    let mut channel_topics: HashMap<u16, String> = HashMap::new();
+    let mut design = Vec::new();
+    let mut version = String::new();
+    let mut variant = String::new();
+    let mut config_toml = String::new();
     let mut rows: BTreeMap<u64, TraceRow> = BTreeMap::new();
     let mut interference: BTreeMap<u64, Vec<f32>> = BTreeMap::new();
     let mut shape = (0usize, 0usize);
     let mut log_raw = Vec::new();
     let mut summary_json = None;
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| bad(e.to_string()))?;
-    for m in stream {
-        let m = m.map_err(|e| bad(e.to_string()))?;
-        let topic = m.channel.topic.as_str();
-        let mut r = CdrReader::new(&m.data).ok_or_else(|| bad(format!("{topic}: not CDR")))?;
-        let malformed = || bad(format!("{topic}: malformed message"));
-        if let Some(&k) = topics.get(topic) {
-            r.layout().ok_or_else(malformed)?;
-            let v = *r
-                .f64s()
-                .ok_or_else(malformed)?
-                .first()
-                .ok_or_else(malformed)?;
-            // Sample k sits at time k·dt; the step number is recovered below.
-            rows.entry(m.log_time)
-                .or_default()
-                .set_scalar_in_trace_units(k, v);
-        } else if topic == INTERFERENCE_TOPIC && options.interference {
-            let dims = r.layout().ok_or_else(malformed)?;
-            if let [(_, l), (_, s)] = dims.as_slice() {
-                shape = (*l as usize, *s as usize);
+    let mut messages = 0u64;
+    let mut last_time_ns = 0u64;
+    let mut ended = false;
+    let mut cut = None;
+    let records = ChunkFlattener::new_with_options(bytes, Options::IgnoreEndMagic.into())
+        .map_err(|e| ArchiveError::decode(path, e))?;
+    for record in records {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => {
+                cut = Some(e.to_string());
+                break;
             }
-            interference.insert(m.log_time, r.f32s().ok_or_else(malformed)?);
-        } else if topic == EVENTS_TOPIC {
-            let _sec = r.u32().ok_or_else(malformed)?;
-            let _nanosec = r.u32().ok_or_else(malformed)?;
-            let level = r.u8().ok_or_else(malformed)?;
-            let _name = r.string().ok_or_else(malformed)?;
-            let text = r.string().ok_or_else(malformed)?;
-            log_raw.push((m.log_time, if level >= 30 { "WARN" } else { "INFO" }, text));
-        } else if topic == SUMMARY_TOPIC {
-            summary_json = Some(r.string().ok_or_else(malformed)?);
+        };
+        match record {
+            Record::Channel(c) => {
+                channel_topics.insert(c.id, c.topic);
+            }
+            Record::Metadata(m) if m.name == MCAP_DESIGN_METADATA => {
+                for (k, v) in &m.metadata {
+                    match k.as_str() {
+                        key::GEARBOUNCE_VERSION => version = v.clone(),
+                        key::VARIANT => variant = v.clone(),
+                        _ => {
+                            if let Ok(x) = v.parse::<f64>() {
+                                design.push((k.clone(), x));
+                            }
+                        }
+                    }
+                }
+            }
+            Record::Attachment { header, data, .. } if header.name == MCAP_CONFIG_ATTACHMENT => {
+                config_toml = String::from_utf8_lossy(&data).into_owned();
+            }
+            Record::Footer(_) => ended = true,
+            Record::Message { header, data } => {
+                messages += 1;
+                last_time_ns = last_time_ns.max(header.log_time);
+                let topic = channel_topics
+                    .get(&header.channel_id)
+                    .map(String::as_str)
+                    .unwrap_or_default();
+                let mut r =
+                    CdrReader::new(&data).ok_or_else(|| bad(format!("{topic}: not CDR")))?;
+                let malformed = || bad(format!("{topic}: malformed message"));
+                if let Some(&k) = topics.get(topic) {
+                    r.layout().ok_or_else(malformed)?;
+                    let v = *r
+                        .f64s()
+                        .ok_or_else(malformed)?
+                        .first()
+                        .ok_or_else(malformed)?;
+                    // Sample k sits at time k·dt; the step number is recovered below.
+                    rows.entry(header.log_time)
+                        .or_default()
+                        .set_scalar_in_trace_units(k, v);
+                } else if topic == INTERFERENCE && options.interference {
+                    let dims = r.layout().ok_or_else(malformed)?;
+                    if let [(_, l), (_, s)] = dims.as_slice() {
+                        shape = (*l as usize, *s as usize);
+                    }
+                    interference.insert(header.log_time, r.f32s().ok_or_else(malformed)?);
+                } else if topic == EVENTS {
+                    let _sec = r.u32().ok_or_else(malformed)?;
+                    let _nanosec = r.u32().ok_or_else(malformed)?;
+                    let log_level = r.u8().ok_or_else(malformed)?;
+                    let _name = r.string().ok_or_else(malformed)?;
+                    let text = r.string().ok_or_else(malformed)?;
+                    let word = if log_level >= level::WARN {
+                        "WARN"
+                    } else {
+                        "INFO"
+                    };
+                    log_raw.push((header.log_time, word, text));
+                } else if topic == SUMMARY_TOPIC {
+                    summary_json = Some(r.string().ok_or_else(malformed)?);
+                }
+            }
+            _ => {}
         }
     }
+    let truncated = cut.is_some() || !ended || !bytes.ends_with(END_MAGIC);
+    let missing = |why: &str| {
+        if truncated {
+            ArchiveError::Truncated {
+                path: path.to_path_buf(),
+                why: format!(
+                    "the file ends after {messages} messages (log time up to {:.6} s){}, before its summary and footer; {why}",
+                    last_time_ns as f64 * 1e-9,
+                    cut.as_ref().map_or(String::new(), |c| format!(" in a damaged record ({c})"))
+                ),
+            }
+        } else {
+            not_ours(why)
+        }
+    };
+    if variant.is_empty() {
+        return Err(missing("it has no gearbounce design metadata"));
+    }
+    super::check_version(path, &version)?;
     let json: serde_json::Value = serde_json::from_str(
-        &summary_json.ok_or_else(|| not_ours("it has no gearbounce summary message"))?,
+        &summary_json.ok_or_else(|| missing("it has no gearbounce summary message"))?,
     )
     .map_err(|e| bad(format!("summary: {e}")))?;
-    if json["kind"].as_str() == Some("sweep") {
+    let text = |field: &str| json[field].as_str().unwrap_or_default().to_string();
+    if json[key::KIND].as_str() == Some("sweep") {
         return Ok(Archived::Sweep(ArchivedSweep {
             variant,
             gearbounce_version: version,
@@ -126,11 +180,19 @@ pub fn read_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveE
             points: serde_json::from_value(json["points"].clone())
                 .map_err(|e| bad(format!("sweep points: {e}")))?,
             detail: false,
+            status: json[key::STATUS].as_str().unwrap_or("unknown").to_string(),
+            truncated,
         }));
     }
     let run_summary: RunSummary = serde_json::from_value(json["summary"].clone())
         .map_err(|e| bad(format!("summary: {e}")))?;
     let dt_ns = run_summary.time_step_s * 1e9;
+    if !(dt_ns.is_finite() && dt_ns > 0.0) {
+        return Err(bad(format!(
+            "summary: time step {} s is not positive",
+            run_summary.time_step_s
+        )));
+    }
     let step_of = |t: u64| (t as f64 / dt_ns).round() as u64;
     let rows: Vec<TraceRow> = rows
         .into_iter()
@@ -141,8 +203,8 @@ pub fn read_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveE
         })
         .collect();
     Ok(Archived::Run(Box::new(ArchivedRun {
-        kind: json["kind"].as_str().unwrap_or("run").to_string(),
-        status: json["status"].as_str().unwrap_or_default().to_string(),
+        kind: json[key::KIND].as_str().unwrap_or("run").to_string(),
+        status: text(key::STATUS),
         variant,
         gearbounce_version: version,
         rerun_version: String::new(),
@@ -160,5 +222,6 @@ pub fn read_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveE
                 text,
             })
             .collect(),
+        truncated,
     })))
 }

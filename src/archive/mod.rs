@@ -1,8 +1,13 @@
 //! Recordings read back from disk, for inspecting and comparing archived
-//! runs without re-simulating: `.rrd` through its chunk manifest (or
-//! `rerun::dataframe`), `.mcap` through the `mcap` crate.
+//! runs without re-simulating: `.rrd` through its chunk manifest (or, for a
+//! file cut short, by decoding it message by message), `.mcap` through the
+//! `mcap` crate, the trace CSV line by line. Only regular files are opened
+//! (a FIFO or a device is refused before it could block), every file is
+//! bounded in size before it is read, and a file whose end is missing is
+//! reported as truncated, never as complete.
 
 pub mod compare;
+pub mod csv;
 pub mod mcap;
 pub mod rrd;
 
@@ -10,22 +15,74 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::record::TraceRow;
+use crate::schema::TraceRow;
 use crate::sim::RunSummary;
 
-/// Why a recording could not be read back.
+/// Largest recording read, by default (bytes): 4 GiB.
+pub const DEFAULT_MAX_FILE_BYTES: u64 = 4 << 30;
+
+/// Boxed error of a decoder (rerun's, the `mcap` crate's, serde's).
+pub type DecodeError = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// Why a recording could not be read back. Each message names the file
+/// and gives the cause once.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ArchiveError {
     /// No such file.
     #[error("{0}: no such file")]
     Missing(PathBuf),
-    /// The file could not be decoded (truncated, corrupt, unknown format).
-    #[error("{path}: cannot be read as a recording (truncated or corrupt?): {message}")]
+    /// The path is a directory, a FIFO, a device...
+    #[error("{path}: it is {what}, not a regular file")]
+    NotRegular {
+        /// The path.
+        path: PathBuf,
+        /// What it is.
+        what: &'static str,
+    },
+    /// Larger than the limit.
+    #[error("{path}: {bytes} bytes, more than the {limit} bytes this command reads (raise it with --max-file-bytes)")]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size (bytes).
+        bytes: u64,
+        /// The limit (bytes).
+        limit: u64,
+    },
+    /// The file could not be read from disk.
+    #[error("{path}: {cause}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's error.
+        cause: std::io::Error,
+    },
+    /// The file could not be decoded (corrupt, unknown format).
+    #[error("{path}: cannot be read as a recording: {message}")]
     Unreadable {
         /// The file.
         path: PathBuf,
-        /// Decoder message.
+        /// What is wrong.
         message: String,
+    },
+    /// A decoder failed on the file.
+    #[error("{path}: cannot be read as a recording: {cause}")]
+    Decode {
+        /// The file.
+        path: PathBuf,
+        /// The decoder's error.
+        cause: DecodeError,
+    },
+    /// The file ends before its footer: it was cut short (a run killed
+    /// while writing, a copy interrupted, a full disk), and what it holds
+    /// is not enough to read it as a recording.
+    #[error("{path}: truncated: {why}")]
+    Truncated {
+        /// The file.
+        path: PathBuf,
+        /// What is missing.
+        why: String,
     },
     /// A valid file, but not written by gearbounce.
     #[error("{path}: not a gearbounce recording: {why}")]
@@ -45,6 +102,83 @@ pub enum ArchiveError {
         /// This version.
         ours: String,
     },
+}
+
+impl ArchiveError {
+    /// A decoder failure on `path`.
+    pub fn decode(path: &Path, cause: impl Into<DecodeError>) -> ArchiveError {
+        ArchiveError::Decode {
+            path: path.to_path_buf(),
+            cause: cause.into(),
+        }
+    }
+
+    /// Something wrong in the content of `path`.
+    pub fn unreadable(path: &Path, message: impl std::fmt::Display) -> ArchiveError {
+        ArchiveError::Unreadable {
+            path: path.to_path_buf(),
+            message: message.to_string(),
+        }
+    }
+}
+
+/// Refuses anything but an existing regular file (following symbolic
+/// links), without opening it: a FIFO or a device would block or never end.
+pub fn check_regular(path: &Path) -> Result<u64, ArchiveError> {
+    use std::os::unix::fs::FileTypeExt as _;
+    let m = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(ArchiveError::Missing(path.to_path_buf()))
+        }
+        Err(cause) => {
+            return Err(ArchiveError::Io {
+                path: path.to_path_buf(),
+                cause,
+            })
+        }
+    };
+    let t = m.file_type();
+    let what = if t.is_file() {
+        return Ok(m.len());
+    } else if t.is_dir() {
+        "a directory"
+    } else if t.is_fifo() {
+        "a FIFO"
+    } else if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "a special file"
+    };
+    Err(ArchiveError::NotRegular {
+        path: path.to_path_buf(),
+        what,
+    })
+}
+
+/// Reads a whole regular file of at most `limit` bytes.
+pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, ArchiveError> {
+    let bytes = check_regular(path)?;
+    if bytes > limit {
+        return Err(ArchiveError::TooLarge {
+            path: path.to_path_buf(),
+            bytes,
+            limit,
+        });
+    }
+    use std::io::Read as _;
+    let mut out = Vec::with_capacity(bytes as usize);
+    std::fs::File::open(path)
+        .and_then(|f| f.take(limit).read_to_end(&mut out))
+        .map_err(|cause| ArchiveError::Io {
+            path: path.to_path_buf(),
+            cause,
+        })?;
+    Ok(out)
 }
 
 /// One entry of the event log.
@@ -85,6 +219,9 @@ pub struct ArchivedRun {
     pub interference_um: Vec<Vec<f32>>,
     /// Event log entries.
     pub log: Vec<LogEntry>,
+    /// The file ends before its footer: what it holds was read, but more
+    /// may have been lost.
+    pub truncated: bool,
 }
 
 /// A sweep as read back from a recording.
@@ -101,6 +238,10 @@ pub struct ArchivedSweep {
     /// Whether every point's instants are stored too (`sweep --detail`),
     /// under `/detail/<load>N/<direction>/<frequency>Hz`.
     pub detail: bool,
+    /// `complete`, or `interrupted` (the points computed before a signal).
+    pub status: String,
+    /// The file ends before its footer (see [`ArchivedRun::truncated`]).
+    pub truncated: bool,
 }
 
 /// A recording of either kind.
@@ -146,36 +287,67 @@ impl Archived {
 pub struct ReadOptions {
     /// Also read every step's interference array (the largest part).
     pub interference: bool,
+    /// Largest file read (bytes).
+    pub max_file_bytes: u64,
 }
 
 impl ReadOptions {
     /// Everything.
-    pub const ALL: ReadOptions = ReadOptions { interference: true };
+    pub const ALL: ReadOptions = ReadOptions {
+        interference: true,
+        max_file_bytes: DEFAULT_MAX_FILE_BYTES,
+    };
     /// Everything but the interference arrays (enough to compare).
     pub const TRACES: ReadOptions = ReadOptions {
         interference: false,
+        max_file_bytes: DEFAULT_MAX_FILE_BYTES,
     };
 }
 
-/// Reads any gearbounce recording: `.mcap` through the `mcap` crate,
-/// anything else as `.rrd` (its chunk manifest, or `rerun::dataframe`).
+/// The first bytes of an `.rrd` (rerun's stream header).
+const RRD_MAGIC: &[u8] = b"RRF2";
+/// The first bytes of an `.mcap`.
+const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
+/// Reads any gearbounce recording, `.rrd` or `.mcap` (told apart by their
+/// first bytes, whatever the name).
 pub fn open(path: &Path) -> Result<Archived, ArchiveError> {
     open_with(path, ReadOptions::ALL)
 }
 
 /// [`open`], reading only what `options` asks for.
 pub fn open_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
-    if path.extension().is_some_and(|e| e == "mcap") {
-        mcap::read_with(path, options)
+    let bytes = read_regular(path, options.max_file_bytes)?;
+    read_bytes(&bytes, path, options)
+}
+
+/// Reads a recording held in memory; `path` names it in messages.
+pub fn read_bytes(
+    bytes: &[u8],
+    path: &Path,
+    options: ReadOptions,
+) -> Result<Archived, ArchiveError> {
+    if bytes.starts_with(MCAP_MAGIC) {
+        mcap::read_bytes(bytes, path, options)
+    } else if bytes.starts_with(RRD_MAGIC) {
+        rrd::read_bytes(bytes, path, options)
+    } else if bytes.is_empty() {
+        Err(ArchiveError::Truncated {
+            path: path.to_path_buf(),
+            why: "the file is empty".to_string(),
+        })
     } else {
-        rrd::read_with(path, options)
+        Err(ArchiveError::unreadable(
+            path,
+            "neither a rerun recording (which starts with RRF2) nor an MCAP file",
+        ))
     }
 }
 
-/// Accepts recordings of the same major.minor version as this build.
+/// Accepts recordings this build can read (see
+/// [`crate::schema::is_readable_version`]).
 pub fn check_version(path: &Path, found: &str) -> Result<(), ArchiveError> {
-    let minor = |v: &str| v.split('.').take(2).collect::<Vec<_>>().join(".");
-    if found.is_empty() || minor(found) != minor(crate::VERSION) {
+    if !crate::schema::is_readable_version(found) {
         return Err(ArchiveError::Incompatible {
             path: path.to_path_buf(),
             found: if found.is_empty() {

@@ -5,35 +5,35 @@
 //! A finished recording ends in a footer whose manifest lists every chunk
 //! with its entity path and byte range; only the chunks of the entities that
 //! are asked for are decoded (the traces of a 100,000-step run in about
-//! 0.13 s, against 1.4 to 2 s through the query engine). A file without a
-//! manifest (written by another tool, or streamed) is read through
-//! `rerun::dataframe` instead. Both paths yield the same columns: per
-//! entity, its static component lists and its `step`-indexed component
-//! lists.
+//! 0.13 s, against 1.4 to 2 s through the query engine). Every gearbounce
+//! recording has that footer once finished, so a file without one was cut
+//! short: it is decoded message by message as far as it goes and reported
+//! as truncated. `rerun::dataframe` reads the same columns for tests
+//! ([`read_with_dataframe`]). All paths yield, per entity, its static
+//! component lists and its `step`-indexed component lists.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 use std::sync::Arc;
 
 use bytes::Bytes;
-use half::slice::HalfFloatSliceExt as _;
 use rayon::prelude::*;
-use rerun::external::re_log_encoding::{read_chunks, RawRrdManifest, RrdManifest};
-use rerun::log::{Chunk, ChunkId};
-use rerun::TimelineName;
+use rerun::external::re_log_encoding::{read_chunks, DecoderApp};
+use rerun::log::{Chunk, ChunkId, LogMsg};
+use rerun::{StoreKind, TimelineName};
 
-use rerun::dataframe::{ChunkStoreConfig, EntityPath, StoreKind};
+use rerun::dataframe::{ChunkStoreConfig, EntityPath};
 use rerun::dataframe::{QueryEngine, QueryExpression, SparseFillStrategy};
-use rerun::external::arrow::array::{
-    Array, AsArray, Float16Array, Float32Array, Int64Array, ListArray, StringArray, UnionArray,
-};
-use rerun::external::arrow::datatypes::{Float64Type, UInt64Type};
+use rerun::external::arrow::array::{Array, AsArray, Int64Array, ListArray, StringArray};
+use rerun::external::arrow::datatypes::Float64Type;
 use rerun::external::arrow::record_batch::RecordBatch;
 
 use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
-use crate::record::rrd::{CONFIG_ENTITY, EVENTS_ENTITY, INTERFERENCE_ENTITY};
-use crate::record::trace::SCALAR_TRACES;
-use crate::record::TraceRow;
+use crate::schema::compat::{recording_manifest, tensor_at};
+use crate::schema::{
+    key, property_entity, TraceRow, CONFIG_ENTITY, EVENTS, INTERFERENCE, PROPERTY_DESIGN,
+    PROPERTY_GEARBOUNCE, SCALAR_TRACES,
+};
 use crate::sim::RunSummary;
 
 type Engine = QueryEngine<rerun::dataframe::StorageEngine>;
@@ -47,47 +47,37 @@ enum Source {
 }
 
 fn unreadable(path: &Path, message: impl std::fmt::Display) -> ArchiveError {
-    ArchiveError::Unreadable {
-        path: path.to_path_buf(),
-        message: message.to_string(),
-    }
+    ArchiveError::unreadable(path, message)
 }
 
 /// The entities a reader needs; everything else (the contact plane, the
 /// markers, the line states) is never decoded on the manifest path.
 fn wanted_entities(options: ReadOptions) -> Vec<String> {
-    let mut e: Vec<&str> = SCALAR_TRACES.iter().map(|t| t.0).collect();
+    let mut e: Vec<String> = SCALAR_TRACES.iter().map(|t| t.path.to_string()).collect();
     e.extend([
-        PROPERTIES_ENTITY,
-        DESIGN_ENTITY,
-        CONFIG_ENTITY,
-        EVENTS_ENTITY,
+        property_entity(PROPERTY_GEARBOUNCE),
+        property_entity(PROPERTY_DESIGN),
+        CONFIG_ENTITY.to_string(),
+        EVENTS.to_string(),
     ]);
     if options.interference {
-        e.push(INTERFERENCE_ENTITY);
+        e.push(INTERFERENCE.to_string());
     }
-    e.into_iter().map(str::to_string).collect()
+    e
 }
 
-const PROPERTIES_ENTITY: &str = "/__properties/gearbounce";
-const DESIGN_ENTITY: &str = "/__properties/design";
-
 impl Source {
-    fn open(path: &Path, options: ReadOptions) -> Result<Source, ArchiveError> {
-        Source::open_entities(path, &wanted_entities(options))
-    }
-
-    /// Decodes only the chunks of the `wanted` entities when the file has a
-    /// chunk manifest; otherwise opens a query engine over the whole file.
-    fn open_entities(path: &Path, wanted: &[String]) -> Result<Source, ArchiveError> {
-        if !path.exists() {
-            return Err(ArchiveError::Missing(path.to_path_buf()));
-        }
-        let bytes = std::fs::read(path).map_err(|e| unreadable(path, e))?;
-        // A file with no footer, or one that does not parse as one, goes to the
-        // dataframe reader, which gives the decoder's own message.
+    /// Decodes only the chunks of the `wanted` entities, through the chunk
+    /// manifest when the file has its footer (the second value is false);
+    /// otherwise message by message as far as the file goes (true: the
+    /// file is truncated).
+    fn from_bytes(
+        bytes: Bytes,
+        path: &Path,
+        wanted: &[String],
+    ) -> Result<(Source, bool), ArchiveError> {
         let Some(manifest) = recording_manifest(&bytes) else {
-            return Ok(Source::Engine(Box::new(open_engine(path)?)));
+            return Ok((Source::Chunks(decode_stream(&bytes, path, wanted)?), true));
         };
         let ids: Vec<ChunkId> = manifest
             .col_chunk_entity_path_raw()
@@ -96,29 +86,25 @@ impl Source {
             .filter(|(e, _)| e.is_some_and(|e| wanted.iter().any(|w| w == e)))
             .map(|(_, id)| *id)
             .collect();
-        let bytes = Bytes::from(bytes);
         // Chunks decode independently: split the list over the cores.
         let per_thread = ids
             .len()
             .div_ceil(rayon::current_num_threads().max(1))
             .max(1);
-        let groups: Vec<Result<Vec<Arc<Chunk>>, String>> = ids
+        let groups: Vec<_> = ids
             .par_chunks(per_thread)
-            .map(|group| {
-                futures_executor::block_on(read_chunks(&bytes, &manifest, group))
-                    .map_err(|e| e.to_string())
-            })
+            .map(|group| futures_executor::block_on(read_chunks(&bytes, &manifest, group)))
             .collect();
         let mut by_entity: HashMap<String, Vec<Arc<Chunk>>> = HashMap::new();
         for group in groups {
-            for chunk in group.map_err(|e| unreadable(path, e))? {
+            for chunk in group.map_err(|e| ArchiveError::decode(path, e))? {
                 by_entity
                     .entry(chunk.entity_path().to_string())
                     .or_default()
                     .push(chunk);
             }
         }
-        Ok(Source::Chunks(by_entity))
+        Ok((Source::Chunks(by_entity), false))
     }
 
     /// The static component lists of an entity, keyed by field name (the
@@ -198,8 +184,8 @@ impl Source {
     /// the step index, one row per instant at `step · time_step_s`.
     fn scalar_rows(&self, prefix: &str, time_step_s: f64) -> Vec<TraceRow> {
         let mut rows: BTreeMap<i64, TraceRow> = BTreeMap::new();
-        for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
-            let entity = format!("{prefix}{entity}");
+        for (k, trace) in SCALAR_TRACES.iter().enumerate() {
+            let entity = format!("{prefix}{}", trace.path);
             for (steps, list) in self.temporal(&entity, ":Scalars:scalars") {
                 for (s, v) in steps.iter().zip(first_f64(&list)) {
                     let Some(v) = v else { continue };
@@ -249,14 +235,39 @@ impl Source {
     }
 }
 
-/// The chunk manifest of the recording (not the blueprint) in a finished
-/// file's footer.
-fn recording_manifest(bytes: &[u8]) -> Option<RrdManifest> {
-    RawRrdManifest::from_rrd_bytes(bytes)
-        .ok()?
-        .into_iter()
-        .find(|m| m.store_id.kind() == StoreKind::Recording)
-        .and_then(|raw| RrdManifest::try_new(&raw).ok())
+/// The chunks of the `wanted` entities of the recording (not the
+/// blueprint), decoded message by message from the start of a file that
+/// has no footer, up to where it was cut; an error only when not even the
+/// stream header can be decoded.
+fn decode_stream(
+    bytes: &[u8],
+    path: &Path,
+    wanted: &[String],
+) -> Result<HashMap<String, Vec<Arc<Chunk>>>, ArchiveError> {
+    let mut by_entity: HashMap<String, Vec<Arc<Chunk>>> = HashMap::new();
+    for (n, msg) in DecoderApp::decode_lazy(bytes).enumerate() {
+        let msg = match msg {
+            Ok(m) => m,
+            // The first message failing: not an rrd at all.
+            Err(e) if n == 0 => return Err(ArchiveError::decode(path, e)),
+            // Anything later: where the file was cut.
+            Err(_) => break,
+        };
+        let LogMsg::ArrowMsg(store, arrow) = msg else {
+            continue;
+        };
+        if store.kind() != StoreKind::Recording {
+            continue;
+        }
+        let Ok(chunk) = Chunk::from_arrow_msg(&arrow) else {
+            break;
+        };
+        let entity = chunk.entity_path().to_string();
+        if wanted.iter().any(|w| *w == entity) {
+            by_entity.entry(entity).or_default().push(Arc::new(chunk));
+        }
+    }
+    Ok(by_entity)
 }
 
 /// What one entity of a recording costs on disk.
@@ -277,18 +288,17 @@ pub struct EntitySize {
 
 /// The disk cost of each entity of a finished `.rrd`, from its footer
 /// manifest, largest first.
-pub fn entity_sizes(path: &Path) -> Result<Vec<EntitySize>, ArchiveError> {
-    if !path.exists() {
-        return Err(ArchiveError::Missing(path.to_path_buf()));
-    }
-    let bytes = std::fs::read(path).map_err(|e| unreadable(path, e))?;
-    let manifest = recording_manifest(&bytes).ok_or_else(|| {
-        unreadable(
-            path,
-            "no chunk manifest in the footer (an unfinished file?)",
-        )
+pub fn entity_sizes(path: &Path, max_file_bytes: u64) -> Result<Vec<EntitySize>, ArchiveError> {
+    let bytes = super::read_regular(path, max_file_bytes)?;
+    let manifest = recording_manifest(&bytes).ok_or_else(|| ArchiveError::Truncated {
+        path: path.to_path_buf(),
+        why: "no chunk manifest in the footer: the file was cut short".to_string(),
     })?;
     let mut by_entity: BTreeMap<String, EntitySize> = BTreeMap::new();
+    let is_static = manifest.col_chunk_is_static_raw();
+    let rows = manifest.col_chunk_num_rows();
+    let on_disk = manifest.col_chunk_byte_size();
+    let uncompressed = manifest.col_chunk_byte_size_uncompressed();
     for (i, entity) in manifest.col_chunk_entity_path_raw().iter().enumerate() {
         let entity = entity.unwrap_or_default().to_string();
         let e = by_entity.entry(entity.clone()).or_insert(EntitySize {
@@ -299,15 +309,11 @@ pub fn entity_sizes(path: &Path) -> Result<Vec<EntitySize>, ArchiveError> {
             bytes_uncompressed: 0,
         });
         e.chunks += 1;
-        if !manifest.col_chunk_is_static_raw().value(i) {
-            e.rows += manifest.col_chunk_num_rows().get(i).copied().unwrap_or(0);
+        if i < is_static.len() && !is_static.value(i) {
+            e.rows += rows.get(i).copied().unwrap_or(0);
         }
-        e.bytes_on_disk += manifest.col_chunk_byte_size().get(i).copied().unwrap_or(0);
-        e.bytes_uncompressed += manifest
-            .col_chunk_byte_size_uncompressed()
-            .get(i)
-            .copied()
-            .unwrap_or(0);
+        e.bytes_on_disk += on_disk.get(i).copied().unwrap_or(0);
+        e.bytes_uncompressed += uncompressed.get(i).copied().unwrap_or(0);
     }
     let mut out: Vec<EntitySize> = by_entity.into_values().collect();
     out.sort_by_key(|e| std::cmp::Reverse(e.bytes_on_disk));
@@ -316,7 +322,7 @@ pub fn entity_sizes(path: &Path) -> Result<Vec<EntitySize>, ArchiveError> {
 
 fn open_engine(path: &Path) -> Result<Engine, ArchiveError> {
     let engines = QueryEngine::from_rrd_filepath(&ChunkStoreConfig::DEFAULT, path)
-        .map_err(|e| unreadable(path, format!("{e:#}")))?;
+        .map_err(|e| ArchiveError::decode(path, e))?;
     engines
         .into_iter()
         .find(|(id, _)| id.kind() == StoreKind::Recording)
@@ -399,10 +405,11 @@ pub fn read(path: &Path) -> Result<Archived, ArchiveError> {
 pub fn read_point_trace(path: &Path, prefix: &str) -> Result<Vec<TraceRow>, ArchiveError> {
     let mut wanted: Vec<String> = SCALAR_TRACES
         .iter()
-        .map(|t| format!("{prefix}{}", t.0))
+        .map(|t| format!("{prefix}{}", t.path))
         .collect();
     wanted.push(CONFIG_ENTITY.to_string());
-    let source = Source::open_entities(path, &wanted)?;
+    let bytes = super::read_regular(path, super::DEFAULT_MAX_FILE_BYTES)?;
+    let (source, _) = Source::from_bytes(Bytes::from(bytes), path, &wanted)?;
     // The time step of every point is the sweep config's.
     let time_step_s = source
         .config_toml()
@@ -418,41 +425,79 @@ pub fn read_point_trace(path: &Path, prefix: &str) -> Result<Vec<TraceRow>, Arch
 
 /// [`read`], reading only what `options` asks for.
 pub fn read_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
-    read_from(path, Source::open(path, options)?, options)
+    let bytes = super::read_regular(path, options.max_file_bytes)?;
+    read_owned(Bytes::from(bytes), path, options)
+}
+
+/// Reads an `.rrd` held in memory (`path` names it in messages).
+pub fn read_bytes(
+    bytes: &[u8],
+    path: &Path,
+    options: ReadOptions,
+) -> Result<Archived, ArchiveError> {
+    read_owned(Bytes::copy_from_slice(bytes), path, options)
+}
+
+fn read_owned(bytes: Bytes, path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
+    let (source, truncated) = Source::from_bytes(bytes, path, &wanted_entities(options))?;
+    read_from(path, source, options, truncated)
 }
 
 /// [`read_with`] through `rerun::dataframe` whatever the file holds: the
 /// reference the manifest path is tested against.
 pub fn read_with_dataframe(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
-    if !path.exists() {
-        return Err(ArchiveError::Missing(path.to_path_buf()));
-    }
-    read_from(path, Source::Engine(Box::new(open_engine(path)?)), options)
+    super::check_regular(path)?;
+    read_from(
+        path,
+        Source::Engine(Box::new(open_engine(path)?)),
+        options,
+        false,
+    )
 }
 
-fn read_from(path: &Path, source: Source, options: ReadOptions) -> Result<Archived, ArchiveError> {
-    let not_ours = |why: &str| ArchiveError::NotGearbounce {
-        path: path.to_path_buf(),
-        why: why.to_string(),
+fn read_from(
+    path: &Path,
+    source: Source,
+    options: ReadOptions,
+    truncated: bool,
+) -> Result<Archived, ArchiveError> {
+    // What a file without its footer misses is reported as truncation.
+    let missing = |why: &str| {
+        if truncated {
+            ArchiveError::Truncated {
+                path: path.to_path_buf(),
+                why: format!(
+                    "the footer with the chunk index is missing, and so is what a finished file holds last ({why})"
+                ),
+            }
+        } else {
+            ArchiveError::NotGearbounce {
+                path: path.to_path_buf(),
+                why: why.to_string(),
+            }
+        }
     };
-    let mut texts = source.static_texts(PROPERTIES_ENTITY);
+    let mut texts = source.static_texts(&property_entity(PROPERTY_GEARBOUNCE));
     let mut take = |field: &str| texts.remove(field);
-    let kind = take("kind").ok_or_else(|| not_ours("it has no gearbounce properties"))?;
-    let version = take("gearbounce_version").unwrap_or_default();
+    let kind = take(key::KIND).ok_or_else(|| missing("it has no gearbounce properties"))?;
+    let version = take(key::GEARBOUNCE_VERSION).unwrap_or_default();
     super::check_version(path, &version)?;
     let config_toml = source.config_toml();
+    let status = take(key::STATUS).unwrap_or_else(|| "unknown".to_string());
     if kind == "sweep" {
-        let points = take("points_json").ok_or_else(|| not_ours("a sweep without points"))?;
+        let points = take(key::POINTS_JSON).ok_or_else(|| missing("a sweep without points"))?;
         return Ok(Archived::Sweep(ArchivedSweep {
-            variant: take("variant").unwrap_or_default(),
+            variant: take(key::VARIANT).unwrap_or_default(),
             gearbounce_version: version,
             config_toml,
             points: serde_json::from_str(&points)
                 .map_err(|e| unreadable(path, format!("sweep points: {e}")))?,
-            detail: take("detail").is_some_and(|d| d == "every point"),
+            detail: take(key::DETAIL).is_some_and(|d| d == "every point"),
+            status,
+            truncated,
         }));
     }
-    let summary_json = take("summary_json").ok_or_else(|| not_ours("it has no summary"))?;
+    let summary_json = take(key::SUMMARY_JSON).ok_or_else(|| missing("it has no summary"))?;
     let summary: RunSummary = serde_json::from_str(&summary_json)
         .map_err(|e| unreadable(path, format!("summary: {e}")))?;
     let rows = source.scalar_rows("", summary.time_step_s);
@@ -460,7 +505,7 @@ fn read_from(path: &Path, source: Source, options: ReadOptions) -> Result<Archiv
     let mut interference_um: BTreeMap<i64, Vec<f32>> = BTreeMap::new();
     let mut shape = (0usize, 0usize);
     let tensors = if options.interference {
-        source.temporal(INTERFERENCE_ENTITY, ":Tensor:data")
+        source.temporal(INTERFERENCE, ":Tensor:data")
     } else {
         Vec::new()
     };
@@ -474,8 +519,8 @@ fn read_from(path: &Path, source: Source, options: ReadOptions) -> Result<Archiv
     }
     // Event log.
     let mut log = Vec::new();
-    let texts_of = source.temporal(EVENTS_ENTITY, ":TextLog:text");
-    let levels_of = source.temporal(EVENTS_ENTITY, ":TextLog:level");
+    let texts_of = source.temporal(EVENTS, ":TextLog:text");
+    let levels_of = source.temporal(EVENTS, ":TextLog:level");
     for (block, (steps, texts)) in texts_of.iter().enumerate() {
         let levels = levels_of.get(block).map(|(_, l)| l);
         for (i, s) in steps.iter().enumerate() {
@@ -489,9 +534,8 @@ fn read_from(path: &Path, source: Source, options: ReadOptions) -> Result<Archiv
         }
     }
     log.sort_by_key(|e| e.step);
-    let status = take("status").unwrap_or_default();
-    let variant = take("variant").unwrap_or_default();
-    let rerun_version = take("rerun_version").unwrap_or_default();
+    let variant = take(key::VARIANT).unwrap_or_default();
+    let rerun_version = take(key::RERUN_VERSION).unwrap_or_default();
     Ok(Archived::Run(Box::new(ArchivedRun {
         kind,
         status,
@@ -499,49 +543,12 @@ fn read_from(path: &Path, source: Source, options: ReadOptions) -> Result<Archiv
         gearbounce_version: version,
         rerun_version,
         config_toml,
-        design: source.static_scalars(DESIGN_ENTITY),
+        design: source.static_scalars(&property_entity(PROPERTY_DESIGN)),
         summary,
         rows,
         interference_shape: shape,
         interference_um: interference_um.into_values().collect(),
         log,
+        truncated,
     })))
-}
-
-/// Row `i` of a `Tensor:data` list: its (lines, slices) shape and values.
-fn tensor_at(list: &ListArray, i: usize) -> Option<((usize, usize), Vec<f32>)> {
-    if list.is_null(i) {
-        return None;
-    }
-    let v = list.value(i);
-    let st = v.as_struct_opt()?;
-    if st.is_empty() {
-        return None;
-    }
-    let dims = st.column(0).as_list_opt::<i32>()?.value(0);
-    let d = dims.as_primitive_opt::<UInt64Type>()?;
-    if d.len() != 2 {
-        return None;
-    }
-    // The buffer is a union; take its F16 (or F32) child.
-    let u = st
-        .column(st.num_columns() - 1)
-        .as_any()
-        .downcast_ref::<UnionArray>()?;
-    let values = u
-        .child(u.type_id(0))
-        .as_list_opt::<i32>()?
-        .value(u.value_offset(0));
-    let out = if let Some(h) = values.as_any().downcast_ref::<Float16Array>() {
-        let mut f = vec![0.0f32; h.len()];
-        h.values().convert_to_f32_slice(&mut f);
-        f
-    } else {
-        values
-            .as_any()
-            .downcast_ref::<Float32Array>()?
-            .values()
-            .to_vec()
-    };
-    Some(((d.value(0) as usize, d.value(1) as usize), out))
 }

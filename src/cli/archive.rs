@@ -7,7 +7,10 @@ use anyhow::Result;
 use clap::Args;
 
 use gearbounce::archive::compare::{compare, load, Comparison};
-use gearbounce::archive::{self, Archived, ArchivedRun};
+use gearbounce::archive::{self, Archived, ArchivedRun, ReadOptions, DEFAULT_MAX_FILE_BYTES};
+use gearbounce::output::{Completion, Format, OutputPlan};
+use gearbounce::products::overlay::OverlayProduct;
+use gearbounce::schema::TraceRow;
 
 /// Arguments of `gearbounce inspect`.
 #[derive(Debug, Args)]
@@ -20,6 +23,9 @@ pub struct InspectArgs {
     /// Print what each entity costs on disk (`.rrd` only), per step and in all.
     #[arg(long)]
     pub sizes: bool,
+    /// Largest file read (bytes; default 4294967296, 4 GiB).
+    #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_MAX_FILE_BYTES)]
+    pub max_file_bytes: u64,
 }
 
 /// Arguments of `gearbounce compare`.
@@ -34,6 +40,9 @@ pub struct CompareArgs {
     /// Also write a recording with the runs overlaid in the same plots.
     #[arg(long, value_name = "OUT")]
     pub rrd: Option<PathBuf>,
+    /// Largest file read (bytes; default 4294967296, 4 GiB).
+    #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_MAX_FILE_BYTES)]
+    pub max_file_bytes: u64,
 }
 
 fn design_value(run: &ArchivedRun, key: &str) -> f64 {
@@ -45,20 +54,19 @@ fn design_value(run: &ArchivedRun, key: &str) -> f64 {
 
 /// Prints the disk cost of each entity of an `.rrd`, and of the scalar
 /// traces plus the interference array together.
-fn print_sizes(file: &std::path::Path) -> Result<()> {
-    use gearbounce::record::rrd::INTERFERENCE_ENTITY;
-    use gearbounce::record::trace::SCALAR_TRACES;
+fn print_sizes(file: &std::path::Path, max_file_bytes: u64) -> Result<()> {
+    use gearbounce::schema::{INTERFERENCE, SCALAR_TRACES};
     if file.extension().is_some_and(|e| e == "mcap") {
         anyhow::bail!(
             "{}: --sizes reads the chunk manifest of an .rrd; an .mcap mixes channels in its chunks",
             file.display()
         );
     }
-    let sizes = archive::rrd::entity_sizes(file)?;
+    let sizes = archive::rrd::entity_sizes(file, max_file_bytes)?;
     let total: u64 = std::fs::metadata(file)?.len();
     let steps = sizes
         .iter()
-        .find(|e| e.entity == SCALAR_TRACES[0].0)
+        .find(|e| e.entity == SCALAR_TRACES[0].path)
         .map_or(0, |e| e.rows);
     let per_step = |b: u64| {
         if steps == 0 {
@@ -82,9 +90,7 @@ fn print_sizes(file: &std::path::Path) -> Result<()> {
     }
     let core: u64 = sizes
         .iter()
-        .filter(|e| {
-            e.entity == INTERFERENCE_ENTITY || SCALAR_TRACES.iter().any(|t| t.0 == e.entity)
-        })
+        .filter(|e| e.entity == INTERFERENCE || SCALAR_TRACES.iter().any(|t| t.path == e.entity))
         .map(|e| e.bytes_on_disk)
         .sum();
     println!(
@@ -99,9 +105,13 @@ fn print_sizes(file: &std::path::Path) -> Result<()> {
 /// Runs `inspect`.
 pub fn inspect(args: &InspectArgs) -> Result<()> {
     if args.sizes {
-        return print_sizes(&args.file);
+        return print_sizes(&args.file, args.max_file_bytes);
     }
-    match archive::open(&args.file)? {
+    let options = ReadOptions {
+        max_file_bytes: args.max_file_bytes,
+        ..ReadOptions::ALL
+    };
+    match archive::open_with(&args.file, options)? {
         Archived::Sweep(s) => {
             if args.event.is_some() {
                 anyhow::bail!(
@@ -110,9 +120,15 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
                 );
             }
             println!(
-                "{}: gearbounce sweep recording of {} (gearbounce {})",
+                "{}: gearbounce sweep recording of {}, {}{} (gearbounce {})",
                 args.file.display(),
                 s.variant,
+                s.status,
+                if s.truncated {
+                    ", truncated (the file ends before its footer: it was cut short)"
+                } else {
+                    ""
+                },
                 s.gearbounce_version
             );
             println!("  {} points", s.points.len());
@@ -139,10 +155,15 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
         Archived::Run(r) => {
             let s = &r.summary;
             println!(
-                "{}: gearbounce {} recording, {}",
+                "{}: gearbounce {} recording, {}{}",
                 args.file.display(),
                 r.kind,
-                r.status
+                r.status,
+                if r.truncated {
+                    ", truncated (the file ends before its footer: it was cut short)"
+                } else {
+                    ""
+                }
             );
             println!(
                 "  variant {} at {} N, {} Hz (simulated {:.3} Hz); written by gearbounce {}{}",
@@ -325,24 +346,42 @@ fn print_comparison(c: &Comparison) {
 
 /// Runs `compare`.
 pub fn compare_files(args: &CompareArgs) -> Result<()> {
-    let files = load(&args.files)?;
+    // The overlay's path is checked against the inputs before any work.
+    let mut plan = OutputPlan::new();
+    for f in &args.files {
+        plan.input(f);
+    }
+    let overlay = args
+        .rrd
+        .as_ref()
+        .map(|p| (plan.output("--rrd", p, Format::Rrd), p.clone()));
+    plan.check()?;
+    let files = load(&args.files, args.max_file_bytes)?;
     let c = compare(&files)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&c)?);
     } else {
         print_comparison(&c);
     }
-    if let Some(out) = &args.rrd {
-        let runs: Vec<(&str, &ArchivedRun)> = files
+    if let Some((id, path)) = overlay {
+        let runs: Vec<(&str, &[TraceRow])> = files
             .iter()
-            .filter_map(|f| Some((f.label.as_str(), f.archived.as_run()?)))
+            .filter_map(|f| Some((f.label.as_str(), f.archived.as_run()?.rows.as_slice())))
             .collect();
         if runs.len() != files.len() {
             anyhow::bail!("--rrd overlays runs; sweeps are compared in the tables only");
         }
-        let written = gearbounce::record::overlay_rrd::write_overlay(out, &runs)?;
+        let mut outputs = plan.open()?;
+        gearbounce::products::save_rrd(
+            &OverlayProduct { runs: &runs },
+            outputs.take_file(id)?,
+            &path,
+        )?;
+        let written = outputs.commit(Completion::Complete, &[])?;
         if !args.json {
-            println!("\noverlay recording: {}", written.display());
+            for w in written {
+                println!("\noverlay recording: {}", w.display());
+            }
         }
     }
     Ok(())

@@ -1,19 +1,22 @@
 //! The command line: argument definitions and one function per command.
-//! This is the application edge: errors become `anyhow` with context here.
+//! This is the application edge: library errors become `anyhow` errors
+//! here, with the option the user typed as context.
 
 mod archive;
 mod modes;
 mod run;
+mod signals;
 mod sweep;
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 
-use gearbounce::config::{self, ConfigFile, Design, Override};
+use gearbounce::config::{self, Design, Limits, Override};
+use gearbounce::output::{Format, OutputId, OutputPlan};
+
+pub use signals::{stop_flag, Interrupted};
 
 /// Gear-pair dynamics with loss of tooth contact, recorded to rerun and MCAP files.
 #[derive(Debug, Parser)]
@@ -22,6 +25,9 @@ pub struct Cli {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
+    /// Limits on the work of one command (checked before it starts).
+    #[command(flatten)]
+    pub limits: LimitArgs,
 }
 
 /// The commands.
@@ -39,17 +45,59 @@ pub enum Command {
     Compare(archive::CompareArgs),
 }
 
+/// A count given as a whole number or in scientific notation (`2e9`).
+fn parse_count(s: &str) -> Result<u64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number"))?;
+    if v.is_finite() && v >= 1.0 && v <= u64::MAX as f64 {
+        Ok(v.round() as u64)
+    } else {
+        Err(format!("{s}: must be a positive number"))
+    }
+}
+
+/// The options that raise the work limits.
+#[derive(Debug, Args, Clone)]
+pub struct LimitArgs {
+    /// Most integration steps one command may take, over all its runs and
+    /// points (default 2e9).
+    #[arg(long, global = true, value_name = "N", value_parser = parse_count)]
+    pub max_steps: Option<u64>,
+    /// Most slice evaluations (steps × slices × lines) one command may take
+    /// (default 2e11, about a minute of one core).
+    #[arg(long, global = true, value_name = "N", value_parser = parse_count)]
+    pub max_slice_steps: Option<u64>,
+    /// Most bytes one command may write, as estimated before it starts
+    /// (default 4294967296, 4 GiB).
+    #[arg(long, global = true, value_name = "BYTES", value_parser = parse_count)]
+    pub max_output_bytes: Option<u64>,
+}
+
+impl LimitArgs {
+    /// The limits, defaults where not given.
+    pub fn limits(&self) -> Limits {
+        let d = Limits::default();
+        Limits {
+            max_steps: self.max_steps.unwrap_or(d.max_steps),
+            max_slice_steps: self.max_slice_steps.unwrap_or(d.max_slice_steps),
+            max_output_bytes: self.max_output_bytes.unwrap_or(d.max_output_bytes),
+        }
+    }
+}
+
 /// The design to use: a config file, the book's two prompts, and overrides.
 #[derive(Debug, Args, Clone)]
 pub struct DesignArgs {
     /// Design-variant config file (TOML), e.g. configs/smith-helical.toml.
     pub config: PathBuf,
     /// Mean load (N); same as --set run.mean_load_n=N.
-    #[arg(long, value_name = "N")]
-    pub load: Option<f64>,
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub load: Option<String>,
     /// Mesh frequency (Hz); same as --set run.mesh_frequency_hz=HZ.
-    #[arg(long, value_name = "HZ")]
-    pub frequency: Option<f64>,
+    #[arg(long, value_name = "HZ", allow_hyphen_values = true)]
+    pub frequency: Option<String>,
     /// Override any config key, e.g. --set mesh.tip_relief_m=40e-6 (repeatable).
     #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
     pub set: Vec<String>,
@@ -63,17 +111,17 @@ impl DesignArgs {
         for s in &self.set {
             out.push(s.parse::<Override>()?);
         }
-        if let Some(load) = self.load {
-            out.push(format!("run.mean_load_n={load:?}").parse()?);
+        if let Some(load) = &self.load {
+            out.push(Override::option("--load", load, "run.mean_load_n")?);
         }
-        if let Some(f) = self.frequency {
-            out.push(format!("run.mesh_frequency_hz={f:?}").parse()?);
+        if let Some(f) = &self.frequency {
+            out.push(Override::option("--frequency", f, "run.mesh_frequency_hz")?);
         }
         Ok(out)
     }
 
     /// Loads and checks the design.
-    pub fn load(&self) -> Result<(Design, ConfigFile)> {
+    pub fn load(&self) -> Result<Design> {
         let overrides = self.overrides()?;
         Ok(config::load(&self.config, &overrides)?)
     }
@@ -118,6 +166,16 @@ impl RrdOutput {
     pub fn path(&self, default_name: String) -> Option<PathBuf> {
         output_path(&self.rrd, self.no_rrd, default_name)
     }
+
+    /// Declares the `.rrd` in `plan`; its id and path.
+    pub fn declare(
+        &self,
+        plan: &mut OutputPlan,
+        default_name: String,
+    ) -> Option<(OutputId, PathBuf)> {
+        let path = self.path(default_name)?;
+        Some((plan.output("--rrd", &path, Format::Rrd), path))
+    }
 }
 
 impl McapOutput {
@@ -131,71 +189,63 @@ impl McapOutput {
         }
         output_path(&self.mcap, self.no_mcap, default_name)
     }
+
+    /// Declares the `.mcap` in `plan`; its id and path.
+    pub fn declare(
+        &self,
+        plan: &mut OutputPlan,
+        rrd: &RrdOutput,
+        default_name: String,
+    ) -> Option<(OutputId, PathBuf)> {
+        let path = self.path(rrd, default_name)?;
+        let option = if self.mcap.is_some() {
+            "--mcap"
+        } else {
+            "the .mcap beside --rrd"
+        };
+        Some((plan.output(option, &path, Format::Mcap), path))
+    }
 }
 
-/// Refuses a time step beyond the stability limit of the semi-implicit
-/// Euler scheme (every slice in contact, the stiffest mesh) unless allowed,
-/// and warns beyond the book's rule of a tenth of the shortest period.
+/// Applies the step policy of the library: an error beyond the stability
+/// limit (unless allowed), a warning printed beyond the book's rule.
 pub fn check_step(design: &Design, allow_unstable: bool) -> Result<()> {
-    let dt = design.run.time_step_s;
-    if !allow_unstable && !gearbounce::linear::step_is_stable(design, dt) {
-        let limit = gearbounce::linear::stable_step_limit_s(design);
-        anyhow::bail!(
-            "run.time_step_s = {dt:e} s is beyond the stability limit of the stepping scheme, {limit:.3e} s (every slice in contact); use a smaller step, or --allow-unstable-step to run anyway"
-        );
-    }
-    let advice = gearbounce::linear::book_rule_step_s(design);
-    if dt > advice {
-        eprintln!(
-            "warning: run.time_step_s = {dt:e} s is longer than a tenth of the shortest natural period in full contact ({advice:.3e} s, the book's rule); check by halving it"
-        );
+    if let Some(warning) = gearbounce::linear::check_time_step(design, allow_unstable)? {
+        eprintln!("warning: {warning}");
     }
     Ok(())
 }
 
-/// A run stopped by Ctrl-C after finishing its files; the process exits
-/// with status 130, as an interrupted command does.
-#[derive(Debug, thiserror::Error)]
-#[error("interrupted after {steps_taken} steps; the files hold what was computed and say so")]
-pub struct Interrupted {
-    /// Steps computed before the interruption.
-    pub steps_taken: u64,
+/// The estimated size (bytes) of the recordings of `instants` instants of a
+/// design with `values` slices × lines per instant: generous figures from
+/// measured files (book case, 100,000 steps: 271 B/instant in the `.rrd`,
+/// 317 in the `.mcap`, 192 in the CSV), plus a fixed part.
+pub fn recording_bytes(format: Format, instants: u64, values: usize) -> u64 {
+    let values = values as u64;
+    let per_instant = match format {
+        Format::Rrd => 100 + 3 * values,
+        Format::Mcap => 100 + 4 * values,
+        _ => 220,
+    };
+    (1 << 20) + instants.saturating_mul(per_instant)
 }
 
-/// Set by Ctrl-C; long runs poll it and finish their files early. A second
-/// Ctrl-C ends the process at once with status 130.
-///
-/// The handler runs in the signal itself (no thread to start, which costs
-/// about 40 µs here, a few percent of a short sweep), so it does only what
-/// is safe there: an atomic swap, a `write` to standard error, `_exit`.
-pub fn interrupt_flag() -> Arc<AtomicBool> {
-    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
-    FLAG.get_or_init(|| {
-        let flag = Arc::new(AtomicBool::new(false));
-        let f = flag.clone();
-        const NOTICE: &[u8] =
-            b"\ninterrupted: finishing the files with what was computed (Ctrl-C again to abort)\n";
-        // If a handler cannot be installed, Ctrl-C simply ends the process.
-        // SAFETY: the action only swaps an atomic, writes a static buffer
-        // with `write(2)` and calls `_exit`, all async-signal-safe.
-        let _ = unsafe {
-            signal_hook::low_level::register(signal_hook::consts::SIGINT, move || {
-                if f.swap(true, Ordering::SeqCst) {
-                    signal_hook::low_level::exit(130);
-                }
-                libc::write(2, NOTICE.as_ptr().cast(), NOTICE.len());
-            })
-        };
-        flag
-    })
-    .clone()
+/// Prints where each file went: `recording: PATH` for a recording,
+/// `<csv_label>: PATH` for a table.
+pub fn print_written(csv_label: &str, paths: &[PathBuf]) {
+    for p in paths {
+        let recording = p.extension().is_some_and(|e| e == "rrd" || e == "mcap");
+        let label = if recording { "recording" } else { csv_label };
+        println!("{label}: {}", p.display());
+    }
 }
 
 /// Runs the parsed command.
 pub fn dispatch(cli: Cli) -> Result<()> {
+    let limits = cli.limits.limits();
     match cli.command {
-        Command::Run(a) => run::run(&a),
-        Command::Sweep(a) => sweep::sweep(&a),
+        Command::Run(a) => run::run(&a, &limits),
+        Command::Sweep(a) => sweep::sweep(&a, &limits),
         Command::Modes(a) => modes::modes(&a),
         Command::Inspect(a) => archive::inspect(&a),
         Command::Compare(a) => archive::compare_files(&a),

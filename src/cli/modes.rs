@@ -10,8 +10,13 @@ use gearbounce::linear::receptance::{
 };
 use gearbounce::linear::{full_contact_system, LinearSystem, ModeAnalysis};
 use gearbounce::model::ContactModel;
+use gearbounce::output::{Completion, OutputPlan};
+use gearbounce::products::linear::LinearProduct;
 
 use super::{DesignArgs, RrdOutput};
+
+/// Most mesh positions of the static transmission error.
+const MAX_POSITIONS: usize = 100_000;
 
 /// Arguments of `gearbounce modes`.
 #[derive(Debug, Args)]
@@ -19,9 +24,10 @@ pub struct ModesArgs {
     /// The design and load (the load sets the static mesh stiffness).
     #[command(flatten)]
     pub design: DesignArgs,
-    /// Mesh positions over one cycle for the static transmission error.
+    /// Mesh positions over one cycle for the static transmission error
+    /// (2 to 100000).
     #[arg(long, default_value_t = 50)]
-    pub positions: usize,
+    pub positions: u64,
     /// The recording (default: recordings/<variant>-<load>N-modes.rrd).
     #[command(flatten)]
     pub rrd: RrdOutput,
@@ -64,22 +70,32 @@ fn print_analysis(a: &ModeAnalysis, system: &LinearSystem) {
 
 /// Runs the command.
 pub fn modes(args: &ModesArgs) -> Result<()> {
-    let (design, _) = args.design.load()?;
-    if args.positions < 2 {
+    let design = args.design.load()?;
+    if !(2..=MAX_POSITIONS as u64).contains(&args.positions) {
         anyhow::bail!(
-            "--positions {}: at least 2 mesh positions are needed",
+            "--positions {}: must be a whole number from 2 to {MAX_POSITIONS} (mesh positions over one cycle)",
             args.positions
         );
     }
-    let contact = ContactModel::new(&design.mesh);
+    let positions = args.positions as usize;
+    let name = format!(
+        "{}-{}N-modes.rrd",
+        design.name(),
+        gearbounce::config::trim_number(design.run().mean_load_n())
+    );
+    let mut plan = OutputPlan::new();
+    plan.input(&args.design.config);
+    let rrd = args.rrd.declare(&mut plan, name);
+    let mut outputs = plan.open()?;
+    let contact = ContactModel::new(design.mesh());
     let damping_per_stiffness = contact.tooth_damping_n_s_per_m2 / contact.tooth_stiffness_n_per_m2;
-    let points = static_transmission_error(&design, args.positions);
+    let points = static_transmission_error(&design, positions);
     let (mean_k, te1) = mean_stiffness_and_te_harmonic(&points);
     let max_k = gearbounce::linear::full_contact_stiffness_n_per_m(&design);
     println!(
         "{} at {} N: masses (kg) [yp, yw, rθp, rθw] = {:?}",
-        design.name,
-        design.run.mean_load_n,
+        design.name(),
+        design.run().mean_load_n(),
         LinearSystem::new(&design, 0.0, 0.0)
             .mass_kg
             .diagonal()
@@ -103,12 +119,12 @@ pub fn modes(args: &ModesArgs) -> Result<()> {
             .as_ref()
             .map_or(k * damping_per_stiffness, |s| s.mesh_damping_n_s_per_m);
         let system = system.unwrap_or_else(|| LinearSystem::new(&design, k, c));
-        print_analysis(&ModeAnalysis::new(&design, case, k, c), &system);
+        print_analysis(&ModeAnalysis::new(&design, case, k, c)?, &system);
     }
     println!(
         "\ntime step {:.1} µs: {}",
-        design.run.time_step_s * 1e6,
-        if design.run.time_step_s <= gearbounce::linear::book_rule_step_s(&design) {
+        design.run().time_step_s() * 1e6,
+        if design.run().time_step_s() <= gearbounce::linear::book_rule_step_s(&design)? {
             "within the book's rule"
         } else {
             "longer than the book's rule: check by halving it (run --check-step)"
@@ -116,7 +132,7 @@ pub fn modes(args: &ModesArgs) -> Result<()> {
     );
     println!(
         "\nstatic transmission error under {} N over one mesh cycle:",
-        design.run.mean_load_n
+        design.run().mean_load_n()
     );
     println!("  mesh fraction  TE (µm)  mesh stiffness (N/m)  slices in contact");
     for p in &points {
@@ -144,12 +160,7 @@ pub fn modes(args: &ModesArgs) -> Result<()> {
             h.norm() * te1
         );
     }
-    let name = format!(
-        "{}-{}N-modes.rrd",
-        design.name,
-        gearbounce::config::trim_number(design.run.mean_load_n)
-    );
-    if let Some(path) = args.rrd.path(name) {
+    if let Some((id, path)) = rrd {
         // A finer frequency grid for the recorded curve.
         let fine: Vec<(f64, f64)> = (1..=400)
             .map(|i| {
@@ -157,15 +168,17 @@ pub fn modes(args: &ModesArgs) -> Result<()> {
                 (f, force_per_te(&design, f, mean_k, c).norm() * 1e-6)
             })
             .collect();
-        let written = gearbounce::record::linear_rrd::write_linear(
-            &path,
-            &design.name,
-            &points,
-            contact.lines,
-            contact.slices,
-            &fine,
-        )?;
-        println!("\nrecording: {}", written.display());
+        let product = LinearProduct {
+            variant: design.name(),
+            points: &points,
+            lines: contact.lines,
+            slices: contact.slices,
+            receptance: &fine,
+        };
+        gearbounce::products::save_rrd(&product, outputs.take_file(id)?, &path)?;
+        let written = outputs.commit(Completion::Complete, &[])?;
+        println!();
+        super::print_written("table", &written);
     }
     Ok(())
 }

@@ -2,20 +2,21 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use clap::Args;
 
-use gearbounce::config;
-use gearbounce::config::Design;
+use gearbounce::config::{Design, Limits};
 use gearbounce::model::ContactModel;
+use gearbounce::output::{Completion, Format, OutputPlan};
 use gearbounce::record::csv::CsvRecorder;
 use gearbounce::record::mcap::McapRecorder;
-use gearbounce::record::rrd::{RecordingMeta, RrdRecorder};
+use gearbounce::record::rrd::RrdRecorder;
+use gearbounce::record::RecordingMeta;
 use gearbounce::sim::{
-    Fanout, Observer, ObserverError, RunSummary, Sample, Simulation, Termination,
+    Fanout, Observer, ObserverError, RunSummary, Sample, SimError, Simulation, Termination,
 };
 
-use super::{DesignArgs, McapOutput, RrdOutput};
+use super::{recording_bytes, DesignArgs, McapOutput, RrdOutput};
 
 /// Arguments of `gearbounce run`.
 #[derive(Debug, Args)]
@@ -85,17 +86,17 @@ impl Observer for PatternCapture {
 pub fn print_summary(design: &Design, summary: &RunSummary, termination: Termination) {
     println!(
         "{} at {} N, {} Hz ({} phase{}): {} steps of {} s, {}",
-        design.name,
-        design.run.mean_load_n,
-        design.run.mesh_frequency_hz,
-        design.run.phase.as_str(),
-        if (summary.simulated_frequency_hz - design.run.mesh_frequency_hz).abs() > 1e-9 {
+        design.name(),
+        design.run().mean_load_n(),
+        design.run().mesh_frequency_hz(),
+        design.run().phase().as_str(),
+        if (summary.simulated_frequency_hz - design.run().mesh_frequency_hz()).abs() > 1e-9 {
             format!(", simulated {:.3} Hz", summary.simulated_frequency_hz)
         } else {
             String::new()
         },
         summary.steps,
-        design.run.time_step_s,
+        design.run().time_step_s(),
         termination.as_str()
     );
     println!(
@@ -122,85 +123,161 @@ pub fn print_summary(design: &Design, summary: &RunSummary, termination: Termina
 }
 
 /// Runs the command.
-pub fn run(args: &RunArgs) -> Result<()> {
-    let (design, file) = args.design.load()?;
+pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
+    let design = args.design.load()?;
     super::check_step(&design, args.allow_unstable_step)?;
     let sim = Simulation::new(&design);
-    let meta = RecordingMeta {
-        variant: design.name.clone(),
-        mean_load_n: design.run.mean_load_n,
-        mesh_frequency_hz: design.run.mesh_frequency_hz,
-        config_toml: config::to_toml(&file),
-        design_values: config::numeric_values(&file),
-    };
+    let total = sim.total_steps();
+    if let Some(step) = args.print_pattern {
+        if step == 0 || step > total {
+            anyhow::bail!("--print-pattern {step}: the run has steps 1 to {total}");
+        }
+    }
+    // Outputs and work, checked before anything runs.
     let stem = design.recording_stem();
-    let mut rrd = match args.rrd.path(format!("{stem}.rrd")) {
-        Some(path) => Some(RrdRecorder::new(&path, meta.clone(), sim.contact.clone())?),
-        None => None,
+    let mut plan = OutputPlan::new();
+    plan.input(&args.design.config);
+    let rrd = args.rrd.declare(&mut plan, format!("{stem}.rrd"));
+    let mcap = args
+        .mcap
+        .declare(&mut plan, &args.rrd, format!("{stem}.mcap"));
+    let csv = args
+        .csv
+        .as_ref()
+        .map(|p| (plan.output("--csv", p, Format::Csv), p.clone()));
+    let values = design.values_per_instant();
+    let instants = total + 1;
+    let mut work = design.work();
+    for (format, present) in [
+        (Format::Rrd, rrd.is_some()),
+        (Format::Mcap, mcap.is_some()),
+        (Format::Csv, csv.is_some()),
+    ] {
+        if present {
+            work = work.writing(recording_bytes(format, instants, values));
+        }
+    }
+    if args.check_step {
+        // The check repeats the run at half the step: twice the steps.
+        work = work.plus(gearbounce::config::Work::of_steps(2 * total, values));
+    }
+    limits.check(
+        &format!(
+            "the run (run.meshes = {} of {} steps at run.mesh_frequency_hz = {} and run.time_step_s = {})",
+            design.run().meshes(),
+            design.steps_per_mesh(),
+            design.run().mesh_frequency_hz(),
+            design.run().time_step_s()
+        ),
+        &work,
+    )?;
+    let mut outputs = plan.open()?;
+    let meta = RecordingMeta {
+        variant: design.name().to_string(),
+        mean_load_n: design.run().mean_load_n(),
+        mesh_frequency_hz: design.run().mesh_frequency_hz(),
+        config_toml: design.config_toml(),
+        design_values: design.numeric_values(),
     };
-    let mut mcap = match args.mcap.path(&args.rrd, format!("{stem}.mcap")) {
-        Some(path) => Some(McapRecorder::new(
-            &path,
-            &meta,
-            sim.contact.lines,
-            sim.contact.slices,
+    let contact = sim.contact().clone();
+    let mut rrd_rec = match &rrd {
+        Some((id, path)) => Some(RrdRecorder::new(
+            outputs.take_file(*id)?,
+            path,
+            meta.clone(),
+            contact.clone(),
         )?),
         None => None,
     };
-    let mut csv = match &args.csv {
-        Some(p) => Some(CsvRecorder::new(p)?),
+    let mut mcap_rec = match &mcap {
+        Some((id, path)) => Some(McapRecorder::new(
+            outputs.take_file(*id)?,
+            path,
+            &meta,
+            contact.lines,
+            contact.slices,
+        )?),
+        None => None,
+    };
+    let mut csv_rec = match &csv {
+        Some((id, path)) => Some(CsvRecorder::new(outputs.take_file(*id)?, path)),
         None => None,
     };
     let mut pattern = args.print_pattern.map(|step| PatternCapture {
         step,
-        contact: sim.contact.clone(),
+        contact: contact.clone(),
         captured: None,
     });
-    if let Some(step) = args.print_pattern {
-        if step == 0 || step > sim.total_steps {
-            anyhow::bail!(
-                "--print-pattern {step}: the run has steps 1 to {}",
-                sim.total_steps
-            );
-        }
-    }
     let mut fan = Fanout::default();
-    if let Some(r) = rrd.as_mut() {
+    if let Some(r) = rrd_rec.as_mut() {
         fan.observers.push(r);
     }
-    if let Some(m) = mcap.as_mut() {
+    if let Some(m) = mcap_rec.as_mut() {
         fan.observers.push(m);
     }
-    if let Some(c) = csv.as_mut() {
+    if let Some(c) = csv_rec.as_mut() {
         fan.observers.push(c);
     }
     if let Some(p) = pattern.as_mut() {
         fan.observers.push(p);
     }
-    let stop = super::interrupt_flag();
+    let stop = super::stop_flag();
     let outcome = sim.run(&mut fan, Some(&stop));
     drop(fan);
-    let outcome = outcome?;
+    drop((rrd_rec, mcap_rec, csv_rec));
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(SimError::Diverged {
+            step,
+            time_s,
+            limit_m,
+            limit_m_per_s,
+            time_step_s,
+            summary,
+        }) => {
+            // A diverged run keeps what it computed, under names that say so.
+            let written = outputs.commit(Completion::Failed, &[])?;
+            print_summary(&design, &summary, Termination::Diverged { step });
+            super::print_written("trace", &written);
+            let cause = SimError::Diverged {
+                step,
+                time_s,
+                limit_m,
+                limit_m_per_s,
+                time_step_s,
+                summary,
+            };
+            return Err(explain_divergence(&design, cause));
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let completion = match outcome.termination {
+        Termination::Completed => Completion::Complete,
+        _ => Completion::Interrupted,
+    };
+    let written = outputs.commit(completion, &[])?;
     print_summary(&design, &outcome.summary, outcome.termination);
-    if let Some(path) = rrd.as_ref().and_then(|r| r.written_path()) {
-        println!("recording: {}", path.display());
-    }
-    if let Some(path) = mcap.as_ref().and_then(|m| m.written_path()) {
-        println!("recording: {}", path.display());
-    }
-    if let Some(path) = csv.as_ref().and_then(|c| c.written_path()) {
-        println!("trace: {}", path.display());
-    }
+    super::print_written("trace", &written);
     if let Termination::Interrupted { steps_taken } = outcome.termination {
-        return Err(super::Interrupted { steps_taken }.into());
+        return Err(super::Interrupted::now(format!("after {steps_taken} steps")).into());
     }
     if args.check_step {
-        let mut half = design.clone();
-        half.run.time_step_s /= 2.0;
+        let half = design
+            .with_time_step_s(design.run().time_step_s() / 2.0)
+            .context("--check-step: the design at half the time step")?;
         let fine = Simulation::new(&half).run(&mut gearbounce::sim::NoObserver, Some(&stop))?;
+        if let Termination::Interrupted { steps_taken } = fine.termination {
+            return Err(super::Interrupted::now(format!(
+                "after {steps_taken} steps of the check at half the time step"
+            ))
+            .into());
+        }
         let (a, b) = (&outcome.summary, &fine.summary);
         let change = |x: f64, y: f64| 100.0 * (y - x) / x.abs().max(f64::MIN_POSITIVE);
-        println!("check at half the time step ({} s):", half.run.time_step_s);
+        println!(
+            "check at half the time step ({} s):",
+            half.run().time_step_s()
+        );
         println!(
             "  peak contact force {:.1} N -> {:.1} N ({:+.2} %)",
             a.max_contact_force_n,
@@ -220,11 +297,25 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 "# equivalent interference (µm) used by step {}: one row per contact line, one column per slice",
                 p.step
             );
-            for line in values.chunks(sim.contact.slices) {
+            for line in values.chunks(contact.slices) {
                 let row: Vec<String> = line.iter().map(|v| v.to_string()).collect();
                 println!("{}", row.join(","));
             }
         }
     }
     Ok(())
+}
+
+/// A divergence, with what the time step has to do with it.
+pub fn explain_divergence(design: &Design, cause: SimError) -> anyhow::Error {
+    let dt = design.run().time_step_s();
+    match gearbounce::linear::stable_step_limit_s(design) {
+        Ok(limit) if dt > limit => anyhow::Error::new(cause).context(format!(
+            "run.time_step_s = {dt:e} s is beyond the stability limit of the stepping scheme ({limit:.3e} s, every slice in contact), which --allow-unstable-step let through"
+        )),
+        Ok(limit) => anyhow::Error::new(cause).context(format!(
+            "the time step ({dt:e} s) is within the stability limit ({limit:.3e} s), so the design itself drives the pair apart: check its damping, misalignment and relief"
+        )),
+        Err(_) => cause.into(),
+    }
 }

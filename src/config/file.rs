@@ -70,6 +70,11 @@ pub struct MeshFile {
     /// Where the relief starts, as a fraction of a base pitch from the pitch
     /// point (book: 0.2; must be below 0.5).
     pub relief_start_fraction: f64,
+    /// Normal backlash along the line of action (m): when the teeth
+    /// separate by more than this the back flanks touch. Optional; absent
+    /// means no back flank, as in the book's model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backlash_m: Option<f64>,
 }
 
 /// Operating point and integration settings.

@@ -1,26 +1,50 @@
-//! Design-variant configuration: reading a TOML file, applying `--set`
-//! overrides, and checking every value into a [`Design`] the simulator
-//! cannot get wrong.
+//! Design-variant configuration: reading a TOML file, applying overrides,
+//! and checking every value into a [`Design`], the only form the simulator
+//! takes. A `Design` can only be made by these checks (its fields are
+//! private), so a library user cannot build one that skips them:
+//!
+//! ```compile_fail
+//! // The parts of a design cannot be assembled by hand...
+//! let d = gearbounce::config::Design { name: String::new() };
+//! ```
+//!
+//! ```compile_fail
+//! # fn f(design: &mut gearbounce::config::Design) {
+//! // ...nor changed afterwards.
+//! design.run.mean_load_n = f64::NAN;
+//! # }
+//! ```
+//!
+//! Every accepted value is finite and within a range wide enough for any
+//! real gear pair (many orders of magnitude) and narrow enough that the
+//! stepping and the linear analysis stay well conditioned; relief,
+//! misalignment, backlash and the static deflection are bounded against
+//! the base pitch. Each refusal names where the value came from (the file or
+//! the option the user typed), the key, the value and what is allowed.
 
 mod file;
+mod limits;
 mod overrides;
 
 pub use file::{BodyFile, ConfigFile, MeshFile, RunFile};
+pub use limits::{LimitError, Limits, Work};
 pub use overrides::Override;
 
 use std::path::{Path, PathBuf};
 
-/// Why a configuration could not be used. Every message names where the value
-/// came from (file or `--set`), the key, the value and what is allowed.
+/// Why a configuration could not be used. Every message names where the
+/// value came from (file or option), the key, the value and what is
+/// allowed, and gives each cause once.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ConfigError {
     /// The file could not be read.
-    #[error("cannot read config file {path}: {source}")]
+    #[error("cannot read config file {path}: {cause}")]
     Read {
         /// File that was asked for.
         path: PathBuf,
-        /// Underlying I/O error.
-        source: std::io::Error,
+        /// The operating system's error.
+        cause: std::io::Error,
     },
     /// The file is not valid TOML.
     #[error("{origin}: not valid TOML: {message}")]
@@ -41,7 +65,7 @@ pub enum ConfigError {
     /// A key has a value outside its allowed range.
     #[error("{origin}: key `{key}` = {value}: {allowed}")]
     Value {
-        /// File name or other origin of the text.
+        /// File name, or the option the value came from (`--load nan`).
         origin: String,
         /// Dotted key path, e.g. `pinion.lateral_mass_kg`.
         key: String,
@@ -50,11 +74,12 @@ pub enum ConfigError {
         /// What values are allowed.
         allowed: String,
     },
-    /// A `--set` argument is malformed or names an unknown key.
-    #[error("--set {arg}: {message}")]
+    /// An override (`--set`, `--load`, `--frequency`) is malformed or names
+    /// an unknown key.
+    #[error("{origin}: {message}")]
     Override {
-        /// The argument as typed.
-        arg: String,
+        /// The override as typed (`--set gear.mass=3`).
+        origin: String,
         /// What is wrong.
         message: String,
     },
@@ -80,125 +105,165 @@ impl Phase {
     }
 }
 
-/// One gear's checked parameters (see [`BodyFile`] for meanings).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Body {
-    /// Bearing support stiffness along the line of action (N/m).
-    pub lateral_stiffness_n_per_m: f64,
-    /// Laterally moving mass (kg).
-    pub lateral_mass_kg: f64,
-    /// Bearing support damping (N·s/m).
-    pub lateral_damping_n_s_per_m: f64,
-    /// Torsional stiffness referred to the base radius (N/m).
-    pub torsional_stiffness_n_per_m: f64,
-    /// Rotary inertia referred to the base radius (kg).
-    pub torsional_mass_kg: f64,
-    /// Torsional damping referred to the base radius (N·s/m).
-    pub torsional_damping_n_s_per_m: f64,
+/// Declares a checked parameter struct with private fields and a getter per
+/// field (the getter carries the field's documentation).
+macro_rules! checked {
+    ($(#[$m:meta])* pub struct $name:ident { $($(#[$fm:meta])* $field:ident: $ty:ty,)* }) => {
+        $(#[$m])*
+        pub struct $name {
+            $($field: $ty,)*
+        }
+        impl $name {
+            $($(#[$fm])* #[inline] pub fn $field(&self) -> $ty { self.$field })*
+        }
+    };
 }
 
-/// Checked mesh parameters (see [`MeshFile`] for meanings).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Mesh {
-    /// Face width (m).
-    pub face_width_m: f64,
-    /// Base pitch (m).
-    pub base_pitch_m: f64,
-    /// Slices across the face width (≥ 1).
-    pub slices: usize,
-    /// Contact lines modelled (≥ 1).
-    pub contact_lines: usize,
-    /// Tangent of the base helix angle (–).
-    pub tan_base_helix: f64,
-    /// Contact stiffness per metre of line (N/m²).
-    pub tooth_stiffness_n_per_m2: f64,
-    /// Contact damping per metre of line (N·s/m²).
-    pub tooth_damping_n_s_per_m2: f64,
-    /// Misalignment across the face (m).
-    pub misalignment_m: f64,
-    /// Tip relief at half a base pitch from the pitch point (m).
-    pub tip_relief_m: f64,
-    /// Start of relief as a fraction of the base pitch (–, in [0, 0.5)).
-    pub relief_start_fraction: f64,
+checked! {
+    /// One gear's checked parameters (see [`BodyFile`] for meanings).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Body {
+        /// Bearing support stiffness along the line of action (N/m).
+        lateral_stiffness_n_per_m: f64,
+        /// Laterally moving mass (kg).
+        lateral_mass_kg: f64,
+        /// Bearing support damping (N·s/m).
+        lateral_damping_n_s_per_m: f64,
+        /// Torsional stiffness referred to the base radius (N/m).
+        torsional_stiffness_n_per_m: f64,
+        /// Rotary inertia referred to the base radius (kg).
+        torsional_mass_kg: f64,
+        /// Torsional damping referred to the base radius (N·s/m).
+        torsional_damping_n_s_per_m: f64,
+    }
 }
 
-/// Checked run settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Run {
-    /// Mean transmitted load (N).
-    pub mean_load_n: f64,
-    /// Tooth mesh frequency asked for (Hz).
-    pub mesh_frequency_hz: f64,
-    /// Integration time step (s).
-    pub time_step_s: f64,
-    /// Tooth meshes to simulate.
-    pub meshes: u32,
-    /// How the mesh position advances.
-    pub phase: Phase,
-    /// Start-up time excluded from peak figures (s).
-    pub settle_s: f64,
+checked! {
+    /// Checked mesh parameters (see [`MeshFile`] for meanings).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Mesh {
+        /// Face width (m).
+        face_width_m: f64,
+        /// Base pitch (m).
+        base_pitch_m: f64,
+        /// Slices across the face width (≥ 1).
+        slices: usize,
+        /// Contact lines modelled (≥ 1).
+        contact_lines: usize,
+        /// Tangent of the base helix angle (–).
+        tan_base_helix: f64,
+        /// Contact stiffness per metre of line (N/m²).
+        tooth_stiffness_n_per_m2: f64,
+        /// Contact damping per metre of line (N·s/m²).
+        tooth_damping_n_s_per_m2: f64,
+        /// Misalignment across the face (m).
+        misalignment_m: f64,
+        /// Tip relief at half a base pitch from the pitch point (m).
+        tip_relief_m: f64,
+        /// Start of relief as a fraction of the base pitch (–, in [0, 0.5)).
+        relief_start_fraction: f64,
+        /// Normal backlash along the line of action (m): the back flanks
+        /// engage when the teeth separate by more than this. `None`: no back
+        /// flank (the book's model).
+        backlash_m: Option<f64>,
+    }
 }
 
-/// A checked design variant: every value finite and in range.
+checked! {
+    /// Checked run settings.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Run {
+        /// Mean transmitted load (N).
+        mean_load_n: f64,
+        /// Tooth mesh frequency asked for (Hz).
+        mesh_frequency_hz: f64,
+        /// Integration time step (s).
+        time_step_s: f64,
+        /// Tooth meshes to simulate.
+        meshes: u32,
+        /// How the mesh position advances.
+        phase: Phase,
+        /// Start-up time excluded from peak figures (s).
+        settle_s: f64,
+    }
+}
+
+/// A checked design variant: every value finite and in range. Made only by
+/// [`Design::from_file`] (or [`load`] and [`parse`]), and changed only into
+/// another checked design ([`Design::with`], [`Design::with_overrides`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Design {
-    /// Variant name.
-    pub name: String,
-    /// What the variant shows.
-    pub description: String,
-    /// Pinion parameters.
-    pub pinion: Body,
-    /// Wheel parameters.
-    pub wheel: Body,
-    /// Mesh parameters.
-    pub mesh: Mesh,
-    /// Run settings.
-    pub run: Run,
+    file: ConfigFile,
+    origin: String,
+    pinion: Body,
+    wheel: Body,
+    mesh: Mesh,
+    run: Run,
 }
 
 /// Default start-up window excluded from peaks (s): the book's 100 steps of
 /// 50 µs.
 pub const DEFAULT_SETTLE_S: f64 = 0.005;
 
+/// Most slices accepted.
+pub const MAX_SLICES: i64 = 1000;
+/// Most contact lines accepted.
+pub const MAX_CONTACT_LINES: i64 = 16;
+/// Most meshes one run may simulate.
+pub const MAX_MESHES: i64 = 10_000_000;
+/// Fewest time steps per mesh cycle accepted: below this the time step
+/// cannot resolve the mesh frequency.
+pub const MIN_STEPS_PER_MESH: f64 = 2.0;
+/// Most time steps per mesh cycle accepted (a mesh cycle of a billion
+/// steps: a frequency near zero, or a step near zero).
+pub const MAX_STEPS_PER_MESH: f64 = 1e9;
+/// Largest relief, misalignment and static tooth deflection, as a share of
+/// the base pitch: beyond it the contact would be off the tooth.
+pub const MAX_SHARE_OF_PITCH: f64 = 0.05;
+/// Largest backlash, as a share of the base pitch.
+pub const MAX_BACKLASH_SHARE_OF_PITCH: f64 = 0.25;
+/// Largest static deflection of the shafts and supports under the mean
+/// load, `load·(1/Kp + 1/sp + 1/sw + 1/Kw)` (m).
+pub const MAX_STATIC_DEFLECTION_M: f64 = 0.1;
+
 /// Reads a config file, applies overrides in order, and checks it.
-/// Returns the checked design and the file form after overrides (for
-/// storing in recordings).
-pub fn load(path: &Path, overrides: &[Override]) -> Result<(Design, ConfigFile), ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+pub fn load(path: &Path, overrides: &[Override]) -> Result<Design, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|cause| ConfigError::Read {
         path: path.to_path_buf(),
-        source,
+        cause,
     })?;
     parse(&text, &path.display().to_string(), overrides)
 }
 
 /// Parses config text (from `origin`, used in messages), applies overrides
 /// and checks it.
-pub fn parse(
-    text: &str,
+pub fn parse(text: &str, origin: &str, overrides: &[Override]) -> Result<Design, ConfigError> {
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| ConfigError::Syntax {
+            origin: origin.to_string(),
+            message: e.to_string().trim().to_string(),
+        })?;
+    from_table(table, origin, overrides)
+}
+
+/// Applies overrides to a parsed table and checks it into a design.
+fn from_table(
+    mut table: toml::Table,
     origin: &str,
     overrides: &[Override],
-) -> Result<(Design, ConfigFile), ConfigError> {
-    let mut table: toml::Table =
-        text.parse()
-            .map_err(|e: toml::de::Error| ConfigError::Syntax {
-                origin: origin.to_string(),
-                message: e.to_string().trim().to_string(),
-            })?;
+) -> Result<Design, ConfigError> {
     for o in overrides {
         o.apply(&mut table)?;
     }
-    let origin = if overrides.is_empty() {
-        origin.to_string()
-    } else {
-        format!("{origin} (after --set)")
-    };
     let file: ConfigFile = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(
         |e: serde_path_to_error::Error<toml::de::Error>| {
             let path = e.path().to_string();
             let inner = e.inner().message().trim().to_string();
+            // A value that came from an override is reported as the user typed it.
             if let Some(o) = overrides.iter().rev().find(|o| o.key() == path) {
                 return ConfigError::Override {
-                    arg: o.arg.clone(),
+                    origin: o.origin.clone(),
                     message: inner,
                 };
             }
@@ -208,12 +273,12 @@ pub fn parse(
                     && inner.contains(&format!("`{}`", o.path[1]))
             }) {
                 return ConfigError::Override {
-                    arg: o.arg.clone(),
+                    origin: o.origin.clone(),
                     message: format!("in [{path}]: {inner}"),
                 };
             }
             ConfigError::Structure {
-                origin: origin.clone(),
+                origin: origin.to_string(),
                 message: if path == "." || path.is_empty() {
                     inner
                 } else {
@@ -222,24 +287,29 @@ pub fn parse(
             }
         },
     )?;
-    let design = Design::from_file(&file, &origin).map_err(|e| match e {
+    Design::from_file(&file, origin).map_err(|e| match e {
+        // A value that came from an override names the override.
         ConfigError::Value {
             key,
             value,
             allowed,
-            ..
-        } if overrides.iter().any(|o| o.key() == key) => ConfigError::Override {
-            arg: overrides
-                .iter()
-                .rev()
-                .find(|o| o.key() == key)
-                .map(|o| o.arg.clone())
-                .unwrap_or_default(),
-            message: format!("key `{key}` = {value}: {allowed}"),
+            origin,
+        } => match overrides.iter().rev().find(|o| o.key() == key) {
+            Some(o) => ConfigError::Value {
+                origin: o.origin.clone(),
+                key,
+                value,
+                allowed,
+            },
+            None => ConfigError::Value {
+                origin,
+                key,
+                value,
+                allowed,
+            },
         },
         other => other,
-    })?;
-    Ok((design, file))
+    })
 }
 
 /// Serialises a config back to TOML text (the form stored in recordings).
@@ -247,6 +317,7 @@ pub fn to_toml(file: &ConfigFile) -> String {
     toml::to_string(file).unwrap_or_else(|e| format!("# config could not be serialised: {e}\n"))
 }
 
+/// Checks values one by one, naming the origin in errors.
 struct Checker<'a> {
     origin: &'a str,
 }
@@ -260,35 +331,34 @@ impl Checker<'_> {
             allowed: allowed.to_string(),
         }
     }
-    fn finite(&self, key: &str, v: f64, unit: &str) -> Result<f64, ConfigError> {
-        if v.is_finite() {
+
+    /// A finite value in `[lo, hi]` (`lo` excluded when `open_low`).
+    fn range(
+        &self,
+        key: &str,
+        v: f64,
+        lo: f64,
+        hi: f64,
+        open_low: bool,
+        unit: &str,
+    ) -> Result<f64, ConfigError> {
+        let low_ok = if open_low { v > lo } else { v >= lo };
+        if v.is_finite() && low_ok && v <= hi {
             Ok(v)
         } else {
-            Err(self.err(key, v, &format!("must be a finite number ({unit})")))
-        }
-    }
-    fn positive(&self, key: &str, v: f64, unit: &str) -> Result<f64, ConfigError> {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
+            let low = if open_low {
+                format!("above {lo:e}")
+            } else {
+                format!("from {lo:e}")
+            };
             Err(self.err(
                 key,
                 v,
-                &format!("must be a positive finite number ({unit})"),
+                &format!("must be a finite number {low} to {hi:e} {unit}"),
             ))
         }
     }
-    fn non_negative(&self, key: &str, v: f64, unit: &str) -> Result<f64, ConfigError> {
-        if v.is_finite() && v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(
-                key,
-                v,
-                &format!("must be zero or a positive finite number ({unit})"),
-            ))
-        }
-    }
+
     fn count(&self, key: &str, v: i64, max: i64) -> Result<usize, ConfigError> {
         if (1..=max).contains(&v) {
             Ok(v as usize)
@@ -296,58 +366,163 @@ impl Checker<'_> {
             Err(self.err(key, v, &format!("must be a whole number from 1 to {max}")))
         }
     }
+
     fn body(&self, section: &str, b: &BodyFile) -> Result<Body, ConfigError> {
         let k = |name: &str| format!("{section}.{name}");
+        let stiffness = |name: &str, v: f64| self.range(&k(name), v, 1e2, 1e16, false, "N/m");
+        let mass = |name: &str, v: f64| self.range(&k(name), v, 1e-4, 1e5, false, "kg");
+        let damping = |name: &str, v: f64| self.range(&k(name), v, 0.0, 1e8, false, "N·s/m");
         Ok(Body {
-            lateral_stiffness_n_per_m: self.positive(
-                &k("lateral_stiffness_n_per_m"),
+            lateral_stiffness_n_per_m: stiffness(
+                "lateral_stiffness_n_per_m",
                 b.lateral_stiffness_n_per_m,
-                "N/m",
             )?,
-            lateral_mass_kg: self.positive(&k("lateral_mass_kg"), b.lateral_mass_kg, "kg")?,
-            lateral_damping_n_s_per_m: self.non_negative(
-                &k("lateral_damping_n_s_per_m"),
+            lateral_mass_kg: mass("lateral_mass_kg", b.lateral_mass_kg)?,
+            lateral_damping_n_s_per_m: damping(
+                "lateral_damping_n_s_per_m",
                 b.lateral_damping_n_s_per_m,
-                "N·s/m",
             )?,
-            torsional_stiffness_n_per_m: self.positive(
-                &k("torsional_stiffness_n_per_m"),
+            torsional_stiffness_n_per_m: stiffness(
+                "torsional_stiffness_n_per_m",
                 b.torsional_stiffness_n_per_m,
-                "N/m",
             )?,
-            torsional_mass_kg: self.positive(&k("torsional_mass_kg"), b.torsional_mass_kg, "kg")?,
-            torsional_damping_n_s_per_m: self.non_negative(
-                &k("torsional_damping_n_s_per_m"),
+            torsional_mass_kg: mass("torsional_mass_kg", b.torsional_mass_kg)?,
+            torsional_damping_n_s_per_m: damping(
+                "torsional_damping_n_s_per_m",
                 b.torsional_damping_n_s_per_m,
-                "N·s/m",
             )?,
+        })
+    }
+
+    fn mesh(&self, m: &MeshFile) -> Result<Mesh, ConfigError> {
+        let face_width_m =
+            self.range("mesh.face_width_m", m.face_width_m, 1e-4, 2.0, false, "m")?;
+        let base_pitch_m =
+            self.range("mesh.base_pitch_m", m.base_pitch_m, 1e-4, 1.0, false, "m")?;
+        let slices = self.count("mesh.slices", m.slices, MAX_SLICES)?;
+        let contact_lines = self.count("mesh.contact_lines", m.contact_lines, MAX_CONTACT_LINES)?;
+        let tan_base_helix = self.range(
+            "mesh.tan_base_helix",
+            m.tan_base_helix,
+            -3.0,
+            3.0,
+            false,
+            "(a base helix angle within ±71.6°)",
+        )?;
+        let tooth_stiffness_n_per_m2 = self.range(
+            "mesh.tooth_stiffness_n_per_m2",
+            m.tooth_stiffness_n_per_m2,
+            1e7,
+            1e13,
+            false,
+            "N/m per m of contact line",
+        )?;
+        let tooth_damping_n_s_per_m2 = self.range(
+            "mesh.tooth_damping_n_s_per_m2",
+            m.tooth_damping_n_s_per_m2,
+            0.0,
+            1e9,
+            false,
+            "N·s/m per m of contact line",
+        )?;
+        let pitch_share = MAX_SHARE_OF_PITCH * base_pitch_m;
+        let of_pitch = format!(
+            "m ({} of the base pitch of {base_pitch_m} m)",
+            MAX_SHARE_OF_PITCH
+        );
+        let misalignment_m = self.range(
+            "mesh.misalignment_m",
+            m.misalignment_m,
+            -pitch_share,
+            pitch_share,
+            false,
+            &of_pitch,
+        )?;
+        let tip_relief_m = self.range(
+            "mesh.tip_relief_m",
+            m.tip_relief_m,
+            0.0,
+            pitch_share,
+            false,
+            &of_pitch,
+        )?;
+        let relief_start_fraction = {
+            let v = m.relief_start_fraction;
+            if v.is_finite() && (0.0..0.5).contains(&v) {
+                v
+            } else {
+                return Err(self.err(
+                    "mesh.relief_start_fraction",
+                    v,
+                    "must be at least 0 and below 0.5 (fraction of a base pitch from the pitch point)",
+                ));
+            }
+        };
+        let backlash_m = match m.backlash_m {
+            None => None,
+            Some(b) => Some(self.range(
+                "mesh.backlash_m",
+                b,
+                0.0,
+                MAX_BACKLASH_SHARE_OF_PITCH * base_pitch_m,
+                true,
+                &format!(
+                    "m ({} of the base pitch of {base_pitch_m} m); leave the key out for no back flank",
+                    MAX_BACKLASH_SHARE_OF_PITCH
+                ),
+            )?),
+        };
+        Ok(Mesh {
+            face_width_m,
+            base_pitch_m,
+            slices,
+            contact_lines,
+            tan_base_helix,
+            tooth_stiffness_n_per_m2,
+            tooth_damping_n_s_per_m2,
+            misalignment_m,
+            tip_relief_m,
+            relief_start_fraction,
+            backlash_m,
         })
     }
 }
 
-/// Most slices or contact lines accepted (keeps per-step work bounded).
-pub const MAX_SLICES: i64 = 1000;
-/// Most contact lines accepted.
-pub const MAX_CONTACT_LINES: i64 = 16;
-/// Fewest time steps per mesh cycle accepted: below this the time step
-/// cannot resolve the mesh frequency.
-pub const MIN_STEPS_PER_MESH: f64 = 2.0;
-
 /// Checks that a time step of `time_step_s` (s) resolves a mesh frequency
-/// of `frequency_hz` (Hz): at least [`MIN_STEPS_PER_MESH`] steps per mesh.
+/// of `frequency_hz` (Hz) and that a mesh cycle is not absurdly long:
+/// between [`MIN_STEPS_PER_MESH`] and [`MAX_STEPS_PER_MESH`] steps per
+/// mesh. `origin` names where the frequency came from.
 pub fn check_resolvable(
     origin: &str,
     frequency_hz: f64,
     time_step_s: f64,
 ) -> Result<(), ConfigError> {
+    let c = Checker { origin };
+    if !(frequency_hz.is_finite() && frequency_hz > 0.0) {
+        return Err(c.err(
+            "run.mesh_frequency_hz",
+            frequency_hz,
+            "must be a positive finite frequency (Hz)",
+        ));
+    }
     let steps_per_mesh = 1.0 / (frequency_hz * time_step_s);
     if steps_per_mesh.is_nan() || steps_per_mesh < MIN_STEPS_PER_MESH {
-        return Err(Checker { origin }.err(
+        return Err(c.err(
             "run.mesh_frequency_hz",
             frequency_hz,
             &format!(
                 "the time step of {time_step_s} s cannot resolve it: at least {MIN_STEPS_PER_MESH} steps per mesh are needed, so the frequency must be at most {} Hz (or make run.time_step_s smaller)",
                 1.0 / (MIN_STEPS_PER_MESH * time_step_s)
+            ),
+        ));
+    }
+    if steps_per_mesh > MAX_STEPS_PER_MESH {
+        return Err(c.err(
+            "run.mesh_frequency_hz",
+            frequency_hz,
+            &format!(
+                "one mesh cycle would take {steps_per_mesh:.3e} steps of {time_step_s} s; at most {MAX_STEPS_PER_MESH:e} are allowed, so the frequency must be at least {:.3e} Hz",
+                1.0 / (MAX_STEPS_PER_MESH * time_step_s)
             ),
         ));
     }
@@ -359,49 +534,22 @@ impl Design {
     pub fn from_file(f: &ConfigFile, origin: &str) -> Result<Design, ConfigError> {
         let c = Checker { origin };
         if f.name.trim().is_empty()
+            || f.name.len() > 100
             || !f
                 .name
                 .chars()
                 .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_' || ch == '.')
+            || f.name.starts_with('.')
         {
             return Err(c.err(
                 "name",
                 format!("{:?}", f.name),
-                "must be a non-empty name of letters, digits, '-', '_' and '.' (it names recording files)",
+                "must be 1 to 100 letters, digits, '-', '_' and '.', not starting with '.' (it names recording files)",
             ));
         }
-        let m = &f.mesh;
-        let mesh = Mesh {
-            face_width_m: c.positive("mesh.face_width_m", m.face_width_m, "m")?,
-            base_pitch_m: c.positive("mesh.base_pitch_m", m.base_pitch_m, "m")?,
-            slices: c.count("mesh.slices", m.slices, MAX_SLICES)?,
-            contact_lines: c.count("mesh.contact_lines", m.contact_lines, MAX_CONTACT_LINES)?,
-            tan_base_helix: c.finite("mesh.tan_base_helix", m.tan_base_helix, "–")?,
-            tooth_stiffness_n_per_m2: c.positive(
-                "mesh.tooth_stiffness_n_per_m2",
-                m.tooth_stiffness_n_per_m2,
-                "N/m per m of contact line",
-            )?,
-            tooth_damping_n_s_per_m2: c.non_negative(
-                "mesh.tooth_damping_n_s_per_m2",
-                m.tooth_damping_n_s_per_m2,
-                "N·s/m per m of contact line",
-            )?,
-            misalignment_m: c.finite("mesh.misalignment_m", m.misalignment_m, "m")?,
-            tip_relief_m: c.non_negative("mesh.tip_relief_m", m.tip_relief_m, "m")?,
-            relief_start_fraction: {
-                let v = m.relief_start_fraction;
-                if v.is_finite() && (0.0..0.5).contains(&v) {
-                    v
-                } else {
-                    return Err(c.err(
-                        "mesh.relief_start_fraction",
-                        v,
-                        "must be at least 0 and below 0.5 (fraction of a base pitch from the pitch point)",
-                    ));
-                }
-            },
-        };
+        let pinion = c.body("pinion", &f.pinion)?;
+        let wheel = c.body("wheel", &f.wheel)?;
+        let mesh = c.mesh(&f.mesh)?;
         let r = &f.run;
         let phase = match r.phase.as_str() {
             "book" => Phase::Book,
@@ -414,44 +562,81 @@ impl Design {
                 ))
             }
         };
-        let meshes = if (1..=10_000_000).contains(&r.meshes) {
+        let meshes = if (1..=MAX_MESHES).contains(&r.meshes) {
             r.meshes as u32
         } else {
             return Err(c.err(
                 "run.meshes",
                 r.meshes,
-                "must be a whole number from 1 to 10000000",
+                &format!("must be a whole number from 1 to {MAX_MESHES}"),
             ));
         };
+        let mean_load_n = c.range("run.mean_load_n", r.mean_load_n, 0.0, 1e9, true, "N")?;
+        let mesh_frequency_hz = c.range(
+            "run.mesh_frequency_hz",
+            r.mesh_frequency_hz,
+            0.0,
+            1e9,
+            true,
+            "Hz",
+        )?;
+        let time_step_s = c.range("run.time_step_s", r.time_step_s, 1e-10, 1e-2, false, "s")?;
+        let settle_s = c.range(
+            "run.settle_s",
+            r.settle_s.unwrap_or(DEFAULT_SETTLE_S),
+            0.0,
+            1e6,
+            false,
+            "s",
+        )?;
+        check_resolvable(origin, mesh_frequency_hz, time_step_s)?;
+        // The mean load against the pair's compliance: the teeth and the
+        // shafts may not deflect beyond the geometry the model describes.
+        let tooth_deflection_m = mean_load_n / (mesh.tooth_stiffness_n_per_m2 * mesh.face_width_m);
+        if tooth_deflection_m > MAX_SHARE_OF_PITCH * mesh.base_pitch_m {
+            return Err(c.err(
+                "run.mean_load_n",
+                mean_load_n,
+                &format!(
+                    "it would deflect the teeth by {tooth_deflection_m:.3e} m (load / (mesh.tooth_stiffness_n_per_m2 × mesh.face_width_m)); at most {} of the base pitch, {:.3e} m, so the load must be at most {:.3e} N",
+                    MAX_SHARE_OF_PITCH,
+                    MAX_SHARE_OF_PITCH * mesh.base_pitch_m,
+                    MAX_SHARE_OF_PITCH * mesh.base_pitch_m * mesh.tooth_stiffness_n_per_m2 * mesh.face_width_m
+                ),
+            ));
+        }
+        let compliance_m_per_n = 1.0 / pinion.torsional_stiffness_n_per_m
+            + 1.0 / pinion.lateral_stiffness_n_per_m
+            + 1.0 / wheel.lateral_stiffness_n_per_m
+            + 1.0 / wheel.torsional_stiffness_n_per_m;
+        let static_deflection_m = mean_load_n * compliance_m_per_n;
+        if static_deflection_m > MAX_STATIC_DEFLECTION_M {
+            return Err(c.err(
+                "run.mean_load_n",
+                mean_load_n,
+                &format!(
+                    "it would deflect the shafts and supports by {static_deflection_m:.3e} m in all (load × the sum of 1/stiffness of both supports and both shafts); at most {MAX_STATIC_DEFLECTION_M} m, so the load must be at most {:.3e} N",
+                    MAX_STATIC_DEFLECTION_M / compliance_m_per_n
+                ),
+            ));
+        }
         let run = Run {
-            mean_load_n: c.positive("run.mean_load_n", r.mean_load_n, "N")?,
-            mesh_frequency_hz: c.positive("run.mesh_frequency_hz", r.mesh_frequency_hz, "Hz")?,
-            time_step_s: c.positive("run.time_step_s", r.time_step_s, "s")?,
+            mean_load_n,
+            mesh_frequency_hz,
+            time_step_s,
             meshes,
             phase,
-            settle_s: c.non_negative(
-                "run.settle_s",
-                r.settle_s.unwrap_or(DEFAULT_SETTLE_S),
-                "s",
-            )?,
+            settle_s,
         };
-        check_resolvable(origin, run.mesh_frequency_hz, run.time_step_s)?;
         let design = Design {
-            name: f.name.clone(),
-            description: f.description.clone(),
-            pinion: c.body("pinion", &f.pinion)?,
-            wheel: c.body("wheel", &f.wheel)?,
+            file: f.clone(),
+            origin: origin.to_string(),
+            pinion,
+            wheel,
             mesh,
             run,
         };
         let steps = design.total_steps();
-        if steps > 2_000_000_000 {
-            return Err(c.err(
-                "run.meshes",
-                r.meshes,
-                &format!("gives {steps} time steps; at most 2000000000 are allowed"),
-            ));
-        }
         if design.settle_steps() >= steps {
             return Err(c.err(
                 "run.settle_s",
@@ -464,6 +649,85 @@ impl Design {
             ));
         }
         Ok(design)
+    }
+
+    /// The same design at another load (N) and mesh frequency (Hz),
+    /// checked as a file with those values would be.
+    pub fn with(&self, mean_load_n: f64, mesh_frequency_hz: f64) -> Result<Design, ConfigError> {
+        let mut f = self.file.clone();
+        f.run.mean_load_n = mean_load_n;
+        f.run.mesh_frequency_hz = mesh_frequency_hz;
+        Design::from_file(&f, &self.origin)
+    }
+
+    /// The same design with another settling time (s), checked.
+    pub fn with_settle_s(&self, settle_s: f64) -> Result<Design, ConfigError> {
+        let mut f = self.file.clone();
+        f.run.settle_s = Some(settle_s);
+        Design::from_file(&f, &self.origin)
+    }
+
+    /// The same design with another time step (s), checked.
+    pub fn with_time_step_s(&self, time_step_s: f64) -> Result<Design, ConfigError> {
+        let mut f = self.file.clone();
+        f.run.time_step_s = time_step_s;
+        Design::from_file(&f, &self.origin)
+    }
+
+    /// The same design with overrides applied, checked exactly as `--set`
+    /// on the command line is.
+    pub fn with_overrides(&self, overrides: &[Override]) -> Result<Design, ConfigError> {
+        let table = match toml::Value::try_from(&self.file) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => {
+                return Err(ConfigError::Structure {
+                    origin: self.origin.clone(),
+                    message: "the design could not be turned back into a table".to_string(),
+                })
+            }
+        };
+        from_table(table, &self.origin, overrides)
+    }
+
+    /// Variant name.
+    pub fn name(&self) -> &str {
+        &self.file.name
+    }
+    /// What the variant shows.
+    pub fn description(&self) -> &str {
+        &self.file.description
+    }
+    /// Pinion parameters.
+    pub fn pinion(&self) -> &Body {
+        &self.pinion
+    }
+    /// Wheel parameters.
+    pub fn wheel(&self) -> &Body {
+        &self.wheel
+    }
+    /// Mesh parameters.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+    /// Run settings.
+    pub fn run(&self) -> &Run {
+        &self.run
+    }
+    /// The file form the design was checked from (after overrides).
+    pub fn file(&self) -> &ConfigFile {
+        &self.file
+    }
+    /// Where the design came from (a file name), for messages.
+    pub fn origin(&self) -> &str {
+        &self.origin
+    }
+    /// The config as TOML text (the form stored in recordings).
+    pub fn config_toml(&self) -> String {
+        to_toml(&self.file)
+    }
+    /// Every numeric key, flattened (see [`numeric_values`]).
+    pub fn numeric_values(&self) -> Vec<(String, f64)> {
+        numeric_values(&self.file)
     }
 
     /// Time steps per mesh cycle: `round(1/(f·dt))` in book mode; in exact
@@ -504,11 +768,21 @@ impl Design {
         ((self.run.settle_s / self.run.time_step_s).round() as u64).max(1)
     }
 
+    /// Slices times contact lines: the values of one interference array.
+    pub fn values_per_instant(&self) -> usize {
+        self.mesh.slices * self.mesh.contact_lines
+    }
+
+    /// The work of one run of this design, before it starts.
+    pub fn work(&self) -> Work {
+        Work::of_steps(self.total_steps(), self.values_per_instant())
+    }
+
     /// Recording base name: `<variant>-<load>N-<frequency>Hz`.
     pub fn recording_stem(&self) -> String {
         format!(
             "{}-{}N-{}Hz",
-            self.name,
+            self.name(),
             trim_number(self.run.mean_load_n),
             trim_number(self.run.mesh_frequency_hz)
         )

@@ -1,13 +1,15 @@
-//! `--set section.key=value` overrides applied to the parsed TOML table
-//! before it is checked.
+//! Overrides applied to the parsed TOML table before it is checked: each
+//! `--set section.key=value`, and the options that are shorthands for one
+//! (`--load N` for `run.mean_load_n`). Each remembers what the user typed,
+//! so that a message about its value names it.
 
 use super::ConfigError;
 
-/// One `--set` argument: a dotted key and a value.
+/// One override: a dotted key, a value, and what the user typed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Override {
-    /// The argument as typed, for messages.
-    pub arg: String,
+    /// What the user typed, for messages: `--set mesh.slices=0`, `--load nan`.
+    pub origin: String,
     /// Key path: `["run", "mean_load_n"]` or `["name"]`.
     pub path: Vec<String>,
     /// New value.
@@ -17,12 +19,13 @@ pub struct Override {
 impl std::str::FromStr for Override {
     type Err = ConfigError;
 
-    /// Parses `section.key=value`. The value is read as a TOML value
-    /// (`3000`, `2.5e-5`, `"book"`); a bare word that is not valid TOML
-    /// (`book`) is taken as a string.
+    /// Parses the argument of `--set`, `section.key=value`. The value is
+    /// read as a TOML value (`3000`, `2.5e-5`, `"book"`); a bare word that
+    /// is not valid TOML (`book`) is taken as a string.
     fn from_str(arg: &str) -> Result<Self, ConfigError> {
+        let origin = format!("--set {arg}");
         let bad = |message: &str| ConfigError::Override {
-            arg: arg.to_string(),
+            origin: origin.clone(),
             message: message.to_string(),
         };
         let (key, raw) = arg
@@ -46,7 +49,7 @@ impl std::str::FromStr for Override {
             Err(_) => toml::Value::String(raw.to_string()),
         };
         Ok(Override {
-            arg: arg.to_string(),
+            origin,
             path,
             value,
         })
@@ -54,6 +57,22 @@ impl std::str::FromStr for Override {
 }
 
 impl Override {
+    /// The override an option stands for: `--load 3000` sets
+    /// `run.mean_load_n`. `option` is the option's name, `typed` its value
+    /// as the user typed it, `key` the dotted key it sets.
+    pub fn option(option: &str, typed: &str, key: &str) -> Result<Override, ConfigError> {
+        let origin = format!("{option} {typed}");
+        let value: f64 = typed.trim().parse().map_err(|_| ConfigError::Override {
+            origin: origin.clone(),
+            message: "not a number".to_string(),
+        })?;
+        Ok(Override {
+            origin,
+            path: key.split('.').map(str::to_string).collect(),
+            value: toml::Value::Float(value),
+        })
+    }
+
     /// The dotted key, as serde reports paths (`run.mean_load_n`).
     pub fn key(&self) -> String {
         self.path.join(".")
@@ -64,7 +83,7 @@ impl Override {
     /// the table is checked).
     pub fn apply(&self, table: &mut toml::Table) -> Result<(), ConfigError> {
         let bad = |message: String| ConfigError::Override {
-            arg: self.arg.clone(),
+            origin: self.origin.clone(),
             message,
         };
         match self.path.as_slice() {

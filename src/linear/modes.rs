@@ -3,11 +3,29 @@
 //! semi-implicit Euler scheme (from the spectral radius of its one-step
 //! amplification matrix).
 
-use nalgebra::{Matrix4, SMatrix, SymmetricEigen, Vector4};
+use nalgebra::{Matrix4, SMatrix, Schur, SymmetricEigen, Vector4};
 use serde::Serialize;
 
+use super::LinearError;
 use crate::config::Design;
 use crate::model::{ContactModel, Pair};
+
+/// Most iterations an eigenvalue solve may take (a well-posed 8 × 8 takes
+/// a few dozen): the solves end for any matrix, converged or not.
+const MAX_EIGEN_ITERATIONS: usize = 10_000;
+
+/// Eigenvalues of an 8 × 8 matrix, or why they could not be found.
+fn eigenvalues_8(
+    m: SMatrix<f64, 8, 8>,
+    what: &'static str,
+) -> Result<Vec<nalgebra::Complex<f64>>, LinearError> {
+    if m.iter().any(|x| !x.is_finite()) {
+        return Err(LinearError::NotFinite { what });
+    }
+    let schur = Schur::try_new(m, f64::EPSILON, MAX_EIGEN_ITERATIONS)
+        .ok_or(LinearError::NotConverged { what })?;
+    Ok(schur.complex_eigenvalues().iter().copied().collect())
+}
 
 /// Mass, stiffness and damping matrices of the pair, coordinates
 /// `[yp, yw, rθp, rθw]` (m along the line of action).
@@ -49,11 +67,20 @@ impl LinearSystem {
     }
 
     /// Undamped modes, lowest first.
-    pub fn modes(&self) -> Vec<Mode> {
+    pub fn modes(&self) -> Result<Vec<Mode>, LinearError> {
         let m_half_inv = Matrix4::from_diagonal(&self.mass_kg.diagonal().map(|m| 1.0 / m.sqrt()));
         let a = m_half_inv * self.stiffness_n_per_m * m_half_inv;
-        let eig = SymmetricEigen::new(a);
-        let damped = self.damped_eigenvalues();
+        if a.iter().any(|x| !x.is_finite()) {
+            return Err(LinearError::NotFinite {
+                what: "the undamped modes",
+            });
+        }
+        let eig = SymmetricEigen::try_new(a, f64::EPSILON, MAX_EIGEN_ITERATIONS).ok_or(
+            LinearError::NotConverged {
+                what: "the undamped modes",
+            },
+        )?;
+        let damped = self.damped_eigenvalues()?;
         let mut modes: Vec<Mode> = (0..4)
             .map(|r| {
                 let omega2 = eig.eigenvalues[r].max(0.0);
@@ -86,11 +113,11 @@ impl LinearSystem {
             })
             .collect();
         modes.sort_by(|a, b| a.natural_frequency_hz.total_cmp(&b.natural_frequency_hz));
-        modes
+        Ok(modes)
     }
 
     /// Eigenvalues of the damped first-order system `ż = A z`, `z = (x, v)` (1/s).
-    pub fn damped_eigenvalues(&self) -> Vec<nalgebra::Complex<f64>> {
+    pub fn damped_eigenvalues(&self) -> Result<Vec<nalgebra::Complex<f64>>, LinearError> {
         let mi = self.mass_inverse();
         let mut a = SMatrix::<f64, 8, 8>::zeros();
         a.fixed_view_mut::<4, 4>(0, 4)
@@ -99,33 +126,37 @@ impl LinearSystem {
             .copy_from(&(-mi * self.stiffness_n_per_m));
         a.fixed_view_mut::<4, 4>(4, 4)
             .copy_from(&(-mi * self.damping_n_s_per_m));
-        a.complex_eigenvalues().iter().copied().collect()
+        eigenvalues_8(a, "the damped modes")
     }
 
     /// Spectral radius of one semi-implicit Euler step of `dt_s` (s):
-    /// `v' = v + dt·M⁻¹(−Kx − Cv)`, `x' = x + dt·v'`.
-    pub fn step_spectral_radius(&self, dt_s: f64) -> f64 {
+    /// `v' = v + dt·M⁻¹(−Kx − Cv)`, `x' = x + dt·v'`. Solved in the scaled
+    /// coordinates `(x, v·dt)`, a similarity transform that leaves the
+    /// eigenvalues as they are and makes every entry dimensionless (the
+    /// products `dt²k/m` and `dt·c/m`), so that the solve stays well
+    /// conditioned for any units and magnitudes.
+    pub fn step_spectral_radius(&self, dt_s: f64) -> Result<f64, LinearError> {
         let mi = self.mass_inverse();
-        let ak = mi * self.stiffness_n_per_m;
-        let ac = mi * self.damping_n_s_per_m;
+        let kk = mi * self.stiffness_n_per_m * (dt_s * dt_s);
+        let cc = mi * self.damping_n_s_per_m * dt_s;
         let i = Matrix4::<f64>::identity();
-        let vv = i - ac * dt_s;
-        let vx = -ak * dt_s;
+        // u' = u − K̃x − C̃u,  x' = x + u'.
+        let uu = i - cc;
         let mut g = SMatrix::<f64, 8, 8>::zeros();
-        g.fixed_view_mut::<4, 4>(0, 0).copy_from(&(i + vx * dt_s));
-        g.fixed_view_mut::<4, 4>(0, 4).copy_from(&(vv * dt_s));
-        g.fixed_view_mut::<4, 4>(4, 0).copy_from(&vx);
-        g.fixed_view_mut::<4, 4>(4, 4).copy_from(&vv);
-        g.complex_eigenvalues()
+        g.fixed_view_mut::<4, 4>(0, 0).copy_from(&(i - kk));
+        g.fixed_view_mut::<4, 4>(0, 4).copy_from(&uu);
+        g.fixed_view_mut::<4, 4>(4, 0).copy_from(&(-kk));
+        g.fixed_view_mut::<4, 4>(4, 4).copy_from(&uu);
+        Ok(eigenvalues_8(g, "the time step's amplification")?
             .iter()
             .map(|l| l.norm())
-            .fold(0.0, f64::max)
+            .fold(0.0, f64::max))
     }
 
     /// Whether semi-implicit Euler steps of `dt_s` (s) are stable: no
     /// eigenvalue of the step grows (spectral radius within 1e-9 of 1).
-    pub fn step_is_stable(&self, dt_s: f64) -> bool {
-        self.step_spectral_radius(dt_s) <= 1.0 + 1e-9
+    pub fn step_is_stable(&self, dt_s: f64) -> Result<bool, LinearError> {
+        Ok(self.step_spectral_radius(dt_s)? <= 1.0 + 1e-9)
     }
 }
 
@@ -144,43 +175,45 @@ pub struct Mode {
 
 /// Largest time step (s) for which one semi-implicit Euler step does not
 /// grow any solution (spectral radius ≤ 1), found by bisection to 1e-10
-/// relative.
-pub fn semi_implicit_euler_limit_s(system: &LinearSystem) -> f64 {
-    let unstable = |dt: f64| !system.step_is_stable(dt);
+/// relative (at most a few hundred solves, whatever the design).
+pub fn semi_implicit_euler_limit_s(system: &LinearSystem) -> Result<f64, LinearError> {
     let omega_max = system
-        .modes()
+        .modes()?
         .last()
         .map(|m| m.angular_frequency_rad_per_s)
         .unwrap_or(1.0)
         .max(1e-12);
     let mut lo = 0.0;
     let mut hi = 2.0 / omega_max;
-    while !unstable(hi) {
+    while system.step_is_stable(hi)? {
         lo = hi;
         hi *= 2.0;
         if hi > 1e6 {
-            return f64::INFINITY;
+            return Ok(f64::INFINITY);
         }
     }
     // To 1e-10 relative: far finer than any use of the limit (refusing a
     // step, advising one), in about 35 eigenvalue solves.
-    while hi - lo > 1e-10 * hi {
+    for _ in 0..200 {
+        if hi - lo <= 1e-10 * hi {
+            break;
+        }
         let mid = 0.5 * (lo + hi);
-        if unstable(mid) {
-            hi = mid;
-        } else {
+        if system.step_is_stable(mid)? {
             lo = mid;
+        } else {
+            hi = mid;
         }
     }
-    lo
+    Ok(lo)
 }
 
 /// Mesh stiffness at static equilibrium under the mean load at `positions`
 /// evenly spaced mesh positions over one cycle (N/m each), with the
 /// pitch-point interference that carries the load there (m).
 pub fn mesh_stiffness_over_cycle(design: &Design, positions: usize) -> Vec<(f64, f64)> {
-    let contact = ContactModel::new(&design.mesh);
-    let load = design.run.mean_load_n;
+    let contact = ContactModel::new(design.mesh());
+    let load = design.run().mean_load_n();
     let mut relief = vec![0.0; contact.slices * contact.lines];
     let mut gap = vec![0.0; contact.lines];
     (1..=positions)
@@ -225,23 +258,28 @@ pub struct ModeAnalysis {
 
 impl ModeAnalysis {
     /// Analyses the system built with the given mesh stiffness and damping.
-    pub fn new(design: &Design, case: &str, mesh_k: f64, mesh_c: f64) -> ModeAnalysis {
+    pub fn new(
+        design: &Design,
+        case: &str,
+        mesh_k: f64,
+        mesh_c: f64,
+    ) -> Result<ModeAnalysis, LinearError> {
         let system = LinearSystem::new(design, mesh_k, mesh_c);
-        let modes = system.modes();
+        let modes = system.modes()?;
         let top = modes
             .last()
             .map(|m| m.angular_frequency_rad_per_s)
             .unwrap_or(0.0);
         let shortest_period_s = 2.0 * std::f64::consts::PI / top;
-        ModeAnalysis {
+        Ok(ModeAnalysis {
             case: case.to_string(),
             mesh_stiffness_n_per_m: mesh_k,
             mesh_damping_n_s_per_m: mesh_c,
             shortest_period_s,
             book_rule_step_s: shortest_period_s / 10.0,
-            stability_limit_s: semi_implicit_euler_limit_s(&system),
+            stability_limit_s: semi_implicit_euler_limit_s(&system)?,
             damping_check: mesh_c * top / mesh_k,
             modes,
-        }
+        })
     }
 }

@@ -86,8 +86,8 @@ pub struct StaticPoint {
 
 /// Static transmission error over one mesh cycle at `positions` positions.
 pub fn static_transmission_error(design: &Design, positions: usize) -> Vec<StaticPoint> {
-    let contact = ContactModel::new(&design.mesh);
-    let load = design.run.mean_load_n;
+    let contact = ContactModel::new(design.mesh());
+    let load = design.run().mean_load_n();
     let mut delta = vec![0.0; contact.slices * contact.lines];
     let mut relief = vec![0.0; contact.slices * contact.lines];
     let mut gap = vec![0.0; contact.lines];

@@ -128,37 +128,37 @@ pub struct ContactForce {
 impl ContactModel {
     /// Builds the per-slice terms from checked mesh parameters.
     pub fn new(mesh: &Mesh) -> ContactModel {
-        let s = mesh.slices;
-        let l = mesh.contact_lines;
-        let slice_width_m = mesh.face_width_m / s as f64;
+        let s = mesh.slices();
+        let l = mesh.contact_lines();
+        let slice_width_m = mesh.face_width_m() / s as f64;
         let centre = (s as f64 + 1.0) / 2.0;
         let slice_offset: Vec<f64> = (1..=s).map(|i| i as f64 - centre).collect();
         let helix_shift_m = slice_offset
             .iter()
-            .map(|&x| x * slice_width_m * mesh.tan_base_helix)
+            .map(|&x| x * slice_width_m * mesh.tan_base_helix())
             .collect();
         let misalignment_shift_m = slice_offset
             .iter()
-            .map(|&x| mesh.misalignment_m * x / s as f64)
+            .map(|&x| mesh.misalignment_m() * x / s as f64)
             .collect();
         let first = (l / 2) as f64;
         let line_shift_m = (0..l)
-            .map(|j| (j as f64 - first) * mesh.base_pitch_m)
+            .map(|j| (j as f64 - first) * mesh.base_pitch_m())
             .collect();
         ContactModel {
             slices: s,
             lines: l,
             slice_width_m,
-            base_pitch_m: mesh.base_pitch_m,
+            base_pitch_m: mesh.base_pitch_m(),
             slice_offset,
             helix_shift_m,
             misalignment_shift_m,
             line_shift_m,
-            relief_start_m: mesh.relief_start_fraction * mesh.base_pitch_m,
-            tip_relief_m: mesh.tip_relief_m,
-            relief_span_m: (0.5 - mesh.relief_start_fraction) * mesh.base_pitch_m,
-            tooth_stiffness_n_per_m2: mesh.tooth_stiffness_n_per_m2,
-            tooth_damping_n_s_per_m2: mesh.tooth_damping_n_s_per_m2,
+            relief_start_m: mesh.relief_start_fraction() * mesh.base_pitch_m(),
+            tip_relief_m: mesh.tip_relief_m(),
+            relief_span_m: (0.5 - mesh.relief_start_fraction()) * mesh.base_pitch_m(),
+            tooth_stiffness_n_per_m2: mesh.tooth_stiffness_n_per_m2(),
+            tooth_damping_n_s_per_m2: mesh.tooth_damping_n_s_per_m2(),
         }
     }
 
@@ -609,19 +609,21 @@ impl ContactModel {
 mod tests {
     use super::*;
 
-    fn book_mesh(slices: usize, contact_lines: usize) -> Mesh {
-        Mesh {
-            face_width_m: 0.105,
-            base_pitch_m: 0.0177,
-            slices,
-            contact_lines,
-            tan_base_helix: 0.18,
-            tooth_stiffness_n_per_m2: 1.4e10,
-            tooth_damping_n_s_per_m2: 1e5,
-            misalignment_m: 40e-6,
-            tip_relief_m: 25e-6,
-            relief_start_fraction: 0.2,
-        }
+    /// The book's design with `slices` × `contact_lines`.
+    fn book_design(slices: usize, contact_lines: usize) -> crate::config::Design {
+        let overrides: Vec<crate::config::Override> = [
+            format!("mesh.slices={slices}"),
+            format!("mesh.contact_lines={contact_lines}"),
+        ]
+        .iter()
+        .map(|o| o.parse().expect("override"))
+        .collect();
+        crate::config::parse(
+            include_str!("../../configs/smith-helical.toml"),
+            "smith-helical.toml",
+            &overrides,
+        )
+        .expect("the book's config")
     }
 
     #[test]
@@ -634,7 +636,7 @@ mod tests {
         // interferences from clear of contact to deep in it, with closing
         // and opening velocities; every mesh position of a 25-step mesh.
         for (slices, lines) in [(21, 4), (8, 2), (3, 1), (33, 3)] {
-            let model = ContactModel::new(&book_mesh(slices, lines));
+            let model = ContactModel::new(book_design(slices, lines).mesh());
             let values = slices * lines;
             let (mut relief, mut gap) = (vec![0.0; values], vec![0.0; lines]);
             let (mut a, mut b) = (vec![0.0; values], vec![0.0; values]);

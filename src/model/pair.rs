@@ -101,28 +101,28 @@ pub struct Pair {
 impl Pair {
     /// Builds the pair from a checked design.
     pub fn new(design: &Design) -> Pair {
-        let p = &design.pinion;
-        let w = &design.wheel;
-        let tr = design.run.mean_load_n;
+        let p = design.pinion();
+        let w = design.wheel();
+        let tr = design.run().mean_load_n();
         let (sp, sw, kpr, kwr) = (
-            p.lateral_stiffness_n_per_m,
-            w.lateral_stiffness_n_per_m,
-            p.torsional_stiffness_n_per_m,
-            w.torsional_stiffness_n_per_m,
+            p.lateral_stiffness_n_per_m(),
+            w.lateral_stiffness_n_per_m(),
+            p.torsional_stiffness_n_per_m(),
+            w.torsional_stiffness_n_per_m(),
         );
         Pair {
             sp,
             sw,
-            mp: p.lateral_mass_kg,
-            mw: w.lateral_mass_kg,
+            mp: p.lateral_mass_kg(),
+            mw: w.lateral_mass_kg(),
             kpr,
             kwr,
-            iprr: p.torsional_mass_kg,
-            iwrr: w.torsional_mass_kg,
-            bp: p.lateral_damping_n_s_per_m,
-            bw: w.lateral_damping_n_s_per_m,
-            qpr: p.torsional_damping_n_s_per_m,
-            qwr: w.torsional_damping_n_s_per_m,
+            iprr: p.torsional_mass_kg(),
+            iwrr: w.torsional_mass_kg(),
+            bp: p.lateral_damping_n_s_per_m(),
+            bw: w.lateral_damping_n_s_per_m(),
+            qpr: p.torsional_damping_n_s_per_m(),
+            qwr: w.torsional_damping_n_s_per_m(),
             mean_load_n: tr,
             pretwist_m: tr * (1.0 / kpr + 1.0 / sp + 1.0 / sw + 1.0 / kwr),
         }

@@ -1,7 +1,7 @@
 //! Keeps a run in memory: every trace row, optionally every interference
 //! array, and the final summary.
 
-use crate::record::TraceRow;
+use crate::schema::TraceRow;
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
 /// A run held in memory.

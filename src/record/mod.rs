@@ -1,96 +1,102 @@
-//! Outputs that watch a run through [`crate::sim::Observer`]: an in-memory
-//! trace (tests, comparisons), the per-step CSV, rerun `.rrd` recordings and
-//! MCAP files. Files are written under a temporary name and renamed when
-//! complete.
+//! Writers of one run, each an [`crate::sim::Observer`]: an in-memory trace
+//! (tests, comparisons), the per-step CSV, the rerun `.rrd` recording and
+//! the MCAP recording. They write into files they are handed (the
+//! temporary files of [`crate::output`]) and never name, rename or remove
+//! files themselves. The names, units and encodings they write are those of
+//! [`crate::schema`].
 
-pub mod atomic;
 pub mod csv;
-pub mod events;
-pub mod linear_rrd;
 pub mod mcap;
+pub(crate) mod mcap_file;
 pub mod memory;
-pub mod overlay_rrd;
 pub mod rrd;
-pub mod sweep_mcap;
-pub mod sweep_rrd;
-pub mod trace;
+pub(crate) mod rrd_stream;
 
-pub use atomic::{OutputFile, PartialFile};
+pub use mcap_file::McapFile;
 pub use memory::MemoryRecorder;
-pub use trace::TraceRow;
+pub use rrd_stream::RrdStream;
 
-/// Colours given to loads (sweep curves) and to variants (compare overlays),
-/// in order, as RGB.
-pub const PALETTE: [[u8; 3]; 6] = [
-    [220, 50, 47],
-    [38, 139, 210],
-    [133, 153, 0],
-    [203, 75, 22],
-    [108, 113, 196],
-    [42, 161, 152],
-];
+use std::path::{Path, PathBuf};
 
-/// Why a recording could not be written or read.
+/// Boxed error of a dependency that has several error types (the rerun
+/// SDK's stream, serialisation and Arrow errors).
+pub type DependencyError = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// Why a recording could not be written. Each message names the file and
+/// gives the cause once.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum RecordError {
-    /// File system error on a named file.
-    #[error("{path}: {source}")]
+    /// A write to a named file failed.
+    #[error("{path}: {cause}")]
     Io {
-        /// The file.
-        path: std::path::PathBuf,
-        /// Underlying error.
-        source: std::io::Error,
+        /// The file (its final name).
+        path: PathBuf,
+        /// The operating system's error ("No space left on device").
+        cause: std::io::Error,
     },
-    /// Error from the rerun SDK.
-    #[error("rerun recording {path}: {message}")]
+    /// The rerun SDK failed.
+    #[error("rerun recording {path}: {cause}")]
     Rerun {
         /// The file.
-        path: std::path::PathBuf,
+        path: PathBuf,
         /// What failed.
-        message: String,
+        cause: DependencyError,
     },
-    /// Error from the MCAP writer.
-    #[error("MCAP recording {path}: {message}")]
+    /// The MCAP writer failed (other than by a failed write).
+    #[error("MCAP recording {path}: {cause}")]
     Mcap {
         /// The file.
-        path: std::path::PathBuf,
+        path: PathBuf,
         /// What failed.
-        message: String,
+        cause: ::mcap::McapError,
     },
 }
 
 impl RecordError {
     /// A rerun SDK failure while writing `path`.
-    pub fn rerun(path: &std::path::Path, e: impl std::fmt::Display) -> RecordError {
+    pub fn rerun(path: &Path, cause: impl Into<DependencyError>) -> RecordError {
         RecordError::Rerun {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            cause: cause.into(),
         }
     }
 
-    /// An MCAP writer failure while writing `path`.
-    pub fn mcap(path: &std::path::Path, e: impl std::fmt::Display) -> RecordError {
-        RecordError::Mcap {
+    /// An MCAP writer failure while writing `path`; a failed write keeps
+    /// its operating-system error.
+    pub fn mcap(path: &Path, cause: ::mcap::McapError) -> RecordError {
+        match cause {
+            ::mcap::McapError::Io(cause) => RecordError::Io {
+                path: path.to_path_buf(),
+                cause,
+            },
+            cause => RecordError::Mcap {
+                path: path.to_path_buf(),
+                cause,
+            },
+        }
+    }
+
+    /// A failed write to `path`.
+    pub fn io(path: &Path, cause: std::io::Error) -> RecordError {
+        RecordError::Io {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            cause,
         }
     }
 }
 
-/// Recording passes tens of megabytes through short-lived buffers of a few
-/// hundred kilobytes to a few megabytes (Arrow columns, compressed
-/// messages). With glibc's defaults each one is a fresh `mmap` whose pages
-/// fault in and are zeroed, or heap memory trimmed back to the system and
-/// faulted in again; keeping it in the heap makes a 100,000-step recording
-/// about a quarter faster. The memory is reused, not leaked, and freed at
-/// exit. Call it once at the start of the process, before any thread.
-pub fn tune_allocator() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only changes allocator thresholds, and is called
-    // before any thread starts.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
-        libc::mallopt(libc::M_TOP_PAD, 16 << 20);
-    }
+/// What a run recording says about itself.
+#[derive(Debug, Clone)]
+pub struct RecordingMeta {
+    /// Variant name.
+    pub variant: String,
+    /// Mean load (N).
+    pub mean_load_n: f64,
+    /// Mesh frequency asked for (Hz).
+    pub mesh_frequency_hz: f64,
+    /// Config after overrides, as TOML.
+    pub config_toml: String,
+    /// Numeric design parameters, flattened keys (`pinion_lateral_mass_kg`).
+    pub design_values: Vec<(String, f64)>,
 }

@@ -13,58 +13,37 @@
 //! force plot), `/contact/line_state/line_N` (state timeline); `/config`
 //! (the TOML that produced the run).
 
+use std::fs::File;
 use std::path::Path;
+use std::sync::Arc;
 
 use rerun::blueprint::{
     Blueprint, Horizontal, StateTimelineView, Tabs, TensorView, TextDocumentView, TextLogView,
     TimeSeriesView, Vertical,
 };
-use std::sync::Arc;
-
-use half::slice::HalfFloatSliceExt as _;
-use rerun::external::arrow::array::{
-    Array as _, ArrayRef, FixedSizeListArray, Float32Array, Float64Array, ListArray, UInt32Array,
-};
+use rerun::external::arrow::array::{Float32Array, ListArray, UInt32Array};
 use rerun::external::arrow::buffer::OffsetBuffer;
-use rerun::external::arrow::datatypes::{DataType, Field};
-use rerun::external::re_sdk_types::datatypes::TensorBuffer;
+use rerun::external::arrow::datatypes::DataType;
 use rerun::Loggable as _;
 use rerun::{
-    AnyValues, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SerializedComponentColumn,
-    SeriesLines, SeriesPoints, StateChange, Tensor, TensorData, TextDocument, TextLog, TimeColumn,
+    AnyValues, Color, LineStrips2D, Points2D, Scalars, SeriesLines, SeriesPoints, StateChange,
+    Tensor, TextDocument, TextLog,
 };
 
-use super::trace::{lines_in_contact, TraceRow, SCALAR_TRACES};
-use super::{OutputFile, RecordError};
+use super::rrd_stream::{list_column, send_traces, time_columns, vec2_array, RrdStream};
+use super::{RecordError, RecordingMeta};
 use crate::model::ContactModel;
+use crate::schema::trace::{interference_um, lines_in_contact};
+use crate::schema::{
+    key, TraceRow, CONFIG_ENTITY, EVENTS, INTERFERENCE, LINE_STATE, MARKERS_IMPACT, MARKERS_LOSS,
+    PLANE, PROPERTY_DESIGN, PROPERTY_GEARBOUNCE, PROPERTY_SUMMARY, RERUN_VERSION, SCALAR_TRACES,
+};
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
 /// Instants buffered before a block is sent.
 const BLOCK: usize = 4096;
 /// Most contact-plane frames written; longer runs write every n-th instant.
 const MAX_PLANE_FRAMES: u64 = 20_000;
-
-/// Entity of the interference tensor.
-pub const INTERFERENCE_ENTITY: &str = "/contact/interference_um";
-/// Entity of the event log.
-pub const EVENTS_ENTITY: &str = "/events/loss_of_contact";
-/// Entity of the stored config text.
-pub const CONFIG_ENTITY: &str = "/config";
-
-/// What a recording says about itself (stored as properties).
-#[derive(Debug, Clone)]
-pub struct RecordingMeta {
-    /// Variant name.
-    pub variant: String,
-    /// Mean load (N).
-    pub mean_load_n: f64,
-    /// Mesh frequency asked for (Hz).
-    pub mesh_frequency_hz: f64,
-    /// Config after overrides, as TOML.
-    pub config_toml: String,
-    /// Numeric design parameters, flattened keys (`pinion_lateral_mass_kg`).
-    pub design_values: Vec<(String, f64)>,
-}
 
 /// One block of instants, buffered before it is sent as columns. Its
 /// vectors are kept between blocks so their memory is reused.
@@ -104,10 +83,9 @@ impl Block {
     }
 }
 
-/// Writes a run to an `.rrd` file, renamed into place when finished.
+/// Writes a run to an `.rrd` file.
 pub struct RrdRecorder {
-    file: OutputFile,
-    rec: Option<RecordingStream>,
+    stream: Option<RrdStream>,
     meta: RecordingMeta,
     contact: ContactModel,
     block: Block,
@@ -116,200 +94,11 @@ pub struct RrdRecorder {
     line_changes: Vec<(Vec<i64>, Vec<f64>, Vec<&'static str>)>,
 }
 
-/// A component column: `values` cut into one batch per instant by
-/// `offsets` (shared between columns of the same shape).
-fn list_column(
-    values: ArrayRef,
-    offsets: &OffsetBuffer<i32>,
-    descriptor: rerun::ComponentDescriptor,
-) -> Result<SerializedComponentColumn, String> {
-    let item = Field::new_list_field(values.data_type().clone(), true);
-    let list = ListArray::try_new(Arc::new(item), offsets.clone(), values, None)
-        .map_err(|e| e.to_string())?;
-    Ok(SerializedComponentColumn::new(list, descriptor))
-}
-
-/// 2-D points (x, y interleaved) as rerun's `Vec2D` array.
-fn vec2_array(xy: Vec<f32>) -> Result<ArrayRef, String> {
-    let DataType::FixedSizeList(item, 2) = rerun::datatypes::Vec2D::arrow_datatype() else {
-        return Err("Vec2D is not a pair".into());
-    };
-    let a = FixedSizeListArray::try_new(item, 2, Arc::new(Float32Array::from(xy)), None)
-        .map_err(|e| e.to_string())?;
-    Ok(Arc::new(a))
-}
-
-/// Sends one block of instants: the eight scalar traces (trace units, in
-/// [`SCALAR_TRACES`] order) and, when given with its (lines, slices) shape,
-/// the interference of every instant (µm, line-major), under `prefix` (empty
-/// for a run, `/detail/...` for a sweep point) on the `step` and `sim_time`
-/// timelines. The time columns and the offsets are built once and shared
-/// by every entity's chunk.
-pub(crate) fn send_traces(
-    rec: &RecordingStream,
-    path: &Path,
-    prefix: &str,
-    steps: &[i64],
-    times_s: &[f64],
-    scalars: &[Vec<f64>; 8],
-    interference_um: Option<(usize, usize, Vec<f32>)>,
-) -> Result<(), RecordError> {
-    let n = steps.len();
-    let time_columns = [
-        TimeColumn::new_sequence("step", steps.iter().copied()),
-        TimeColumn::new_duration_secs("sim_time", times_s.iter().copied()),
-    ];
-    let unit_offsets = OffsetBuffer::<i32>::from_lengths(std::iter::repeat_n(1, n));
-    for (k, (entity, ..)) in SCALAR_TRACES.iter().enumerate() {
-        let values = Arc::new(Float64Array::from(scalars[k].clone()));
-        let column = list_column(values, &unit_offsets, Scalars::descriptor_scalars())
-            .map_err(|x| RecordError::rerun(path, x))?;
-        rec.send_columns(format!("{prefix}{entity}"), time_columns.clone(), [column])
-            .map_err(|x| RecordError::rerun(path, x))?;
-    }
-    if let Some((lines, slices, values)) = interference_um {
-        if lines * slices > 0 && values.len() == n * lines * slices {
-            let column =
-                tensor_column(lines, slices, values, n).map_err(|x| RecordError::rerun(path, x))?;
-            rec.send_columns(
-                format!("{prefix}{INTERFERENCE_ENTITY}"),
-                time_columns,
-                [column],
-            )
-            .map_err(|x| RecordError::rerun(path, x))?;
-        }
-    }
-    Ok(())
-}
-
-/// The `Tensor:data` column of `n` instants of a lines × slices array,
-/// built as arrow arrays in one go: the shape and dimension names repeated
-/// from a one-row template, the values (line-major, `n · lines · slices` of
-/// them, µm) stored as half floats: 11 significant bits, 0.008 µm steps at
-/// 10 µm and 0.03 µm at 50 µm, which halves the largest part of the file.
-fn tensor_column(
-    lines: usize,
-    slices: usize,
-    values: Vec<f32>,
-    n: usize,
-) -> Result<SerializedComponentColumn, String> {
-    use rerun::external::arrow::array::{
-        new_empty_array, AsArray as _, Float16Array, StructArray, UnionArray,
-    };
-    let per = lines * slices;
-    let mut halves = vec![half::f16::ZERO; values.len()];
-    halves.convert_from_f32_slice(&values);
-    let halves: ArrayRef = Arc::new(Float16Array::from(halves));
-    let template = TensorData::new(
-        vec![lines as u64, slices as u64],
-        TensorBuffer::F16(vec![half::f16::ZERO; per].into()),
-    )
-    .with_dim_names(["line", "slice"]);
-    let mut one = Tensor::update_fields()
-        .with_many_data([template])
-        .columns_of_unit_batches()
-        .map_err(|e| e.to_string())?;
-    let one = one.next().ok_or("no tensor column")?;
-    let row = one
-        .list_array
-        .values()
-        .as_struct_opt()
-        .ok_or("tensor data is not a struct")?
-        .clone();
-    let (fields, columns, _) = row.into_parts();
-    let zeros = UInt32Array::from(vec![0u32; n]);
-    let take = |a: &ArrayRef| {
-        rerun::external::arrow::compute::take(a.as_ref(), &zeros, None).map_err(|e| e.to_string())
-    };
-    let mut repeated: Vec<ArrayRef> = Vec::with_capacity(columns.len());
-    for (i, c) in columns.iter().enumerate() {
-        if i + 1 < columns.len() {
-            repeated.push(take(c)?);
-            continue;
-        }
-        // The value buffer: a dense union whose F16 child holds every instant.
-        let u = c
-            .as_any()
-            .downcast_ref::<UnionArray>()
-            .ok_or("tensor buffer is not a union")?;
-        let f16_id = u.type_id(0);
-        let DataType::Union(union_fields, _) = u.data_type() else {
-            return Err("tensor buffer is not a union".into());
-        };
-        let mut children: Vec<ArrayRef> = Vec::new();
-        for (id, field) in union_fields.iter() {
-            if id == f16_id {
-                let DataType::List(item) = field.data_type() else {
-                    return Err("tensor F16 buffer is not a list".into());
-                };
-                let list = ListArray::try_new(
-                    item.clone(),
-                    OffsetBuffer::from_lengths(std::iter::repeat_n(per, n)),
-                    halves.clone(),
-                    None,
-                )
-                .map_err(|e| e.to_string())?;
-                children.push(Arc::new(list));
-            } else {
-                children.push(new_empty_array(field.data_type()));
-            }
-        }
-        let union = UnionArray::try_new(
-            union_fields.clone(),
-            vec![f16_id; n].into(),
-            Some((0..n as i32).collect()),
-            children,
-        )
-        .map_err(|e| e.to_string())?;
-        repeated.push(Arc::new(union));
-    }
-    let data = StructArray::try_new(fields, repeated, None).map_err(|e| e.to_string())?;
-    let DataType::List(item) = one.list_array.data_type() else {
-        return Err("tensor column is not a list".into());
-    };
-    let list = ListArray::try_new(
-        item.clone(),
-        OffsetBuffer::from_lengths(std::iter::repeat_n(1, n)),
-        Arc::new(data),
-        None,
-    )
-    .map_err(|e| e.to_string())?;
-    Ok(SerializedComponentColumn::new(list, one.descriptor))
-}
-
-/// Opens a rerun stream writing `temp_path` (errors name `path`), with its
-/// recording name and default layout; wall-clock log time is off, so the
-/// same inputs give the same data.
-pub(crate) fn open_stream(
-    temp_path: &Path,
-    path: &Path,
-    name: String,
-    blueprint: Blueprint,
-) -> Result<RecordingStream, RecordError> {
-    let rec = rerun::RecordingStreamBuilder::new("gearbounce")
-        .recording_name(name)
-        .enabled(true)
-        .with_default_blueprint(blueprint)
-        .save(temp_path)
-        .map_err(|e| RecordError::rerun(path, e))?;
-    rec.set_log_time_enabled(false);
-    Ok(rec)
-}
-
-/// Flushes and closes a stream. Closing writes the footer with the chunk
-/// manifest: only then is the file whole and ready to be renamed.
-pub(crate) fn close_stream(rec: RecordingStream, path: &Path) -> Result<(), RecordError> {
-    rec.flush_blocking()
-        .map_err(|x| RecordError::rerun(path, x))?;
-    drop(rec);
-    Ok(())
-}
-
 /// The default layout: force and displacement plots, the interference
 /// heatmap and contact plane, the event log and the line states.
 pub fn run_blueprint() -> Blueprint {
     let force = TimeSeriesView::new("Contact force (N)")
-        .with_contents(["/mesh/contact_force_n", "/events/markers/**"]);
+        .with_contents([SCALAR_TRACES[0].path, "/events/markers/**"]);
     let displacement = TimeSeriesView::new("Displacements along the line of action (µm)")
         .with_contents([
             "/pinion/lateral_um",
@@ -323,13 +112,13 @@ pub fn run_blueprint() -> Blueprint {
         .with_contents(["/mesh/relative_velocity_mm_per_s"]);
     let bearing =
         TimeSeriesView::new("Pinion bearing force (N)").with_contents(["/pinion/bearing_force_n"]);
-    let heatmap = TensorView::new("Interference per slice (µm): lines × slices")
-        .with_origin(INTERFERENCE_ENTITY);
+    let heatmap =
+        TensorView::new("Interference per slice (µm): lines × slices").with_origin(INTERFERENCE);
     let plane =
         rerun::blueprint::Spatial2DView::new("Contact plane (mm): face width × path of contact")
-            .with_origin("/contact/plane");
+            .with_origin(PLANE);
     let events = TextLogView::new("Loss-of-contact events").with_origin("/events");
-    let states = StateTimelineView::new("Contact lines").with_origin("/contact/line_state");
+    let states = StateTimelineView::new("Contact lines").with_origin(LINE_STATE);
     let config = TextDocumentView::new("Config").with_origin(CONFIG_ENTITY);
     Blueprint::new(Vertical::new([
         Horizontal::new([force.into(), displacement.into()]).into(),
@@ -343,24 +132,24 @@ pub fn run_blueprint() -> Blueprint {
 }
 
 impl RrdRecorder {
-    /// Prepares to write `path` for a run of the design described by `meta`.
+    /// Starts writing `file` (its final name is `path`, for messages) for
+    /// a run of the design described by `meta`.
     pub fn new(
+        file: File,
         path: &Path,
         meta: RecordingMeta,
         contact: ContactModel,
     ) -> Result<Self, RecordError> {
-        let file = OutputFile::new(path)?;
         let name = format!(
             "{} at {} N, {} Hz",
             meta.variant,
             crate::config::trim_number(meta.mean_load_n),
             crate::config::trim_number(meta.mesh_frequency_hz)
         );
-        let rec = open_stream(file.temp_path(), path, name, run_blueprint())?;
+        let stream = RrdStream::open(file, path, name, run_blueprint())?;
         let lines = contact.lines;
         Ok(RrdRecorder {
-            file,
-            rec: Some(rec),
+            stream: Some(stream),
             meta,
             contact,
             block: Block::default(),
@@ -370,19 +159,16 @@ impl RrdRecorder {
         })
     }
 
-    /// Where the file went, once finished.
-    pub fn written_path(&self) -> Option<&Path> {
-        self.file.written_path()
-    }
-
-    fn log_statics(&self, rec: &RecordingStream) -> Result<(), RecordError> {
-        let p = self.file.path().to_path_buf();
+    fn log_statics(&self, stream: &RrdStream) -> Result<(), RecordError> {
+        let rec = stream.rec();
+        let p = stream.path().to_path_buf();
         let e = |x: rerun::RecordingStreamError| RecordError::rerun(&p, x);
-        for (entity, name, rgb, _) in SCALAR_TRACES {
+        for trace in SCALAR_TRACES {
+            let rgb = trace.rgb;
             rec.log_static(
-                entity,
+                trace.path,
                 &SeriesLines::new()
-                    .with_names([name])
+                    .with_names([trace.label])
                     .with_colors([Color::from_rgb(rgb[0], rgb[1], rgb[2])]),
             )
             .map_err(e)?;
@@ -450,7 +236,7 @@ impl RrdRecorder {
         )
         .map_err(e)?;
         rec.log_static(
-            INTERFERENCE_ENTITY,
+            INTERFERENCE,
             &Tensor::update_fields()
                 .with_value_range(rerun::components::ValueRange::new(-30.0, 30.0)),
         )
@@ -459,10 +245,11 @@ impl RrdRecorder {
     }
 
     fn flush_block(&mut self) -> Result<(), RecordError> {
-        let p = self.file.path().to_path_buf();
-        let Some(rec) = self.rec.as_ref() else {
+        let Some(stream) = self.stream.as_ref() else {
             return Ok(());
         };
+        let rec = stream.rec();
+        let p = stream.path().to_path_buf();
         if self.block.steps.is_empty() {
             return Ok(());
         }
@@ -476,8 +263,7 @@ impl RrdRecorder {
         let b = &self.block;
         let e = |x: rerun::RecordingStreamError| RecordError::rerun(&p, x);
         send_traces(
-            rec,
-            &p,
+            stream,
             "",
             &b.steps,
             &b.times_s,
@@ -486,12 +272,7 @@ impl RrdRecorder {
         )?;
         if !b.plane_steps.is_empty() {
             let frames = b.plane_steps.len();
-            let plane_times = || {
-                [
-                    TimeColumn::new_sequence("step", b.plane_steps.iter().copied()),
-                    TimeColumn::new_duration_secs("sim_time", b.plane_times_s.iter().copied()),
-                ]
-            };
+            let plane_times = || time_columns(&b.plane_steps, &b.plane_times_s);
             let lines = self.contact.lines;
             let bad = |x: String| RecordError::rerun(&p, x);
             // Every frame has one point per slice of every line.
@@ -545,15 +326,17 @@ impl RrdRecorder {
             .map_err(e)?;
         }
         self.block.clear();
-        Ok(())
+        // A failed write (a full disk) stops the run here.
+        stream.check()
     }
 
     fn finish_inner(&mut self, t: Termination, summary: &RunSummary) -> Result<(), RecordError> {
         self.flush_block()?;
-        let p = self.file.path().to_path_buf();
-        let Some(rec) = self.rec.take() else {
+        let Some(stream) = self.stream.take() else {
             return Ok(());
         };
+        let rec = stream.rec();
+        let p = stream.path().to_path_buf();
         let e = |x: rerun::RecordingStreamError| RecordError::rerun(&p, x);
         let se = |x: rerun::SerializationError| RecordError::rerun(&p, x);
         // Line states, only where they change.
@@ -562,11 +345,8 @@ impl RrdRecorder {
                 continue;
             }
             rec.send_columns(
-                format!("/contact/line_state/line_{}", j + 1),
-                [
-                    TimeColumn::new_sequence("step", steps.iter().copied()),
-                    TimeColumn::new_duration_secs("sim_time", times.iter().copied()),
-                ],
+                format!("{LINE_STATE}/line_{}", j + 1),
+                time_columns(steps, times),
                 StateChange::new()
                     .with_state(states.iter().copied())
                     .columns_of_unit_batches()
@@ -575,7 +355,7 @@ impl RrdRecorder {
             .map_err(e)?;
         }
         // Events: an entry when contact is lost, another when it returns.
-        let log = super::events::event_log(summary);
+        let log = crate::schema::events::event_log(summary);
         let (mut loss_steps, mut loss_times) = (Vec::new(), Vec::new());
         let (mut hit_steps, mut hit_times, mut hit_force) = (Vec::new(), Vec::new(), Vec::new());
         for ev in &summary.events {
@@ -588,31 +368,24 @@ impl RrdRecorder {
             }
         }
         if !log.is_empty() {
+            let (steps, times): (Vec<i64>, Vec<f64>) =
+                log.iter().map(|e| (e.step as i64, e.time_s)).unzip();
             rec.send_columns(
-                EVENTS_ENTITY,
-                [
-                    TimeColumn::new_sequence("step", log.iter().map(|e| e.step as i64)),
-                    TimeColumn::new_duration_secs("sim_time", log.iter().map(|e| e.time_s)),
-                ],
+                EVENTS,
+                time_columns(&steps, &times),
                 TextLog::update_fields()
                     .with_many_text(log.iter().map(|e| e.text.clone()))
-                    .with_many_level(log.iter().map(|e| {
-                        rerun::components::TextLogLevel::from(if e.is_loss {
-                            "WARN"
-                        } else {
-                            "INFO"
-                        })
-                    }))
+                    .with_many_level(
+                        log.iter()
+                            .map(|e| rerun::components::TextLogLevel::from(e.level)),
+                    )
                     .columns_of_unit_batches()
                     .map_err(se)?,
             )
             .map_err(e)?;
             rec.send_columns(
-                "/events/markers/loss",
-                [
-                    TimeColumn::new_sequence("step", loss_steps.iter().copied()),
-                    TimeColumn::new_duration_secs("sim_time", loss_times.iter().copied()),
-                ],
+                MARKERS_LOSS,
+                time_columns(&loss_steps, &loss_times),
                 Scalars::new(std::iter::repeat_n(0.0, loss_steps.len()))
                     .columns_of_unit_batches()
                     .map_err(se)?,
@@ -620,11 +393,8 @@ impl RrdRecorder {
             .map_err(e)?;
             if !hit_steps.is_empty() {
                 rec.send_columns(
-                    "/events/markers/impact",
-                    [
-                        TimeColumn::new_sequence("step", hit_steps.iter().copied()),
-                        TimeColumn::new_duration_secs("sim_time", hit_times.iter().copied()),
-                    ],
+                    MARKERS_IMPACT,
+                    time_columns(&hit_steps, &hit_times),
                     Scalars::new(hit_force.iter().copied())
                         .columns_of_unit_batches()
                         .map_err(se)?,
@@ -635,21 +405,19 @@ impl RrdRecorder {
         // Properties: what this file is, the design, the summary.
         let text = |s: &str| [rerun::components::Text::from(s)];
         let status = t.as_str();
+        let summary_json = serde_json::to_string(summary).map_err(|x| RecordError::rerun(&p, x))?;
         rec.send_property(
-            "gearbounce",
+            PROPERTY_GEARBOUNCE,
             &AnyValues::default()
-                .with_component::<rerun::components::Text>("kind", text("run"))
-                .with_component::<rerun::components::Text>("status", text(status))
-                .with_component::<rerun::components::Text>("variant", text(&self.meta.variant))
+                .with_component::<rerun::components::Text>(key::KIND, text("run"))
+                .with_component::<rerun::components::Text>(key::STATUS, text(status))
+                .with_component::<rerun::components::Text>(key::VARIANT, text(&self.meta.variant))
                 .with_component::<rerun::components::Text>(
-                    "gearbounce_version",
+                    key::GEARBOUNCE_VERSION,
                     text(crate::VERSION),
                 )
-                .with_component::<rerun::components::Text>("rerun_version", text(RERUN_VERSION))
-                .with_component::<rerun::components::Text>(
-                    "summary_json",
-                    text(&serde_json::to_string(summary).unwrap_or_default()),
-                ),
+                .with_component::<rerun::components::Text>(key::RERUN_VERSION, text(RERUN_VERSION))
+                .with_component::<rerun::components::Text>(key::SUMMARY_JSON, text(&summary_json)),
         )
         .map_err(e)?;
         let mut design = AnyValues::default();
@@ -658,9 +426,9 @@ impl RrdRecorder {
                 rerun::ComponentIdentifier::try_new(k).map_err(|x| RecordError::rerun(&p, x))?;
             design = design.with_component::<rerun::components::Scalar>(field, [*v]);
         }
-        rec.send_property("design", &design).map_err(e)?;
+        rec.send_property(PROPERTY_DESIGN, &design).map_err(e)?;
         rec.send_property(
-            "summary",
+            PROPERTY_SUMMARY,
             &AnyValues::default()
                 .with_component::<rerun::components::Scalar>("steps", [summary.steps as f64])
                 .with_component::<rerun::components::Scalar>(
@@ -685,16 +453,9 @@ impl RrdRecorder {
                 ),
         )
         .map_err(e)?;
-        close_stream(rec, &p)?;
-        // A failed run keeps what it computed, under a name that says so.
-        self.file
-            .finish(matches!(t, Termination::Diverged { .. }))?;
-        Ok(())
+        stream.close()
     }
 }
-
-/// The rerun SDK version this build writes.
-pub const RERUN_VERSION: &str = "0.36.3";
 
 impl Observer for RrdRecorder {
     fn wants_interference(&self) -> bool {
@@ -711,8 +472,8 @@ impl Observer for RrdRecorder {
             s.reserve(BLOCK);
         }
         b.interference_um.reserve(BLOCK * per);
-        if let Some(rec) = self.rec.as_ref() {
-            self.log_statics(rec)?;
+        if let Some(stream) = self.stream.as_ref() {
+            self.log_statics(stream)?;
         }
         Ok(())
     }
@@ -729,8 +490,7 @@ impl Observer for RrdRecorder {
             b.scalars[k].push(v);
         }
         if let Some(delta) = s.interference_m {
-            b.interference_um
-                .extend(super::trace::interference_um(delta));
+            b.interference_um.extend(interference_um(delta));
             let slices = self.contact.slices;
             for (j, touching) in lines_in_contact(delta, slices).enumerate() {
                 if self.line_state[j] != Some(touching) {

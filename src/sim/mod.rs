@@ -4,11 +4,12 @@
 //! code itself writes nothing anywhere.
 
 pub mod observer;
-pub mod spectrum;
-pub mod summary;
+pub(crate) mod spectrum;
+pub(crate) mod summary;
 
 pub use observer::{Fanout, NoObserver, Observer, ObserverError, RunInfo, Sample, Termination};
-pub use summary::{ContactEvent, RunSummary, Summarizer};
+pub(crate) use summary::Summarizer;
+pub use summary::{ContactEvent, RunSummary, MAX_SPECTRUM_SAMPLES};
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -22,10 +23,11 @@ pub const DIVERGED_VELOCITY_M_PER_S: f64 = 1.0e3;
 
 /// Why a run could not finish.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SimError {
     /// The state became non-finite or absurd.
     #[error(
-        "the run diverged at step {step} (t = {time_s:.6} s): the state became non-finite or absurd (displacement over {DIVERGED_DISPLACEMENT_M} m or velocity over {DIVERGED_VELOCITY_M_PER_S} m/s); the semi-implicit Euler scheme is stable in full contact only for time steps below {stable_step_limit_s:.3e} s (this run used {time_step_s:.3e} s)"
+        "the run diverged at step {step} (t = {time_s:.6} s): the state became non-finite or absurd (displacement over {limit_m:.3e} m or velocity over {limit_m_per_s:.3e} m/s)"
     )]
     Diverged {
         /// Step at which the state became unusable.
@@ -34,18 +36,20 @@ pub enum SimError {
         time_s: f64,
         /// Time step used (s).
         time_step_s: f64,
-        /// Largest stable time step in full contact (s).
-        stable_step_limit_s: f64,
+        /// Largest displacement accepted (m).
+        limit_m: f64,
+        /// Largest velocity accepted (m/s).
+        limit_m_per_s: f64,
         /// Figures gathered up to the failure.
         summary: Box<RunSummary>,
     },
     /// An observer failed (a file could not be written, for example).
-    #[error("recording failed at step {step}: {source}")]
+    #[error("recording failed at step {step}: {cause}")]
     Observer {
         /// Step being recorded.
         step: u64,
         /// The observer's error.
-        source: ObserverError,
+        cause: ObserverError,
     },
 }
 
@@ -60,21 +64,21 @@ pub struct RunOutcome {
     pub summary: RunSummary,
 }
 
-/// A design made ready to step.
+/// A checked design made ready to step; its state is its own.
 #[derive(Debug, Clone)]
 pub struct Simulation {
     /// The design.
-    pub design: Design,
+    design: Design,
     /// Dynamics of the pair.
-    pub pair: Pair,
+    pair: Pair,
     /// Contact model.
-    pub contact: ContactModel,
+    contact: ContactModel,
     /// Steps per mesh cycle.
-    pub steps_per_mesh: f64,
+    steps_per_mesh: f64,
     /// Steps in a full run.
-    pub total_steps: u64,
+    total_steps: u64,
     /// Time step (s).
-    pub time_step_s: f64,
+    time_step_s: f64,
     /// Relief pattern per mesh position, when the steps per mesh are whole
     /// and the table is small (the relief does not depend on the state).
     relief_table: Option<ReliefTable>,
@@ -137,7 +141,7 @@ impl ReliefTable {
 impl Simulation {
     /// Prepares a checked design.
     pub fn new(design: &Design) -> Simulation {
-        let contact = ContactModel::new(&design.mesh);
+        let contact = ContactModel::new(design.mesh());
         let steps_per_mesh = design.steps_per_mesh();
         Simulation {
             pair: Pair::new(design),
@@ -145,9 +149,39 @@ impl Simulation {
             contact,
             steps_per_mesh,
             total_steps: design.total_steps(),
-            time_step_s: design.run.time_step_s,
+            time_step_s: design.run().time_step_s(),
             design: design.clone(),
         }
+    }
+
+    /// The design being simulated.
+    pub fn design(&self) -> &Design {
+        &self.design
+    }
+
+    /// The pair's masses, stiffnesses and damping.
+    pub fn pair(&self) -> &Pair {
+        &self.pair
+    }
+
+    /// The sliced contact model.
+    pub fn contact(&self) -> &ContactModel {
+        &self.contact
+    }
+
+    /// Time steps per mesh cycle (whole in book phase).
+    pub fn steps_per_mesh(&self) -> f64 {
+        self.steps_per_mesh
+    }
+
+    /// Integration steps of a full run.
+    pub fn total_steps(&self) -> u64 {
+        self.total_steps
+    }
+
+    /// Time step (s).
+    pub fn time_step_s(&self) -> f64 {
+        self.time_step_s
     }
 
     /// Progress through the mesh cycle used by integration step `step`
@@ -273,7 +307,7 @@ impl Simulation {
         );
         observer
             .begin(&info)
-            .map_err(|source| SimError::Observer { step: 0, source })?;
+            .map_err(|cause| SimError::Observer { step: 0, cause })?;
         let mut state = start;
         let mut termination = Termination::Completed;
         let mut k: u64 = 0;
@@ -326,10 +360,8 @@ impl Simulation {
                 mesh_shift_m: shift,
                 interference_m: if want_pattern { Some(&pattern) } else { None },
             };
-            if let Err(source) = observer.sample(&sample) {
-                let summary = summarizer.finish(k);
-                let _ = observer.finish(Termination::Interrupted { steps_taken: k }, &summary);
-                return Err(SimError::Observer { step: k, source });
+            if let Err(cause) = observer.sample(&sample) {
+                return Err(SimError::Observer { step: k, cause });
             }
             if is_last {
                 break;
@@ -343,7 +375,8 @@ impl Simulation {
                     step: k,
                     time_s: (first_step + k) as f64 * dt,
                     time_step_s: dt,
-                    stable_step_limit_s: crate::linear::stable_step_limit_s(&self.design),
+                    limit_m: DIVERGED_DISPLACEMENT_M,
+                    limit_m_per_s: DIVERGED_VELOCITY_M_PER_S,
                     summary: Box::new(summary),
                 });
             }
@@ -354,7 +387,7 @@ impl Simulation {
         let summary = summarizer.finish(k);
         observer
             .finish(termination, &summary)
-            .map_err(|source| SimError::Observer { step: k, source })?;
+            .map_err(|cause| SimError::Observer { step: k, cause })?;
         Ok(RunOutcome {
             termination,
             final_state: state,

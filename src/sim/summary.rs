@@ -6,7 +6,14 @@
 //! peak force is taken over the forces of integration steps `n0..N` (each
 //! computed from the state at the start of its step, instants `n0−1..N−1`),
 //! and the bearing-force FFT over the pinion displacement after those steps
-//! (instants `n0..N`). Contact share and events cover the whole run.
+//! (instants `n0..N`), or over the last [`MAX_SPECTRUM_SAMPLES`] of them
+//! when the window is longer: the memory of a run is bounded whatever its
+//! length (16 MiB here), and the last stretch of a long run is its settled
+//! part. Contact share and events cover the whole run.
+
+/// Most pinion-displacement samples kept for the bearing-force spectrum
+/// (2²¹, 16 MiB; a window of 100 meshes of 20,000 steps fits).
+pub const MAX_SPECTRUM_SAMPLES: usize = 1 << 21;
 
 use serde::{Deserialize, Serialize};
 
@@ -51,7 +58,8 @@ pub struct RunSummary {
     /// Peak contact force after settling over mean load (–).
     pub dynamic_factor: f64,
     /// Peak-to-peak pinion bearing force, the book's FFT measure:
-    /// `sp·4·max_{m≥1}|X_m|/n` of the pinion displacement after settling (N).
+    /// `sp·4·max_{m≥1}|X_m|/n` of the pinion displacement after settling (N;
+    /// over the last [`MAX_SPECTRUM_SAMPLES`] instants of a longer run).
     pub pinion_bearing_force_pp_n: f64,
     /// Share of instants with no slice in contact (–, whole run).
     pub loss_of_contact_fraction: f64,
@@ -74,8 +82,11 @@ pub struct Summarizer {
     /// cycles per sample (Hz × time step): hints for the spectrum.
     expected_cycles_per_sample: Vec<f64>,
     max_force_n: f64,
-    /// Pinion displacement after settling (µm), for the FFT.
+    /// Pinion displacement after settling (µm), for the FFT: the last
+    /// [`MAX_SPECTRUM_SAMPLES`] at most, kept in a ring once full.
     pinion_um: Vec<f64>,
+    /// Where the next sample goes once the ring is full.
+    ring_next: usize,
     out_of_contact: u64,
     samples: u64,
     in_contact: bool,
@@ -111,7 +122,8 @@ impl Summarizer {
                 .map(|f| f * time_step_s)
                 .collect(),
             max_force_n: f64::NEG_INFINITY,
-            pinion_um: Vec::with_capacity(keep.min(1 << 26)),
+            pinion_um: Vec::with_capacity(keep.min(MAX_SPECTRUM_SAMPLES)),
+            ring_next: 0,
             out_of_contact: 0,
             samples: 0,
             in_contact: true,
@@ -140,7 +152,13 @@ impl Summarizer {
             self.max_force_n = force_n;
         }
         if index >= self.settle_steps {
-            self.pinion_um.push(pinion_lateral_m * 1e6);
+            let x_um = pinion_lateral_m * 1e6;
+            if self.pinion_um.len() < MAX_SPECTRUM_SAMPLES {
+                self.pinion_um.push(x_um);
+            } else {
+                self.pinion_um[self.ring_next] = x_um;
+                self.ring_next = (self.ring_next + 1) % MAX_SPECTRUM_SAMPLES;
+            }
         }
         self.samples += 1;
         self.last_force_n = force_n;
@@ -207,6 +225,8 @@ impl Summarizer {
         } else {
             self.last_force_n
         };
+        // The ring in time order: the oldest sample first.
+        self.pinion_um.rotate_left(self.ring_next);
         let pp = crate::sim::spectrum::bearing_force_pp_n(
             &self.pinion_um,
             self.pinion_support_n_per_m / 1e6,

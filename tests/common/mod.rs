@@ -27,9 +27,7 @@ pub fn design_from(config: &str, overrides: &[&str]) -> Design {
         .iter()
         .map(|s| s.parse().expect("override"))
         .collect();
-    config::load(&root().join(config), &o)
-        .expect("config loads")
-        .0
+    config::load(&root().join(config), &o).expect("config loads")
 }
 
 /// The Octave trace: per book step n = 1..N, (force N, pinion displacement µm).
@@ -93,4 +91,69 @@ pub fn partial_files(dir: &Path) -> Vec<String> {
                 .collect()
         })
         .unwrap_or_default()
+}
+
+/// A little-endian CDR reader written apart from the crate's, for the
+/// messages gearbounce's `.mcap` files carry.
+pub struct CdrReader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> CdrReader<'a> {
+    /// Past the 4-byte encapsulation header; `None` unless little-endian CDR.
+    pub fn new(buf: &'a [u8]) -> Option<Self> {
+        (buf.len() >= 4 && buf[0] == 0 && buf[1] == 1).then_some(CdrReader { buf, pos: 4 })
+    }
+    fn take(&mut self, n: usize, align: usize) -> Option<&'a [u8]> {
+        while (self.pos - 4) % align != 0 {
+            self.pos += 1;
+        }
+        let s = self.buf.get(self.pos..self.pos + n)?;
+        self.pos += n;
+        Some(s)
+    }
+    /// A `uint8`.
+    pub fn u8(&mut self) -> Option<u8> {
+        Some(self.take(1, 1)?[0])
+    }
+    /// A `uint32`.
+    pub fn u32(&mut self) -> Option<u32> {
+        Some(u32::from_le_bytes(self.take(4, 4)?.try_into().ok()?))
+    }
+    /// A `float64`.
+    pub fn f64(&mut self) -> Option<f64> {
+        Some(f64::from_le_bytes(self.take(8, 8)?.try_into().ok()?))
+    }
+    /// A `string` (length with its NUL, then the bytes).
+    pub fn string(&mut self) -> Option<String> {
+        let n = self.u32()? as usize;
+        let s = self.take(n, 1)?;
+        Some(String::from_utf8_lossy(&s[..n.saturating_sub(1)]).into_owned())
+    }
+    /// A `MultiArrayLayout`: its (label, size) dimensions.
+    pub fn layout(&mut self) -> Option<Vec<(String, u32)>> {
+        let n = self.u32()?;
+        let mut dims = Vec::new();
+        for _ in 0..n {
+            let label = self.string()?;
+            let size = self.u32()?;
+            let _stride = self.u32()?;
+            dims.push((label, size));
+        }
+        let _offset = self.u32()?;
+        Some(dims)
+    }
+    /// A `float64[]`.
+    pub fn f64s(&mut self) -> Option<Vec<f64>> {
+        let n = self.u32()? as usize;
+        (0..n).map(|_| self.f64()).collect()
+    }
+    /// A `float32[]`.
+    pub fn f32s(&mut self) -> Option<Vec<f32>> {
+        let n = self.u32()? as usize;
+        (0..n)
+            .map(|_| Some(f32::from_le_bytes(self.take(4, 4)?.try_into().ok()?)))
+            .collect()
+    }
 }

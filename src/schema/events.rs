@@ -14,9 +14,16 @@ pub struct EventEntry {
     /// True for a loss of contact, false for its return (or an open gap at
     /// the end of the run).
     pub is_loss: bool,
+    /// Log level: `WARN` for a loss of contact, `INFO` for its return.
+    pub level: &'static str,
     /// The text.
     pub text: String,
 }
+
+/// The log level of a warning (rerun's `TextLogLevel` name).
+pub const WARN: &str = "WARN";
+/// The log level of information (rerun's `TextLogLevel` name).
+pub const INFO: &str = "INFO";
 
 /// The entries of a run, in time order.
 pub fn event_log(summary: &RunSummary) -> Vec<EventEntry> {
@@ -27,6 +34,7 @@ pub fn event_log(summary: &RunSummary) -> Vec<EventEntry> {
             step: ev.start_index,
             time_s: ev.start_time_s,
             is_loss: true,
+            level: WARN,
             text: format!(
                 "loss of contact #{n} at t = {:.3} ms",
                 ev.start_time_s * 1e3
@@ -59,6 +67,7 @@ pub fn event_log(summary: &RunSummary) -> Vec<EventEntry> {
             step,
             time_s,
             is_loss: false,
+            level: INFO,
             text,
         });
     }

@@ -1,57 +1,78 @@
 //! One row of the per-step trace: every scalar the recorders write, all
-//! evaluated at the same instant.
+//! evaluated at the same instant, with the entity (topic) name, label,
+//! colour and unit of each.
 
 use serde::{Deserialize, Serialize};
 
 use crate::sim::Sample;
 
-/// The scalar traces every recording carries, in this order: entity path
-/// (MCAP topic), series name, colour, and the factor from SI to the unit in
-/// the name.
-pub const SCALAR_TRACES: [(&str, &str, [u8; 3], f64); 8] = [
-    (
+/// One scalar trace of every recording.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScalarTrace {
+    /// `.rrd` entity path and MCAP topic; the unit is in the name.
+    pub path: &'static str,
+    /// Series name shown in plots and legends, with the unit.
+    pub label: &'static str,
+    /// Plot colour (RGB).
+    pub rgb: [u8; 3],
+    /// Factor from the SI value to the unit in the name (1e6 for µm).
+    pub per_si: f64,
+}
+
+const fn trace(path: &'static str, label: &'static str, rgb: [u8; 3], per_si: f64) -> ScalarTrace {
+    ScalarTrace {
+        path,
+        label,
+        rgb,
+        per_si,
+    }
+}
+
+/// The scalar traces every recording carries, in this order.
+pub const SCALAR_TRACES: [ScalarTrace; 8] = [
+    trace(
         "/mesh/contact_force_n",
         "contact force (N)",
         [220, 50, 47],
         1.0,
     ),
-    (
+    trace(
         "/mesh/pitch_interference_um",
         "pitch-point interference (µm)",
         [38, 139, 210],
         1e6,
     ),
-    (
+    trace(
         "/mesh/relative_velocity_mm_per_s",
         "relative velocity (mm/s)",
         [133, 153, 0],
         1e3,
     ),
-    (
+    trace(
         "/pinion/lateral_um",
         "pinion lateral (µm)",
         [203, 75, 22],
         1e6,
     ),
-    (
+    trace(
         "/wheel/lateral_um",
         "wheel lateral (µm)",
         [108, 113, 196],
         1e6,
     ),
-    (
+    trace(
         "/pinion/torsion_um",
         "pinion torsion × base radius (µm)",
         [181, 137, 0],
         1e6,
     ),
-    (
+    trace(
         "/wheel/torsion_um",
         "wheel torsion × base radius (µm)",
         [42, 161, 152],
         1e6,
     ),
-    (
+    trace(
         "/pinion/bearing_force_n",
         "pinion bearing force (N)",
         [211, 54, 130],
@@ -143,14 +164,14 @@ impl TraceRow {
     pub fn scalars_in_trace_units(&self) -> [f64; 8] {
         let mut v = self.scalars_si();
         for (x, trace) in v.iter_mut().zip(SCALAR_TRACES) {
-            *x *= trace.3;
+            *x *= trace.per_si;
         }
         v
     }
 
     /// Sets trace `k` ([`SCALAR_TRACES`] order) from a value in its unit.
     pub fn set_scalar_in_trace_units(&mut self, k: usize, value: f64) {
-        let si = value / SCALAR_TRACES[k].3;
+        let si = value / SCALAR_TRACES[k].per_si;
         match k {
             0 => self.contact_force_n = si,
             1 => self.pitch_interference_m = si,

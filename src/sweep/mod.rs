@@ -15,15 +15,20 @@
 //! load and simulated frequency, whatever the direction; in book phase every
 //! frequency with the same whole steps per mesh) are run once and reported at
 //! each requested frequency.
+//!
+//! Every point's design is checked ([`Design::with`]) and the work bounded
+//! ([`work`]) before any point runs. A stop request (SIGINT, SIGTERM) ends
+//! the running points at their next check and keeps every point already
+//! computed ([`SweepOutcome::interrupted`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Design, Phase};
+use crate::config::{ConfigError, Design, Phase, Work};
 use crate::model::State;
-use crate::record::TraceRow;
+use crate::schema::TraceRow;
 use crate::sim::{
     NoObserver, Observer, ObserverError, RunInfo, RunSummary, Sample, SimError, Simulation,
     Termination,
@@ -63,51 +68,138 @@ pub enum Start {
     Previous,
 }
 
-/// What to sweep.
-#[derive(Debug, Clone)]
+/// What to sweep: checked when made ([`SweepPlan::new`]), so that a plan
+/// always has points, every frequency and load is finite and positive, and
+/// both lists rise without repeats.
+#[derive(Debug, Clone, PartialEq)]
 pub struct SweepPlan {
-    /// Mesh frequencies in rising order (Hz).
-    pub frequencies_hz: Vec<f64>,
-    /// Mean loads (N).
-    pub loads_n: Vec<f64>,
-    /// Directions to run.
-    pub directions: Vec<Direction>,
-    /// Where points start.
-    pub start: Start,
+    frequencies_hz: Vec<f64>,
+    loads_n: Vec<f64>,
+    directions: Vec<Direction>,
+    start: Start,
+}
+
+/// Most frequencies in one sweep.
+pub const MAX_FREQUENCIES: usize = 100_000;
+/// Most loads in one sweep.
+pub const MAX_LOADS: usize = 1_000;
+/// Most points in one sweep (frequencies × loads × directions).
+pub const MAX_POINTS: usize = 1_000_000;
+
+/// Why a sweep plan cannot be made. The messages name the value; the
+/// command line adds the option it came from.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// No frequency, load or direction.
+    #[error("no {0} to sweep")]
+    Empty(&'static str),
+    /// A frequency that is not a positive finite number.
+    #[error("{value} Hz: a frequency must be a positive finite number (Hz)")]
+    Frequency {
+        /// The value.
+        value: f64,
+    },
+    /// A load that is not a positive finite number.
+    #[error("{value} N: a load must be a positive finite number (N)")]
+    Load {
+        /// The value.
+        value: f64,
+    },
+    /// Values not in rising order, or repeated.
+    #[error("{what} must rise without repeats: {earlier} is followed by {later}")]
+    Order {
+        /// `frequencies` or `loads`.
+        what: &'static str,
+        /// The earlier value.
+        earlier: f64,
+        /// The value after it.
+        later: f64,
+    },
+    /// A direction given twice.
+    #[error("the direction {0} is given twice")]
+    RepeatedDirection(&'static str),
+    /// Too many values.
+    #[error("{count} {what}: at most {max} per sweep")]
+    TooMany {
+        /// `frequencies`, `loads` or `points`.
+        what: &'static str,
+        /// How many were asked for.
+        count: usize,
+        /// The most allowed.
+        max: usize,
+    },
+    /// A malformed range.
+    #[error(
+        "--from {from} --to {to} --step {step}: need 0 < from ≤ to and step > 0 (Hz), all finite"
+    )]
+    Range {
+        /// First frequency (Hz).
+        from: f64,
+        /// Last frequency (Hz).
+        to: f64,
+        /// Step (Hz).
+        step: f64,
+    },
 }
 
 /// Why a sweep could not run.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SweepError {
-    /// The plan is empty or malformed.
-    #[error("{0}")]
-    Plan(String),
-    /// A point's design is invalid (frequency the step cannot resolve, ...).
-    #[error("point at {load_n} N, {frequency_hz} Hz: {source}")]
+    /// The plan is malformed.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    /// A point's design is invalid (a frequency the step cannot resolve...).
+    #[error("point at {load_n} N, {frequency_hz} Hz: {cause}")]
     Config {
         /// Load of the point (N).
         load_n: f64,
         /// Frequency of the point (Hz).
         frequency_hz: f64,
         /// The error.
-        source: crate::config::ConfigError,
+        cause: ConfigError,
     },
     /// A point diverged.
-    #[error("point at {load_n} N, {frequency_hz} Hz: {source}")]
+    #[error("point at {load_n} N, {frequency_hz} Hz: {cause}")]
     Sim {
         /// Load of the point (N).
         load_n: f64,
         /// Frequency of the point (Hz).
         frequency_hz: f64,
         /// The error.
-        source: SimError,
+        cause: SimError,
     },
-    /// Stopped by Ctrl-C.
-    #[error("the sweep was interrupted")]
-    Interrupted,
     /// A point's detail could not be written.
-    #[error("writing a point's detail: {0}")]
-    Detail(String),
+    #[error("point at {load_n} N, {frequency_hz} Hz: writing its detail: {cause}")]
+    Detail {
+        /// Load of the point (N).
+        load_n: f64,
+        /// Frequency of the point (Hz).
+        frequency_hz: f64,
+        /// The writer's error.
+        cause: ObserverError,
+    },
+}
+
+/// A point that stopped because a stop was requested (not an error: the
+/// sweep keeps what it computed).
+#[derive(Debug)]
+struct Stopped;
+
+/// A point's result: computed, failed, or stopped by a request.
+type PointResult<T> = Result<T, PointEnd>;
+
+#[derive(Debug)]
+enum PointEnd {
+    Failed(SweepError),
+    Stopped(Stopped),
+}
+
+impl From<SweepError> for PointEnd {
+    fn from(e: SweepError) -> Self {
+        PointEnd::Failed(e)
+    }
 }
 
 /// One point of a sweep.
@@ -135,13 +227,13 @@ pub struct SweepPoint {
     pub meshes_run: u64,
 }
 
-/// CSV column names, in order.
+/// CSV column names of a sweep's table, in order.
 pub const CSV_COLUMNS: &str = "mesh_frequency_hz,mean_load_n,direction,max_contact_force_n,dynamic_factor,pinion_bearing_force_pp_n,loss_of_contact_fraction,loss_of_contact_events,settled,meshes_run";
 
 impl SweepPoint {
     /// The point as a CSV row (numbers in round-trip form).
     pub fn csv_row(&self) -> String {
-        use crate::record::csv::Num;
+        use crate::schema::csv::Num;
         format!(
             "{},{},{},{},{},{},{},{},{},{}",
             Num(self.mesh_frequency_hz),
@@ -159,42 +251,109 @@ impl SweepPoint {
 }
 
 impl SweepPlan {
+    /// Checks a plan: frequencies (Hz) and loads (N) positive, finite,
+    /// rising without repeats and bounded in number ([`MAX_FREQUENCIES`],
+    /// [`MAX_LOADS`], [`MAX_POINTS`]), directions without repeats.
+    pub fn new(
+        frequencies_hz: Vec<f64>,
+        loads_n: Vec<f64>,
+        directions: Vec<Direction>,
+        start: Start,
+    ) -> Result<SweepPlan, PlanError> {
+        fn rising(what: &'static str, v: &[f64]) -> Result<(), PlanError> {
+            match v.windows(2).find(|w| !(w[1] > w[0])) {
+                Some(w) => Err(PlanError::Order {
+                    what,
+                    earlier: w[0],
+                    later: w[1],
+                }),
+                None => Ok(()),
+            }
+        }
+        if frequencies_hz.is_empty() {
+            return Err(PlanError::Empty("frequency"));
+        }
+        if loads_n.is_empty() {
+            return Err(PlanError::Empty("load"));
+        }
+        if directions.is_empty() {
+            return Err(PlanError::Empty("direction"));
+        }
+        if let Some(&value) = frequencies_hz
+            .iter()
+            .find(|f| !(f.is_finite() && **f > 0.0))
+        {
+            return Err(PlanError::Frequency { value });
+        }
+        if let Some(&value) = loads_n.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
+            return Err(PlanError::Load { value });
+        }
+        rising("frequencies", &frequencies_hz)?;
+        rising("loads", &loads_n)?;
+        if directions.len() == 2 && directions[0] == directions[1] {
+            return Err(PlanError::RepeatedDirection(directions[0].as_str()));
+        }
+        for (what, count, max) in [
+            ("frequencies", frequencies_hz.len(), MAX_FREQUENCIES),
+            ("loads", loads_n.len(), MAX_LOADS),
+            ("directions", directions.len(), 2),
+            (
+                "points",
+                frequencies_hz.len() * loads_n.len() * directions.len(),
+                MAX_POINTS,
+            ),
+        ] {
+            if count > max {
+                return Err(PlanError::TooMany { what, count, max });
+            }
+        }
+        Ok(SweepPlan {
+            frequencies_hz,
+            loads_n,
+            directions,
+            start,
+        })
+    }
+
     /// Frequencies `from..=to` by `step` (Hz), checked.
-    pub fn frequency_range(from: f64, to: f64, step: f64) -> Result<Vec<f64>, SweepError> {
+    pub fn frequency_range(from: f64, to: f64, step: f64) -> Result<Vec<f64>, PlanError> {
         if !(from.is_finite() && to.is_finite() && step.is_finite())
             || from <= 0.0
             || step <= 0.0
             || to < from
         {
-            return Err(SweepError::Plan(format!(
-                "--from {from} --to {to} --step {step}: need 0 < from ≤ to and step > 0 (Hz)"
-            )));
+            return Err(PlanError::Range { from, to, step });
         }
-        let n = ((to - from) / step + 1e-9).floor() as usize + 1;
-        if n > 100_000 {
-            return Err(SweepError::Plan(format!(
-                "{n} frequencies: at most 100000 per sweep"
-            )));
+        let count = ((to - from) / step + 1e-9).floor() + 1.0;
+        if count > MAX_FREQUENCIES as f64 {
+            return Err(PlanError::TooMany {
+                what: "frequencies",
+                count: count.min(usize::MAX as f64) as usize,
+                max: MAX_FREQUENCIES,
+            });
         }
+        let n = count as usize;
         Ok((0..n).map(|i| from + i as f64 * step).collect())
     }
 
-    fn check(&self) -> Result<(), SweepError> {
-        if self.frequencies_hz.is_empty() {
-            return Err(SweepError::Plan("no frequencies to sweep".into()));
-        }
-        if self.loads_n.is_empty() {
-            return Err(SweepError::Plan("no loads to sweep".into()));
-        }
-        if self.directions.is_empty() {
-            return Err(SweepError::Plan("no direction to sweep".into()));
-        }
-        if let Some(l) = self.loads_n.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
-            return Err(SweepError::Plan(format!(
-                "--loads: {l} is not a positive load (N)"
-            )));
-        }
-        Ok(())
+    /// Mesh frequencies in rising order (Hz).
+    pub fn frequencies_hz(&self) -> &[f64] {
+        &self.frequencies_hz
+    }
+
+    /// Mean loads in rising order (N).
+    pub fn loads_n(&self) -> &[f64] {
+        &self.loads_n
+    }
+
+    /// Directions to run.
+    pub fn directions(&self) -> &[Direction] {
+        &self.directions
+    }
+
+    /// Where points start.
+    pub fn start(&self) -> Start {
+        self.start
     }
 
     /// Number of points.
@@ -202,67 +361,88 @@ impl SweepPlan {
         self.frequencies_hz.len() * self.loads_n.len() * self.directions.len()
     }
 
-    /// True when the plan has no points.
+    /// Always false: a plan has at least one point.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
 }
 
-fn point_design(
-    base: &Design,
-    load_n: f64,
-    frequency_hz: f64,
-    settle_s: Option<f64>,
-) -> Result<Design, SweepError> {
-    let mut d = base.clone();
-    d.run.mean_load_n = load_n;
-    d.run.mesh_frequency_hz = frequency_hz;
-    if let Some(s) = settle_s {
-        d.run.settle_s = s;
-    }
-    crate::config::check_resolvable("sweep", frequency_hz, d.run.time_step_s).map_err(
-        |source| SweepError::Config {
+/// The checked design of a point.
+fn point_design(base: &Design, load_n: f64, frequency_hz: f64) -> Result<Design, SweepError> {
+    base.with(load_n, frequency_hz)
+        .map_err(|cause| SweepError::Config {
             load_n,
             frequency_hz,
-            source,
-        },
-    )?;
-    Ok(d)
+            cause,
+        })
+}
+
+/// An upper bound on the work of a sweep, with every point's design
+/// checked first: book phase runs `run.meshes` meshes a point, exact phase
+/// up to [`MAX_BLOCKS`] times that. `detail_bytes_per_instant` (bytes) is
+/// what storing one instant of a point's detail costs, 0 without detail.
+pub fn work(
+    base: &Design,
+    plan: &SweepPlan,
+    detail_bytes_per_instant: u64,
+) -> Result<Work, SweepError> {
+    let blocks = match base.run().phase() {
+        Phase::Book => 1,
+        Phase::Exact => MAX_BLOCKS as u64,
+    };
+    let mut total = Work::default();
+    for &load in &plan.loads_n {
+        for &f in &plan.frequencies_hz {
+            let d = point_design(base, load, f)?;
+            let steps = d.total_steps().saturating_mul(blocks);
+            let point = Work::of_steps(steps, d.values_per_instant())
+                .writing(steps.saturating_mul(detail_bytes_per_instant));
+            total = total.plus(point.times(plan.directions.len() as u64));
+        }
+    }
+    Ok(total)
 }
 
 /// The points of `jobs` (load, direction, frequency) in order, each from
 /// the point that ran for it (`source[j]`, whose result is in `ran`). A
 /// copy comes after the point it copies, so the first error in job order
-/// is the one reported.
+/// is the one reported; a point that was stopped (and its copies) is left
+/// out, and so reported as not computed.
 fn copy_points(
     jobs: &[(f64, Direction, f64)],
     source: &[usize],
-    mut ran: Vec<Option<Result<SweepPoint, SweepError>>>,
-) -> Result<Vec<SweepPoint>, SweepError> {
-    let mut points: Vec<SweepPoint> = Vec::with_capacity(jobs.len());
+    mut ran: Vec<Option<PointResult<SweepPoint>>>,
+) -> Result<(Vec<SweepPoint>, bool), SweepError> {
+    let mut points: Vec<Option<SweepPoint>> = Vec::with_capacity(jobs.len());
+    let mut stopped = false;
     for (j, &(_, direction, frequency_hz)) in jobs.iter().enumerate() {
         let p = match source[j] {
-            s if s == j => ran[j].take().unwrap_or(Err(SweepError::Interrupted))?,
+            s if s == j => match ran[j].take() {
+                Some(Ok(p)) => Some(p),
+                Some(Err(PointEnd::Failed(e))) => return Err(e),
+                Some(Err(PointEnd::Stopped(_))) | None => None,
+            },
             s => points[s].clone(),
         };
-        points.push(SweepPoint {
+        stopped |= p.is_none();
+        points.push(p.map(|p| SweepPoint {
             mesh_frequency_hz: frequency_hz,
             direction,
             ..p
-        });
+        }));
     }
-    Ok(points)
+    Ok((points.into_iter().flatten().collect(), stopped))
 }
 
 /// What a point's simulation from the static start depends on besides
 /// the base design: the load, and the simulated mesh frequency (whole
 /// steps per mesh in book phase, the frequency itself in exact phase).
 fn simulation_key(d: &Design) -> (u64, u64) {
-    let frequency = match d.run.phase {
+    let frequency = match d.run().phase() {
         Phase::Book => d.steps_per_mesh(),
-        Phase::Exact => d.run.mesh_frequency_hz,
+        Phase::Exact => d.run().mesh_frequency_hz(),
     };
-    (d.run.mean_load_n.to_bits(), frequency.to_bits())
+    (d.run().mean_load_n().to_bits(), frequency.to_bits())
 }
 
 fn close(a: &RunSummary, b: &RunSummary, load_n: f64) -> bool {
@@ -319,7 +499,7 @@ impl Observer for PointRecorder<'_> {
         if let Some(d) = s.interference_m {
             self.record
                 .interference_um
-                .extend(crate::record::trace::interference_um(d));
+                .extend(crate::schema::trace::interference_um(d));
         }
         Ok(())
     }
@@ -336,40 +516,55 @@ fn run_point(
     frequency_hz: f64,
     direction: Direction,
     start: Option<State>,
+    stop: Option<&AtomicBool>,
     mut record: Option<&mut PointRecord>,
-) -> Result<(SweepPoint, State), SweepError> {
-    let wrap = |source| SweepError::Sim {
-        load_n,
-        frequency_hz,
-        source,
+) -> PointResult<(SweepPoint, State)> {
+    let wrap = |cause| {
+        PointEnd::Failed(SweepError::Sim {
+            load_n,
+            frequency_hz,
+            cause,
+        })
     };
-    let first = point_design(base, load_n, frequency_hz, None)?;
+    let first = point_design(base, load_n, frequency_hz)?;
     let sim = Simulation::new(&first);
-    let state0 = start.unwrap_or_else(|| sim.pair.static_start());
+    let state0 = start.unwrap_or_else(|| sim.pair().static_start());
     let run_block =
         |sim: &Simulation, state: State, offset: u64, record: &mut Option<&mut PointRecord>| {
-            match record.as_deref_mut() {
+            let outcome = match record.as_deref_mut() {
                 Some(r) => sim.run_from(
                     state,
                     offset,
                     &mut PointRecorder { record: r, offset },
-                    None,
+                    stop,
                 ),
-                None => sim.run_from(state, offset, &mut NoObserver, None),
+                None => sim.run_from(state, offset, &mut NoObserver, stop),
+            }
+            .map_err(wrap)?;
+            match outcome.termination {
+                Termination::Completed => Ok(outcome),
+                _ => Err(PointEnd::Stopped(Stopped)),
             }
         };
-    let outcome = run_block(&sim, state0, 0, &mut record).map_err(wrap)?;
+    let outcome = run_block(&sim, state0, 0, &mut record)?;
     let mut summary = outcome.summary;
     let mut state = outcome.final_state;
-    let mut steps = sim.total_steps;
+    let mut steps = sim.total_steps();
     let mut settled = true;
-    if base.run.phase == Phase::Exact {
+    if base.run().phase() == Phase::Exact {
         // Later blocks carry on from where the last stopped: nothing to settle out.
-        let more = Simulation::new(&point_design(base, load_n, frequency_hz, Some(0.0))?);
+        let more = first
+            .with_settle_s(0.0)
+            .map_err(|cause| SweepError::Config {
+                load_n,
+                frequency_hz,
+                cause,
+            })?;
+        let more = Simulation::new(&more);
         settled = false;
         for _ in 1..MAX_BLOCKS {
-            let next = run_block(&more, state, steps, &mut record).map_err(wrap)?;
-            steps += more.total_steps;
+            let next = run_block(&more, state, steps, &mut record)?;
+            steps += more.total_steps();
             state = next.final_state;
             let done = close(&summary, &next.summary, load_n);
             summary = next.summary;
@@ -379,7 +574,7 @@ fn run_point(
             }
         }
     }
-    let meshes_run = (steps as f64 / sim.steps_per_mesh).round() as u64;
+    let meshes_run = (steps as f64 / sim.steps_per_mesh()).round() as u64;
     Ok((
         SweepPoint {
             mesh_frequency_hz: frequency_hz,
@@ -397,23 +592,36 @@ fn run_point(
     ))
 }
 
+/// What a sweep gives back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepOutcome {
+    /// The points computed, in sweep order: by load, then direction (up
+    /// before down), then in the order the direction visits frequencies.
+    pub points: Vec<SweepPoint>,
+    /// True when a stop request ended the sweep before every point was
+    /// computed: `points` holds those that were (a continuation chain up to
+    /// where it stopped).
+    pub interrupted: bool,
+}
+
 /// Runs a sweep. Points are computed in parallel (independent points, or
 /// independent load × direction chains for continuation), and returned in
-/// the same order whatever the number of threads: by load, then direction
-/// (up before down), then in the order the direction visits frequencies.
-/// `on_point` is called after each point (for a progress bar).
+/// the same order whatever the number of threads. `on_point` is called
+/// after each point (for a progress bar). Every point's design is checked
+/// before the first runs.
 pub fn run_sweep(
     base: &Design,
     plan: &SweepPlan,
     stop: Option<&AtomicBool>,
     on_point: &(dyn Fn() + Sync),
-) -> Result<Vec<SweepPoint>, SweepError> {
+) -> Result<SweepOutcome, SweepError> {
     run_sweep_with(base, plan, stop, on_point, None)
 }
 
 /// Takes each point's instants as soon as the point is done (from any of
 /// the sweep's threads); an error stops the sweep.
-pub type DetailSink<'a> = &'a (dyn Fn(&SweepPoint, &PointRecord) -> Result<(), String> + Sync);
+pub type DetailSink<'a> =
+    &'a (dyn Fn(&SweepPoint, &PointRecord) -> Result<(), ObserverError> + Sync);
 
 /// [`run_sweep`], also handing every point's instants to `detail` when
 /// given.
@@ -423,8 +631,13 @@ pub fn run_sweep_with(
     stop: Option<&AtomicBool>,
     on_point: &(dyn Fn() + Sync),
     detail: Option<DetailSink<'_>>,
-) -> Result<Vec<SweepPoint>, SweepError> {
-    plan.check()?;
+) -> Result<SweepOutcome, SweepError> {
+    // Every point's design is checked before any runs.
+    for &l in &plan.loads_n {
+        for &f in &plan.frequencies_hz {
+            point_design(base, l, f)?;
+        }
+    }
     let mut chains: Vec<(f64, Direction)> = Vec::new();
     for &l in &plan.loads_n {
         for &d in &plan.directions {
@@ -441,13 +654,17 @@ pub fn run_sweep_with(
     let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
     let point = |l: f64, f: f64, d: Direction, start: Option<State>| {
         let mut record = detail.map(|_| PointRecord::default());
-        let (p, state) = run_point(base, l, f, d, start, record.as_mut())?;
+        let (p, state) = run_point(base, l, f, d, start, stop, record.as_mut())?;
         if let (Some(sink), Some(r)) = (detail, &record) {
-            sink(&p, r).map_err(SweepError::Detail)?;
+            sink(&p, r).map_err(|cause| SweepError::Detail {
+                load_n: l,
+                frequency_hz: f,
+                cause,
+            })?;
         }
-        Ok::<_, SweepError>((p, state))
+        Ok::<_, PointEnd>((p, state))
     };
-    let results: Vec<Result<Vec<SweepPoint>, SweepError>> = match plan.start {
+    let (points, interrupted) = match plan.start {
         Start::Static => {
             let jobs: Vec<(f64, Direction, f64)> = chains
                 .iter()
@@ -462,7 +679,7 @@ pub fn run_sweep_with(
             let mut unique: Vec<usize> = Vec::new();
             let mut seen = std::collections::HashMap::new();
             for (i, &(l, _, f)) in jobs.iter().enumerate() {
-                let key = point_design(base, l, f, None)
+                let key = point_design(base, l, f)
                     .ok()
                     .filter(|_| detail.is_none())
                     .map(|d| simulation_key(&d));
@@ -479,50 +696,66 @@ pub fn run_sweep_with(
             for &s in &source {
                 copies[s] += 1;
             }
-            let computed: Vec<Result<SweepPoint, SweepError>> = unique
+            let computed: Vec<PointResult<SweepPoint>> = unique
                 .par_iter()
                 .map(|&i| {
                     if stopped() {
-                        return Err(SweepError::Interrupted);
+                        return Err(PointEnd::Stopped(Stopped));
                     }
                     let (l, d, f) = jobs[i];
                     let p = point(l, f, d, None).map(|r| r.0);
-                    for _ in 0..copies[i] {
-                        on_point();
+                    if p.is_ok() {
+                        for _ in 0..copies[i] {
+                            on_point();
+                        }
                     }
                     p
                 })
                 .collect();
-            let mut ran: Vec<Option<Result<SweepPoint, SweepError>>> =
+            let mut ran: Vec<Option<PointResult<SweepPoint>>> =
                 (0..jobs.len()).map(|_| None).collect();
             for (&i, r) in unique.iter().zip(computed) {
                 ran[i] = Some(r);
             }
-            vec![copy_points(&jobs, &source, ran)]
+            copy_points(&jobs, &source, ran)?
         }
-        Start::Previous => chains
-            .par_iter()
-            .map(|&(l, d)| {
-                let mut state = None;
-                let mut out = Vec::new();
-                for f in ordered(d) {
-                    if stopped() {
-                        return Err(SweepError::Interrupted);
+        Start::Previous => {
+            let results: Vec<Result<(Vec<SweepPoint>, bool), SweepError>> = chains
+                .par_iter()
+                .map(|&(l, d)| {
+                    let mut state = None;
+                    let mut out = Vec::new();
+                    for f in ordered(d) {
+                        if stopped() {
+                            return Ok((out, true));
+                        }
+                        match point(l, f, d, state) {
+                            Ok((p, s)) => {
+                                state = Some(s);
+                                out.push(p);
+                                on_point();
+                            }
+                            Err(PointEnd::Stopped(_)) => return Ok((out, true)),
+                            Err(PointEnd::Failed(e)) => return Err(e),
+                        }
                     }
-                    let (p, s) = point(l, f, d, state)?;
-                    state = Some(s);
-                    out.push(p);
-                    on_point();
-                }
-                Ok(out)
-            })
-            .collect(),
+                    Ok((out, false))
+                })
+                .collect();
+            let mut points = Vec::with_capacity(plan.len());
+            let mut interrupted = false;
+            for r in results {
+                let (chain, stopped) = r?;
+                points.extend(chain);
+                interrupted |= stopped;
+            }
+            (points, interrupted)
+        }
     };
-    let mut points = Vec::with_capacity(plan.len());
-    for r in results {
-        points.extend(r?);
-    }
-    Ok(points)
+    Ok(SweepOutcome {
+        points,
+        interrupted,
+    })
 }
 
 /// A load × frequency map of `value` (row-major: one row per load of

@@ -1,0 +1,67 @@
+//! Reads the per-step trace CSV that `run --csv` writes back into trace
+//! rows.
+
+use std::fs::File;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+
+use super::ArchiveError;
+use crate::schema::trace::CSV_COLUMNS;
+use crate::schema::TraceRow;
+
+/// Reads a trace CSV written by [`CsvRecorder`].
+pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, ArchiveError> {
+    super::check_regular(path)?;
+    let io = |e: std::io::Error| ArchiveError::Unreadable {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let bad = |line: usize, what: String| ArchiveError::Unreadable {
+        path: path.to_path_buf(),
+        message: format!("line {line}: {what}"),
+    };
+    let reader = BufReader::new(File::open(path).map_err(io)?);
+    let mut rows = Vec::new();
+    for (n, line) in reader.lines().enumerate() {
+        let line = line.map_err(io)?;
+        if n == 0 {
+            if line.trim() != CSV_COLUMNS.join(",") {
+                return Err(bad(
+                    1,
+                    format!("expected the header {}", CSV_COLUMNS.join(",")),
+                ));
+            }
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != CSV_COLUMNS.len() {
+            return Err(bad(
+                n + 1,
+                format!("expected {} fields, found {}", CSV_COLUMNS.len(), f.len()),
+            ));
+        }
+        let num = |i: usize| -> Result<f64, ArchiveError> {
+            f[i].parse::<f64>().map_err(|_| {
+                bad(
+                    n + 1,
+                    format!("column {} is not a number: {:?}", CSV_COLUMNS[i], f[i]),
+                )
+            })
+        };
+        rows.push(TraceRow {
+            step: num(0)? as u64,
+            time_s: num(1)?,
+            contact_force_n: num(2)?,
+            pitch_interference_m: num(3)?,
+            relative_velocity_m_per_s: num(4)?,
+            pinion_lateral_m: num(5)?,
+            wheel_lateral_m: num(6)?,
+            pinion_torsion_m: num(7)?,
+            wheel_torsion_m: num(8)?,
+            pinion_bearing_force_n: num(9)?,
+            slices_in_contact: num(10)? as u32,
+            mesh_shift_m: num(11)?,
+        });
+    }
+    Ok(rows)
+}

@@ -1,0 +1,160 @@
+//! The parts of the recording contract that depend on the rerun SDK's own
+//! encodings, and would change with a rerun upgrade: the interference
+//! tensors stored as half floats (written as whole Arrow columns, read back
+//! from the union buffer), and the chunk manifest in a finished file's
+//! footer. Written for rerun 0.36; the 0.41 viewer reads what this writes
+//! (checked in CI with its `rerun rrd verify`).
+
+use std::sync::Arc;
+
+use half::slice::HalfFloatSliceExt as _;
+use rerun::dataframe::StoreKind;
+use rerun::external::arrow::array::{
+    Array as _, ArrayRef, AsArray as _, Float16Array, Float32Array, ListArray, UInt32Array,
+};
+use rerun::external::arrow::buffer::OffsetBuffer;
+use rerun::external::arrow::datatypes::{DataType, UInt64Type};
+use rerun::external::re_log_encoding::{RawRrdManifest, RrdManifest};
+use rerun::external::re_sdk_types::datatypes::TensorBuffer;
+use rerun::{SerializedComponentColumn, Tensor, TensorData};
+
+/// The `Tensor:data` column of `n` instants of a lines × slices array,
+/// built as arrow arrays in one go: the shape and dimension names repeated
+/// from a one-row template, the values (line-major, `n · lines · slices` of
+/// them, µm) stored as half floats: 11 significant bits, 0.008 µm steps at
+/// 10 µm and 0.03 µm at 50 µm, which halves the largest part of the file.
+pub(crate) fn tensor_column(
+    lines: usize,
+    slices: usize,
+    values: Vec<f32>,
+    n: usize,
+) -> Result<SerializedComponentColumn, String> {
+    use rerun::external::arrow::array::{new_empty_array, StructArray, UnionArray};
+    let per = lines * slices;
+    let mut halves = vec![half::f16::ZERO; values.len()];
+    halves.convert_from_f32_slice(&values);
+    let halves: ArrayRef = Arc::new(Float16Array::from(halves));
+    let template = TensorData::new(
+        vec![lines as u64, slices as u64],
+        TensorBuffer::F16(vec![half::f16::ZERO; per].into()),
+    )
+    .with_dim_names(["line", "slice"]);
+    let mut one = Tensor::update_fields()
+        .with_many_data([template])
+        .columns_of_unit_batches()
+        .map_err(|e| e.to_string())?;
+    let one = one.next().ok_or("no tensor column")?;
+    let row = one
+        .list_array
+        .values()
+        .as_struct_opt()
+        .ok_or("tensor data is not a struct")?
+        .clone();
+    let (fields, columns, _) = row.into_parts();
+    let zeros = UInt32Array::from(vec![0u32; n]);
+    let take = |a: &ArrayRef| {
+        rerun::external::arrow::compute::take(a.as_ref(), &zeros, None).map_err(|e| e.to_string())
+    };
+    let mut repeated: Vec<ArrayRef> = Vec::with_capacity(columns.len());
+    for (i, c) in columns.iter().enumerate() {
+        if i + 1 < columns.len() {
+            repeated.push(take(c)?);
+            continue;
+        }
+        // The value buffer: a dense union whose F16 child holds every instant.
+        let u = c
+            .as_any()
+            .downcast_ref::<UnionArray>()
+            .ok_or("tensor buffer is not a union")?;
+        let f16_id = u.type_id(0);
+        let DataType::Union(union_fields, _) = u.data_type() else {
+            return Err("tensor buffer is not a union".into());
+        };
+        let mut children: Vec<ArrayRef> = Vec::new();
+        for (id, field) in union_fields.iter() {
+            if id == f16_id {
+                let DataType::List(item) = field.data_type() else {
+                    return Err("tensor F16 buffer is not a list".into());
+                };
+                let list = ListArray::try_new(
+                    item.clone(),
+                    OffsetBuffer::from_lengths(std::iter::repeat_n(per, n)),
+                    halves.clone(),
+                    None,
+                )
+                .map_err(|e| e.to_string())?;
+                children.push(Arc::new(list));
+            } else {
+                children.push(new_empty_array(field.data_type()));
+            }
+        }
+        let union = UnionArray::try_new(
+            union_fields.clone(),
+            vec![f16_id; n].into(),
+            Some((0..n as i32).collect()),
+            children,
+        )
+        .map_err(|e| e.to_string())?;
+        repeated.push(Arc::new(union));
+    }
+    let data = StructArray::try_new(fields, repeated, None).map_err(|e| e.to_string())?;
+    let DataType::List(item) = one.list_array.data_type() else {
+        return Err("tensor column is not a list".into());
+    };
+    let list = ListArray::try_new(
+        item.clone(),
+        OffsetBuffer::from_lengths(std::iter::repeat_n(1, n)),
+        Arc::new(data),
+        None,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(SerializedComponentColumn::new(list, one.descriptor))
+}
+
+/// The chunk manifest of the recording (not the blueprint) in a finished
+/// file's footer.
+pub(crate) fn recording_manifest(bytes: &[u8]) -> Option<RrdManifest> {
+    RawRrdManifest::from_rrd_bytes(bytes)
+        .ok()?
+        .into_iter()
+        .find(|m| m.store_id.kind() == StoreKind::Recording)
+        .and_then(|raw| RrdManifest::try_new(&raw).ok())
+}
+
+/// Row `i` of a `Tensor:data` list: its (lines, slices) shape and values.
+pub(crate) fn tensor_at(list: &ListArray, i: usize) -> Option<((usize, usize), Vec<f32>)> {
+    if list.is_null(i) {
+        return None;
+    }
+    let v = list.value(i);
+    let st = v.as_struct_opt()?;
+    if st.is_empty() {
+        return None;
+    }
+    let dims = st.column(0).as_list_opt::<i32>()?.value(0);
+    let d = dims.as_primitive_opt::<UInt64Type>()?;
+    if d.len() != 2 {
+        return None;
+    }
+    // The buffer is a union; take its F16 (or F32) child.
+    let u = st
+        .column(st.num_columns() - 1)
+        .as_any()
+        .downcast_ref::<rerun::external::arrow::array::UnionArray>()?;
+    let values = u
+        .child(u.type_id(0))
+        .as_list_opt::<i32>()?
+        .value(u.value_offset(0));
+    let out = if let Some(h) = values.as_any().downcast_ref::<Float16Array>() {
+        let mut f = vec![0.0f32; h.len()];
+        h.values().convert_to_f32_slice(&mut f);
+        f
+    } else {
+        values
+            .as_any()
+            .downcast_ref::<Float32Array>()?
+            .values()
+            .to_vec()
+    };
+    Some(((d.value(0) as usize, d.value(1) as usize), out))
+}

@@ -1,0 +1,134 @@
+//! The recording contract: every entity and topic name, unit, label and
+//! colour that the writers ([`crate::record`], [`crate::products`]) put into
+//! `.rrd`, `.mcap` and CSV files and that the readers ([`crate::archive`])
+//! look for, with the trace row, the CDR codec, the CSV number format and
+//! the property and metadata keys. Writers and readers both depend on this
+//! module and never on each other, so a name changes in one place.
+//!
+//! The parts that depend on the rerun SDK's own encodings (half-float
+//! tensors, the chunk manifest in the footer) are in [`compat`], the one
+//! file to revisit when rerun is upgraded.
+
+pub mod cdr;
+pub mod compat;
+pub mod csv;
+pub mod events;
+pub mod trace;
+
+pub use trace::{ScalarTrace, TraceRow, SCALAR_TRACES};
+
+/// The rerun SDK version this build writes with.
+pub const RERUN_VERSION: &str = "0.36.3";
+
+/// The rerun viewer versions whose `rerun rrd verify` this build's
+/// recordings are checked with (CI, `scripts/check-mcap.sh`).
+pub const VIEWER_VERSIONS_CHECKED: [&str; 2] = ["0.36.3", "0.41.0"];
+
+/// Signed local interference of every slice, lines × slices per instant
+/// (µm; negative is a gap): the `.rrd` entity and the MCAP topic.
+pub const INTERFERENCE: &str = "/contact/interference_um";
+/// Signed local interference of every back-flank slice, lines × slices per
+/// instant (µm; negative: the back flanks are apart), present when the
+/// design has a backlash.
+pub const BACK_INTERFERENCE: &str = "/contact/back/interference_um";
+/// The event log: the `.rrd` text-log entity and the MCAP `Log` topic.
+pub const EVENTS: &str = "/events/loss_of_contact";
+/// Markers on the force plot: where contact is lost.
+pub const MARKERS_LOSS: &str = "/events/markers/loss";
+/// Markers on the force plot: each impact, at the peak force after it.
+pub const MARKERS_IMPACT: &str = "/events/markers/impact";
+/// Markers on the force plot: back-flank impacts, at their peak force.
+pub const MARKERS_BACK_IMPACT: &str = "/events/markers/back_impact";
+/// The config that produced a recording, as TOML text (`.rrd`).
+pub const CONFIG_ENTITY: &str = "/config";
+/// Contact pattern on the plane of action (`.rrd`).
+pub const PLANE: &str = "/contact/plane";
+/// Contact state per line (`.rrd`: `/contact/line_state/line_N`, a state
+/// timeline; `.mcap`: one topic with 1 or 0 per line).
+pub const LINE_STATE: &str = "/contact/line_state";
+/// The final summary (and a sweep's points) as JSON (`.mcap`).
+pub const SUMMARY_TOPIC: &str = "/gearbounce/summary";
+
+/// Property holding what a `.rrd` is (keys in [`key`]).
+pub const PROPERTY_GEARBOUNCE: &str = "gearbounce";
+/// Property holding the numeric design parameters of a `.rrd`.
+pub const PROPERTY_DESIGN: &str = "design";
+/// Property holding the summary figures of a run `.rrd`.
+pub const PROPERTY_SUMMARY: &str = "summary";
+/// Where rerun stores property `name` (the entity a reader looks for).
+pub fn property_entity(name: &str) -> String {
+    format!("/__properties/{name}")
+}
+
+/// The MCAP metadata record holding the design parameters.
+pub const MCAP_DESIGN_METADATA: &str = "design";
+/// The MCAP attachment holding the config.
+pub const MCAP_CONFIG_ATTACHMENT: &str = "config.toml";
+
+/// Keys of the [`PROPERTY_GEARBOUNCE`] property and of the MCAP summary
+/// message.
+pub mod key {
+    /// `run`, `sweep` or `study`.
+    pub const KIND: &str = "kind";
+    /// `complete`, `interrupted` or `diverged`.
+    pub const STATUS: &str = "status";
+    /// Design variant name.
+    pub const VARIANT: &str = "variant";
+    /// gearbounce version that wrote the file.
+    pub const GEARBOUNCE_VERSION: &str = "gearbounce_version";
+    /// rerun SDK version that wrote the file.
+    pub const RERUN_VERSION: &str = "rerun_version";
+    /// A run's summary figures and events, as JSON.
+    pub const SUMMARY_JSON: &str = "summary_json";
+    /// A sweep's points, as JSON.
+    pub const POINTS_JSON: &str = "points_json";
+    /// Whether a sweep holds every point's instants.
+    pub const DETAIL: &str = "detail";
+}
+
+/// Colours given to loads (sweep curves), to variants (compare overlays)
+/// and to designs (study curves), in order, as RGB.
+pub const PALETTE: [[u8; 3]; 6] = [
+    [220, 50, 47],
+    [38, 139, 210],
+    [133, 153, 0],
+    [203, 75, 22],
+    [108, 113, 196],
+    [42, 161, 152],
+];
+
+use crate::config::trim_number;
+
+/// The MCAP topic of a sweep curve: `/sweep/3000N/up`.
+pub fn sweep_topic(load_n: f64, direction: &str) -> String {
+    format!("/sweep/{}N/{direction}", trim_number(load_n))
+}
+
+/// The `.rrd` entity of one quantity of a sweep curve:
+/// `/sweep/dynamic_factor/3000N/up`.
+pub fn sweep_curve_entity(quantity: &str, load_n: f64, direction: &str) -> String {
+    format!("/sweep/{quantity}/{}N/{direction}", trim_number(load_n))
+}
+
+/// Where a sweep point's instants go in a sweep `.rrd` written with
+/// `--detail`: `/detail/3000N/up/800Hz`.
+pub fn detail_prefix(load_n: f64, direction: &str, frequency_hz: f64) -> String {
+    format!(
+        "/detail/{}N/{direction}/{}Hz",
+        trim_number(load_n),
+        trim_number(frequency_hz)
+    )
+}
+
+/// Which recordings this build reads: those written by gearbounce of the
+/// same major.minor version, and those of the versions listed here, whose
+/// schema is a subset of today's (0.1: no back flank, no study kind).
+pub const READABLE_OLDER_VERSIONS: [&str; 1] = ["0.1"];
+
+/// Whether a recording written by gearbounce `found` can be read.
+pub fn is_readable_version(found: &str) -> bool {
+    let minor = |v: &str| v.split('.').take(2).collect::<Vec<_>>().join(".");
+    !found.is_empty()
+        && (minor(found) == minor(crate::VERSION)
+            || READABLE_OLDER_VERSIONS.contains(&minor(found).as_str()))
+}
