@@ -317,6 +317,18 @@ pub fn to_toml(file: &ConfigFile) -> String {
     toml::to_string(file).unwrap_or_else(|e| format!("# config could not be serialised: {e}\n"))
 }
 
+/// A number as a person would write it: plain for ordinary magnitudes,
+/// scientific for very small or large ones, and no more digits than it
+/// takes to read back the same value.
+pub fn show(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || (1e-3..1e9).contains(&a) || !a.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// Checks values one by one, naming the origin in errors.
 struct Checker<'a> {
     origin: &'a str,
@@ -346,16 +358,20 @@ impl Checker<'_> {
         if v.is_finite() && low_ok && v <= hi {
             Ok(v)
         } else {
-            let low = if open_low {
-                format!("above {lo:e}")
+            let allowed = if open_low {
+                format!(
+                    "must be a finite number above {} and at most {} {unit}",
+                    show(lo),
+                    show(hi)
+                )
             } else {
-                format!("from {lo:e}")
+                format!(
+                    "must be a finite number from {} to {} {unit}",
+                    show(lo),
+                    show(hi)
+                )
             };
-            Err(self.err(
-                key,
-                v,
-                &format!("must be a finite number {low} to {hi:e} {unit}"),
-            ))
+            Err(self.err(key, show(v), &allowed))
         }
     }
 
@@ -453,7 +469,7 @@ impl Checker<'_> {
             } else {
                 return Err(self.err(
                     "mesh.relief_start_fraction",
-                    v,
+                    show(v),
                     "must be at least 0 and below 0.5 (fraction of a base pitch from the pitch point)",
                 ));
             }
@@ -501,7 +517,7 @@ pub fn check_resolvable(
     if !(frequency_hz.is_finite() && frequency_hz > 0.0) {
         return Err(c.err(
             "run.mesh_frequency_hz",
-            frequency_hz,
+            show(frequency_hz),
             "must be a positive finite frequency (Hz)",
         ));
     }
@@ -509,19 +525,21 @@ pub fn check_resolvable(
     if steps_per_mesh.is_nan() || steps_per_mesh < MIN_STEPS_PER_MESH {
         return Err(c.err(
             "run.mesh_frequency_hz",
-            frequency_hz,
+            show(frequency_hz),
             &format!(
-                "the time step of {time_step_s} s cannot resolve it: at least {MIN_STEPS_PER_MESH} steps per mesh are needed, so the frequency must be at most {} Hz (or make run.time_step_s smaller)",
-                1.0 / (MIN_STEPS_PER_MESH * time_step_s)
+                "the time step of {} s cannot resolve it: at least {MIN_STEPS_PER_MESH} steps per mesh are needed, so the frequency must be at most {} Hz (or make run.time_step_s smaller)",
+                show(time_step_s),
+                show(1.0 / (MIN_STEPS_PER_MESH * time_step_s))
             ),
         ));
     }
     if steps_per_mesh > MAX_STEPS_PER_MESH {
         return Err(c.err(
             "run.mesh_frequency_hz",
-            frequency_hz,
+            show(frequency_hz),
             &format!(
-                "one mesh cycle would take {steps_per_mesh:.3e} steps of {time_step_s} s; at most {MAX_STEPS_PER_MESH:e} are allowed, so the frequency must be at least {:.3e} Hz",
+                "one mesh cycle would take {steps_per_mesh:.3e} steps of {} s; at most {MAX_STEPS_PER_MESH:e} are allowed, so the frequency must be at least {:.3e} Hz",
+                show(time_step_s),
                 1.0 / (MAX_STEPS_PER_MESH * time_step_s)
             ),
         ));
@@ -596,7 +614,7 @@ impl Design {
         if tooth_deflection_m > MAX_SHARE_OF_PITCH * mesh.base_pitch_m {
             return Err(c.err(
                 "run.mean_load_n",
-                mean_load_n,
+                show(mean_load_n),
                 &format!(
                     "it would deflect the teeth by {tooth_deflection_m:.3e} m (load / (mesh.tooth_stiffness_n_per_m2 × mesh.face_width_m)); at most {} of the base pitch, {:.3e} m, so the load must be at most {:.3e} N",
                     MAX_SHARE_OF_PITCH,
@@ -613,7 +631,7 @@ impl Design {
         if static_deflection_m > MAX_STATIC_DEFLECTION_M {
             return Err(c.err(
                 "run.mean_load_n",
-                mean_load_n,
+                show(mean_load_n),
                 &format!(
                     "it would deflect the shafts and supports by {static_deflection_m:.3e} m in all (load × the sum of 1/stiffness of both supports and both shafts); at most {MAX_STATIC_DEFLECTION_M} m, so the load must be at most {:.3e} N",
                     MAX_STATIC_DEFLECTION_M / compliance_m_per_n
@@ -640,7 +658,7 @@ impl Design {
         if design.settle_steps() >= steps {
             return Err(c.err(
                 "run.settle_s",
-                run.settle_s,
+                show(run.settle_s),
                 &format!(
                     "must be shorter than the run ({} s = {} meshes); add meshes or shorten the settling time",
                     steps as f64 * run.time_step_s,
