@@ -322,7 +322,7 @@ pub fn to_toml(file: &ConfigFile) -> String {
 /// takes to read back the same value.
 pub fn show(v: f64) -> String {
     let a = v.abs();
-    if a == 0.0 || (1e-3..1e9).contains(&a) || !a.is_finite() {
+    if a == 0.0 || (1e-3..1e6).contains(&a) || !a.is_finite() {
         format!("{v}")
     } else {
         format!("{v:e}")

@@ -78,17 +78,15 @@ pub enum OutputError {
         /// What it is ("a directory", "a FIFO", ...).
         what: &'static str,
     },
-    /// The path does not end in the extension of its format.
-    #[error("{option} {path}: {format} files must end in .{extension}")]
+    /// The path's extension does not fit its format.
+    #[error("{option} {path}: {rule}")]
     Extension {
         /// The option, as typed.
         option: String,
         /// The path.
         path: PathBuf,
-        /// The file format.
-        format: &'static str,
-        /// The extension it must have.
-        extension: &'static str,
+        /// The naming rule it breaks.
+        rule: &'static str,
     },
     /// The path names a folder or nothing (`--rrd dir/`, `--csv ""`).
     #[error("{option} {path:?}: not a file name")]
@@ -133,11 +131,17 @@ pub enum Format {
 }
 
 impl Format {
-    fn rule(self) -> Option<(&'static str, &'static str)> {
-        match self {
-            Format::Rrd => Some(("rerun recording", "rrd")),
-            Format::Mcap => Some(("MCAP recording", "mcap")),
-            Format::Csv | Format::Other => None,
+    /// The naming rule of the format, if `path` breaks it.
+    fn broken_rule(self, path: &Path) -> Option<&'static str> {
+        let ext = path.extension().and_then(|e| e.to_str());
+        match (self, ext) {
+            (Format::Rrd, Some("rrd")) | (Format::Mcap, Some("mcap")) => None,
+            (Format::Rrd, _) => Some("a rerun recording must be named NAME.rrd"),
+            (Format::Mcap, _) => Some("an MCAP recording must be named NAME.mcap"),
+            (Format::Csv, Some("rrd" | "mcap")) => Some(
+                "a table must not be named like a recording (.rrd, .mcap): it would be taken for one",
+            ),
+            (Format::Csv | Format::Other, _) => None,
         }
     }
 }
@@ -300,26 +304,11 @@ impl OutputPlan {
                     path: w.path.clone(),
                 });
             }
-            if let Some((format, extension)) = w.format.rule() {
-                if w.path.extension().is_none_or(|e| e != extension) {
-                    return Err(OutputError::Extension {
-                        option: w.option.clone(),
-                        path: w.path.clone(),
-                        format,
-                        extension,
-                    });
-                }
-            }
-            if w.format == Format::Csv
-                && w.path
-                    .extension()
-                    .is_some_and(|e| e == "rrd" || e == "mcap")
-            {
+            if let Some(rule) = w.format.broken_rule(&w.path) {
                 return Err(OutputError::Extension {
                     option: w.option.clone(),
                     path: w.path.clone(),
-                    format: "CSV",
-                    extension: "csv (or any name but .rrd and .mcap)",
+                    rule,
                 });
             }
             for input in &self.inputs {
