@@ -81,7 +81,7 @@ fn bad_configs_get_clear_errors() {
             "variant.toml",
             "pinion.lateral_mass_kg",
             "-30",
-            "from 1e-4 to 1e5 kg",
+            "from 1e-4 to 100000 kg",
         ],
     );
     expect_error(
