@@ -36,7 +36,7 @@ fn contact(c: &mut Criterion) {
     });
     c.bench_function("contact_evaluate_relieved_4x21", |b| {
         b.iter(|| {
-            black_box(sim.contact().evaluate_relieved(
+            black_box(sim.contact().evaluate(
                 black_box(1.2e-5),
                 black_box(0.01),
                 &relief,

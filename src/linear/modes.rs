@@ -223,7 +223,7 @@ pub fn mesh_stiffness_over_cycle(design: &Design, positions: usize) -> Vec<(f64,
             let ccp = crate::linear::receptance::static_interference_relieved_m(
                 &contact, load, &relief, &gap,
             );
-            let f = contact.evaluate_relieved(ccp, 0.0, &relief, &gap, None);
+            let f = contact.evaluate(ccp, 0.0, &relief, &gap, None);
             (
                 contact.tooth_stiffness_n_per_m2
                     * contact.slice_width_m

@@ -33,7 +33,7 @@ pub fn static_interference_relieved_m(
     gap: &[f64],
 ) -> f64 {
     let slice_stiffness_n_per_m = contact.tooth_stiffness_n_per_m2 * contact.slice_width_m;
-    let eval = |ccp: f64| contact.evaluate_relieved(ccp, 0.0, relief, gap, None);
+    let eval = |ccp: f64| contact.evaluate(ccp, 0.0, relief, gap, None);
     let mut lo = -1e-3;
     let mut hi = 1e-6;
     while eval(hi).force_n < load_n && hi < 1.0 {
@@ -96,7 +96,7 @@ pub fn static_transmission_error(design: &Design, positions: usize) -> Vec<Stati
             let shift = contact.mesh_shift_m(p as f64, positions as f64);
             contact.relief_pattern(shift, &mut relief, &mut gap);
             let ccp = static_interference_relieved_m(&contact, load, &relief, &gap);
-            let f = contact.evaluate_relieved(ccp, 0.0, &relief, &gap, Some(&mut delta));
+            let f = contact.evaluate(ccp, 0.0, &relief, &gap, Some(&mut delta));
             let per_slice = contact.tooth_stiffness_n_per_m2 * contact.slice_width_m;
             StaticPoint {
                 mesh_fraction: p as f64 / positions as f64,

@@ -17,13 +17,36 @@
 //! - local interference `δ_ij = ccp + m_i − r_ij` (negative: a gap);
 //! - equivalent interference `e_ij = δ_ij + c·ccpv/k` where `δ_ij > 0`, else 0;
 //! - contact force `F = k·w·Σ_i Σ_j e_ij` (summed over lines first, as the book).
+//!
+//! With a backlash `b`, the back (coast) flanks meet on lines that are the
+//! drive lines mirrored through the pitch point (symmetric teeth, the same
+//! relief on both flanks: the relief pattern is the drive one), so the
+//! back-flank interference of slice `i` on line `j` is
+//! `δ'_ij = −ccp − m_i − b − r_ij`, with the damping term of the closing
+//! velocity `−ccpv`; the pair carries `F_drive − F_back`.
+//!
+//! The evaluation is written once, on four-lane arrays, and compiled twice
+//! (portable, and for AVX2 inside a target-feature wrapper the compiler
+//! vectorises): see [`crate::model::isa`].
 
 use crate::config::Mesh;
+#[cfg(target_arch = "x86_64")]
+use crate::model::isa::Avx2;
+use crate::model::isa::Isa;
 
 /// All ones when `b`, else all zeros: a bit mask for branch-free selects.
 #[inline(always)]
 fn mask(b: bool) -> u64 {
     (b as u64).wrapping_neg()
+}
+
+/// Four consecutive values of `v` from `first` (the caller keeps
+/// `first + 4 ≤ v.len()`).
+#[inline(always)]
+fn quad(v: &[f64], first: usize) -> [f64; 4] {
+    let mut out = [0.0; 4];
+    out.copy_from_slice(&v[first..first + 4]);
+    out
 }
 
 /// The larger of two values, as one compare and select (the state is
@@ -99,6 +122,8 @@ pub struct ContactModel {
     pub helix_shift_m: Vec<f64>,
     /// Misalignment term `mis·x_i/S` per slice (m of interference).
     pub misalignment_shift_m: Vec<f64>,
+    /// The misalignment term as the back flanks see it, `−mis·x_i/S` (m).
+    pub back_misalignment_shift_m: Vec<f64>,
     /// Line offset `o_j·pb` per line (m along the path of contact).
     pub line_shift_m: Vec<f64>,
     /// Distance from the pitch point where relief starts (m).
@@ -111,6 +136,8 @@ pub struct ContactModel {
     pub tooth_stiffness_n_per_m2: f64,
     /// Contact damping per metre of line (N·s/m²).
     pub tooth_damping_n_s_per_m2: f64,
+    /// Normal backlash (m), when the design has back flanks.
+    pub backlash_m: Option<f64>,
 }
 
 /// What one evaluation of the contact gives.
@@ -137,10 +164,11 @@ impl ContactModel {
             .iter()
             .map(|&x| x * slice_width_m * mesh.tan_base_helix())
             .collect();
-        let misalignment_shift_m = slice_offset
+        let misalignment_shift_m: Vec<f64> = slice_offset
             .iter()
             .map(|&x| mesh.misalignment_m() * x / s as f64)
             .collect();
+        let back_misalignment_shift_m = misalignment_shift_m.iter().map(|&m| -m).collect();
         let first = (l / 2) as f64;
         let line_shift_m = (0..l)
             .map(|j| (j as f64 - first) * mesh.base_pitch_m())
@@ -153,12 +181,14 @@ impl ContactModel {
             slice_offset,
             helix_shift_m,
             misalignment_shift_m,
+            back_misalignment_shift_m,
             line_shift_m,
             relief_start_m: mesh.relief_start_fraction() * mesh.base_pitch_m(),
             tip_relief_m: mesh.tip_relief_m(),
             relief_span_m: (0.5 - mesh.relief_start_fraction()) * mesh.base_pitch_m(),
             tooth_stiffness_n_per_m2: mesh.tooth_stiffness_n_per_m2(),
             tooth_damping_n_s_per_m2: mesh.tooth_damping_n_s_per_m2(),
+            backlash_m: mesh.backlash_m(),
         }
     }
 
@@ -190,35 +220,52 @@ impl ContactModel {
     /// does not depend on the state, so runs can tabulate it per mesh
     /// position.
     pub fn relief_pattern(&self, mesh_shift_m: f64, relief_m: &mut [f64], line_gap_m: &mut [f64]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU was just checked to support AVX2.
-                return unsafe { self.relief_pattern_avx2(mesh_shift_m, relief_m, line_gap_m) };
-            }
-        }
-        self.relief_pattern_inner(mesh_shift_m, relief_m, line_gap_m);
+        self.relief_pattern_with(Isa::detect(), mesh_shift_m, relief_m, line_gap_m);
     }
 
-    /// The same arithmetic compiled for AVX2.
-    ///
-    /// # Safety
-    /// The CPU must support AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    unsafe fn relief_pattern_avx2(
+    /// [`ContactModel::relief_pattern`] with the instruction set chosen.
+    #[inline(always)]
+    pub(crate) fn relief_pattern_with(
         &self,
+        isa: Isa,
         mesh_shift_m: f64,
         relief_m: &mut [f64],
         line_gap_m: &mut [f64],
     ) {
-        self.relief_pattern_inner(mesh_shift_m, relief_m, line_gap_m);
+        match isa {
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2(proof) => self.relief_pattern_avx2(proof, mesh_shift_m, relief_m, line_gap_m),
+            Isa::Portable => self.relief_pattern_lanes(mesh_shift_m, relief_m, line_gap_m),
+        }
     }
 
-    /// [`ContactModel::relief_pattern`] without vector extensions.
+    /// The relief pattern compiled for AVX2 (`proof` shows the CPU has it).
+    #[cfg(target_arch = "x86_64")]
+    fn relief_pattern_avx2(
+        &self,
+        proof: Avx2,
+        mesh_shift_m: f64,
+        relief_m: &mut [f64],
+        line_gap_m: &mut [f64],
+    ) {
+        #[target_feature(enable = "avx2")]
+        fn compiled(
+            model: &ContactModel,
+            mesh_shift_m: f64,
+            relief_m: &mut [f64],
+            line_gap_m: &mut [f64],
+        ) {
+            model.relief_pattern_lanes(mesh_shift_m, relief_m, line_gap_m);
+        }
+        let _ = proof;
+        // SAFETY: `proof` is an `Avx2` token, which only `Isa::detect`
+        // makes, after checking that the CPU supports AVX2.
+        unsafe { compiled(self, mesh_shift_m, relief_m, line_gap_m) }
+    }
+
+    /// The relief pattern, written once on four-lane arrays.
     #[inline(always)]
-    fn relief_pattern_inner(
+    pub(crate) fn relief_pattern_lanes(
         &self,
         mesh_shift_m: f64,
         relief_m: &mut [f64],
@@ -232,239 +279,244 @@ impl ContactModel {
             for (r_out, &h) in row.iter_mut().zip(&self.helix_shift_m) {
                 *r_out = self.relief_m(h + mesh_shift_m + line_shift);
             }
-            // The smallest `relief − misalignment`, in four lanes (a
-            // minimum does not depend on the order).
-            let mut lanes = [f64::INFINITY; 4];
-            let rows = row.chunks_exact(4);
-            let mis = self.misalignment_shift_m.chunks_exact(4);
-            for (&r, &m) in rows.remainder().iter().zip(mis.remainder()) {
-                lanes[0] = smaller(lanes[0], r - m);
-            }
-            for (r4, m4) in rows.zip(mis) {
-                for l in 0..4 {
-                    lanes[l] = smaller(lanes[l], r4[l] - m4[l]);
-                }
-            }
-            line_gap_m[j] = smaller(smaller(lanes[0], lanes[1]), smaller(lanes[2], lanes[3]));
+            line_gap_m[j] = lowest_gap(row, &self.misalignment_shift_m);
         }
     }
 
-    /// Contact force from the pitch-point interference `ccp_m` (m), the
-    /// relative velocity `ccpv_m_per_s` (m/s) and the mesh shift (m).
-    /// When `interference_m` is given (length lines × slices, line-major), the
-    /// signed local interference of every slice is written to it.
+    /// For each line, the smallest `relief + misalignment` over its slices
+    /// (m), from a relief pattern: the back flanks of the line cannot touch
+    /// while `−ccp − backlash` is below that.
+    pub fn back_line_gaps(&self, relief_m: &[f64], back_line_gap_m: &mut [f64]) {
+        let s = self.slices;
+        for (j, gap) in back_line_gap_m.iter_mut().enumerate().take(self.lines) {
+            *gap = lowest_gap(
+                &relief_m[j * s..(j + 1) * s],
+                &self.back_misalignment_shift_m,
+            );
+        }
+    }
+
+    /// The drive-flank contact from the pitch-point interference `ccp_m`
+    /// (m), the relative velocity `ccpv_m_per_s` (m/s, positive closing)
+    /// and the relief pattern and line gaps of
+    /// [`ContactModel::relief_pattern`]. When `interference_m` is given
+    /// (length lines × slices, line-major), the signed local interference
+    /// of every slice is written to it.
+    #[inline]
     pub fn evaluate(
         &self,
         ccp_m: f64,
         ccpv_m_per_s: f64,
-        mesh_shift_m: f64,
+        relief_m: &[f64],
+        line_gap_m: &[f64],
         interference_m: Option<&mut [f64]>,
     ) -> ContactForce {
-        let mut relief = vec![0.0; self.slices * self.lines];
-        let mut gap = vec![0.0; self.lines];
-        self.relief_pattern(mesh_shift_m, &mut relief, &mut gap);
-        self.evaluate_relieved(ccp_m, ccpv_m_per_s, &relief, &gap, interference_m)
+        self.evaluate_with(
+            Isa::detect(),
+            ccp_m,
+            self.damping_shift_m(ccpv_m_per_s),
+            &self.misalignment_shift_m,
+            relief_m,
+            line_gap_m,
+            interference_m,
+        )
     }
 
-    /// [`ContactModel::evaluate`] with the relief pattern already computed by
-    /// [`ContactModel::relief_pattern`].
+    /// The back-flank contact (see the module documentation) with the line
+    /// gaps of [`ContactModel::back_line_gaps`]; nothing when the design
+    /// has no backlash. Its force pushes the teeth back together: the pair
+    /// carries the drive force minus this.
     #[inline]
-    pub fn evaluate_relieved(
+    pub fn evaluate_back(
         &self,
         ccp_m: f64,
         ccpv_m_per_s: f64,
         relief_m: &[f64],
-        line_gap_m: &[f64],
+        back_line_gap_m: &[f64],
         interference_m: Option<&mut [f64]>,
     ) -> ContactForce {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU was just checked to support AVX2.
-                return unsafe {
-                    self.evaluate_avx2(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
-                };
-            }
-        }
-        self.evaluate_dispatch(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
+        let Some(b) = self.backlash_m else {
+            return ContactForce::default();
+        };
+        self.evaluate_with(
+            Isa::detect(),
+            -ccp_m - b,
+            self.damping_shift_m(-ccpv_m_per_s),
+            &self.back_misalignment_shift_m,
+            relief_m,
+            back_line_gap_m,
+            interference_m,
+        )
     }
 
-    /// [`ContactModel::evaluate_relieved`] without the CPU check, for a
-    /// caller that made it once: the AVX2 code when `AVX2`, else the
-    /// portable code. Inlined, so a caller compiled for AVX2 (the time
-    /// march) gets the evaluation in its loop.
-    ///
-    /// # Safety
-    /// With `AVX2`, the CPU must support AVX2 and the caller must be
-    /// compiled for it.
+    /// One flank's contact with the instruction set chosen: `pitch_m` is
+    /// the flank's approach at the pitch point (m), `damping_m` the damping
+    /// term folded into each touching slice (m), `misalignment_m` the
+    /// flank's misalignment term per slice (m).
     #[inline(always)]
-    pub(crate) unsafe fn evaluate_in<const AVX2: bool>(
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn evaluate_with(
         &self,
-        ccp_m: f64,
-        ccpv_m_per_s: f64,
+        isa: Isa,
+        pitch_m: f64,
+        damping_m: f64,
+        misalignment_m: &[f64],
         relief_m: &[f64],
         line_gap_m: &[f64],
         interference_m: Option<&mut [f64]>,
     ) -> ContactForce {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if AVX2 {
-                return self.evaluate_avx2_body(
-                    ccp_m,
-                    ccpv_m_per_s,
-                    relief_m,
-                    line_gap_m,
-                    interference_m,
-                );
-            }
-        }
-        self.evaluate_dispatch(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
-    }
-
-    /// [`ContactModel::relief_pattern`] without the CPU check (as
-    /// [`ContactModel::evaluate_in`]).
-    ///
-    /// # Safety
-    /// With `AVX2`, the CPU must support AVX2.
-    #[inline(always)]
-    pub(crate) unsafe fn relief_pattern_in<const AVX2: bool>(
-        &self,
-        mesh_shift_m: f64,
-        relief_m: &mut [f64],
-        line_gap_m: &mut [f64],
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if AVX2 {
-                return self.relief_pattern_avx2(mesh_shift_m, relief_m, line_gap_m);
-            }
-        }
-        self.relief_pattern_inner(mesh_shift_m, relief_m, line_gap_m);
-    }
-
-    /// The same operations in AVX2 vectors of four slices: every active
-    /// line is added into a slice group's columns in registers, and the
-    /// columns are then summed in slice order, as the book does. Adds,
-    /// subtractions, compares and masks only (no fused multiply-adds), so
-    /// the results are the same bits as the portable code.
-    ///
-    /// # Safety
-    /// The CPU must support AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    unsafe fn evaluate_avx2(
-        &self,
-        ccp_m: f64,
-        ccpv_m_per_s: f64,
-        relief_m: &[f64],
-        line_gap_m: &[f64],
-        interference_m: Option<&mut [f64]>,
-    ) -> ContactForce {
-        self.evaluate_avx2_body(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m)
-    }
-
-    /// The body of [`ContactModel::evaluate_avx2`], always inlined, so that
-    /// a caller compiled for AVX2 (the time march) gets it in its loop.
-    ///
-    /// # Safety
-    /// The CPU must support AVX2, and the caller must be compiled for it
-    /// (the intrinsics are inlined only there).
-    #[cfg(target_arch = "x86_64")]
-    #[inline(always)]
-    unsafe fn evaluate_avx2_body(
-        &self,
-        ccp_m: f64,
-        ccpv_m_per_s: f64,
-        relief_m: &[f64],
-        line_gap_m: &[f64],
-        interference_m: Option<&mut [f64]>,
-    ) -> ContactForce {
-        match interference_m {
-            None => self.evaluate_avx2_inner::<false>(
-                ccp_m,
-                ccpv_m_per_s,
+        match isa {
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2(proof) => self.evaluate_avx2(
+                proof,
+                pitch_m,
+                damping_m,
+                misalignment_m,
                 relief_m,
                 line_gap_m,
-                &mut [],
+                interference_m,
             ),
-            Some(out) => {
-                self.evaluate_avx2_inner::<true>(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, out)
-            }
+            Isa::Portable => match interference_m {
+                None => self.evaluate_lanes::<false>(
+                    pitch_m,
+                    damping_m,
+                    misalignment_m,
+                    relief_m,
+                    line_gap_m,
+                    &mut [],
+                ),
+                Some(out) => self.evaluate_lanes::<true>(
+                    pitch_m,
+                    damping_m,
+                    misalignment_m,
+                    relief_m,
+                    line_gap_m,
+                    out,
+                ),
+            },
         }
     }
 
+    /// The evaluation compiled for AVX2 (`proof` shows the CPU has it).
     #[cfg(target_arch = "x86_64")]
-    #[inline(always)]
-    unsafe fn evaluate_avx2_inner<const STORE: bool>(
+    #[allow(clippy::too_many_arguments)]
+    fn evaluate_avx2(
         &self,
-        ccp_m: f64,
-        ccpv_m_per_s: f64,
+        proof: Avx2,
+        pitch_m: f64,
+        damping_m: f64,
+        misalignment_m: &[f64],
+        relief_m: &[f64],
+        line_gap_m: &[f64],
+        interference_m: Option<&mut [f64]>,
+    ) -> ContactForce {
+        #[target_feature(enable = "avx2")]
+        fn compiled(
+            model: &ContactModel,
+            pitch_m: f64,
+            damping_m: f64,
+            misalignment_m: &[f64],
+            relief_m: &[f64],
+            line_gap_m: &[f64],
+            interference_m: Option<&mut [f64]>,
+        ) -> ContactForce {
+            match interference_m {
+                None => model.evaluate_lanes::<false>(
+                    pitch_m,
+                    damping_m,
+                    misalignment_m,
+                    relief_m,
+                    line_gap_m,
+                    &mut [],
+                ),
+                Some(out) => model.evaluate_lanes::<true>(
+                    pitch_m,
+                    damping_m,
+                    misalignment_m,
+                    relief_m,
+                    line_gap_m,
+                    out,
+                ),
+            }
+        }
+        let _ = proof;
+        // SAFETY: `proof` is an `Avx2` token, which only `Isa::detect`
+        // makes, after checking that the CPU supports AVX2.
+        unsafe {
+            compiled(
+                self,
+                pitch_m,
+                damping_m,
+                misalignment_m,
+                relief_m,
+                line_gap_m,
+                interference_m,
+            )
+        }
+    }
+
+    /// The contact evaluation, written once: the slices four at a time in
+    /// lane arrays (each lane one slice; every active line added into its
+    /// column), the columns summed in slice order as the book does, then
+    /// the last slices one at a time. The book's operations in the book's
+    /// order, with compares and selects only (no fused multiply-adds), so
+    /// every build gives the same bits. With `STORE`, every slice's signed
+    /// interference goes to `out` (lines × slices) and no line is skipped.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // indexed lane loops vectorise here
+    pub(crate) fn evaluate_lanes<const STORE: bool>(
+        &self,
+        pitch_m: f64,
+        damping_m: f64,
+        misalignment_m: &[f64],
         relief_m: &[f64],
         line_gap_m: &[f64],
         out: &mut [f64],
     ) -> ContactForce {
-        use std::arch::x86_64::*;
         let s = self.slices;
-        let lines = line_gap_m.len();
-        // The vector loads below read within these lengths.
-        assert!(
-            relief_m.len() >= lines * s
-                && self.misalignment_shift_m.len() >= s
-                && (!STORE || out.len() >= lines * s),
-            "contact evaluation: relief, misalignment or output shorter than lines × slices"
-        );
-        let damping_m = self.damping_shift_m(ccpv_m_per_s);
         let mut max_i = f64::NEG_INFINITY;
         let mut active: ActiveLines = [0; crate::config::MAX_CONTACT_LINES as usize];
-        let n_active = active_lines(ccp_m, line_gap_m, STORE, &mut active, &mut max_i);
+        let n_active = active_lines(pitch_m, line_gap_m, STORE, &mut active, &mut max_i);
         let active = &active[..n_active];
-        let mis = self.misalignment_shift_m.as_ptr();
-        let relief = relief_m.as_ptr();
-        let zero = _mm256_setzero_pd();
-        let ccp = _mm256_set1_pd(ccp_m);
-        let damping = _mm256_set1_pd(damping_m);
-        let mut lanes_max = _mm256_set1_pd(f64::NEG_INFINITY);
-        let mut touching = _mm256_setzero_si256();
+        let mut lanes_max = [f64::NEG_INFINITY; 4];
+        let mut touching = [0u64; 4];
         let mut total = 0.0;
         let groups = s / 4;
         for g in 0..groups {
             let first = 4 * g;
-            // SAFETY (all loads and stores here): `first + 4 ≤ s` and
-            // `j < lines`, within the lengths asserted above.
-            let pitch = _mm256_add_pd(ccp, _mm256_loadu_pd(mis.add(first)));
-            let mut column = zero;
+            let mis = quad(misalignment_m, first);
+            let mut pitch = [0.0; 4];
+            for l in 0..4 {
+                pitch[l] = pitch_m + mis[l];
+            }
+            let mut column = [0.0f64; 4];
             for &j in active {
-                let delta = _mm256_sub_pd(pitch, _mm256_loadu_pd(relief.add(j * s + first)));
-                let hit = _mm256_cmp_pd::<_CMP_GT_OQ>(delta, zero);
-                column = _mm256_add_pd(column, _mm256_and_pd(hit, _mm256_add_pd(delta, damping)));
-                touching = _mm256_sub_epi64(touching, _mm256_castpd_si256(hit));
-                let above = _mm256_cmp_pd::<_CMP_GT_OQ>(delta, lanes_max);
-                lanes_max = _mm256_blendv_pd(lanes_max, delta, above);
+                let relief = quad(relief_m, j * s + first);
+                let mut delta = [0.0; 4];
+                for l in 0..4 {
+                    delta[l] = pitch[l] - relief[l];
+                    let hit = mask(delta[l] > 0.0);
+                    column[l] += f64::from_bits(hit & (delta[l] + damping_m).to_bits());
+                    touching[l] += hit & 1;
+                    lanes_max[l] = larger(lanes_max[l], delta[l]);
+                }
                 if STORE {
-                    _mm256_storeu_pd(out.as_mut_ptr().add(j * s + first), delta);
+                    out[j * s + first..j * s + first + 4].copy_from_slice(&delta);
                 }
             }
-            let low = _mm256_castpd256_pd128(column);
-            let high = _mm256_extractf128_pd::<1>(column);
-            total += _mm_cvtsd_f64(low);
-            total += _mm_cvtsd_f64(_mm_unpackhi_pd(low, low));
-            total += _mm_cvtsd_f64(high);
-            total += _mm_cvtsd_f64(_mm_unpackhi_pd(high, high));
+            for c in column {
+                total += c;
+            }
         }
-        let mut lane = [0.0f64; 4];
-        _mm256_storeu_pd(lane.as_mut_ptr(), lanes_max);
-        for &v in &lane {
+        for v in lanes_max {
             max_i = larger(max_i, v);
         }
-        let mut counts = [0u64; 4];
-        _mm256_storeu_si256(counts.as_mut_ptr().cast(), touching);
-        let mut count: u64 = counts.iter().sum();
+        let mut count: u64 = touching.iter().sum();
         // The last slices, fewer than four, one at a time.
         for i in 4 * groups..s {
             let mut column = 0.0;
             for &j in active {
-                let delta = ccp_m + self.misalignment_shift_m[i] - relief_m[j * s + i];
+                let delta = pitch_m + misalignment_m[i] - relief_m[j * s + i];
                 if delta > 0.0 {
                     column += delta + damping_m;
                     count += 1;
@@ -475,105 +527,6 @@ impl ContactModel {
                 }
             }
             total += column;
-        }
-        ContactForce {
-            force_n: total * self.tooth_stiffness_n_per_m2 * self.slice_width_m,
-            slices_in_contact: count as u32,
-            max_interference_m: max_i,
-        }
-    }
-
-    /// [`ContactModel::evaluate_relieved`] without vector extensions.
-    #[inline(always)]
-    fn evaluate_dispatch(
-        &self,
-        ccp_m: f64,
-        ccpv_m_per_s: f64,
-        relief_m: &[f64],
-        line_gap_m: &[f64],
-        interference_m: Option<&mut [f64]>,
-    ) -> ContactForce {
-        match interference_m {
-            None => {
-                self.evaluate_inner::<false>(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, &mut [])
-            }
-            Some(out) => {
-                self.evaluate_inner::<true>(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, out)
-            }
-        }
-    }
-
-    #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // indexed loops vectorise here
-    fn evaluate_inner<const STORE: bool>(
-        &self,
-        ccp_m: f64,
-        ccpv_m_per_s: f64,
-        relief_m: &[f64],
-        line_gap_m: &[f64],
-        out: &mut [f64],
-    ) -> ContactForce {
-        const CHUNK: usize = 32;
-        let damping_m = self.damping_shift_m(ccpv_m_per_s);
-        let s = self.slices;
-        let mut total = 0.0;
-        let mut count = 0u64;
-        let mut max_i = f64::NEG_INFINITY;
-        let mut active: ActiveLines = [0; crate::config::MAX_CONTACT_LINES as usize];
-        let n_active = active_lines(ccp_m, line_gap_m, STORE, &mut active, &mut max_i);
-        let mut first = 0;
-        while first < s {
-            let end = (first + CHUNK).min(s);
-            let n = end - first;
-            let mis = &self.misalignment_shift_m[first..end];
-            let mut column_buf = [0.0f64; CHUNK];
-            let mut touching_buf = [0u64; CHUNK];
-            let mut max_buf = [f64::NEG_INFINITY; CHUNK];
-            let column = &mut column_buf[..n];
-            let touching = &mut touching_buf[..n];
-            let max_c = &mut max_buf[..n];
-            for &j in &active[..n_active] {
-                let relief = &relief_m[j * s + first..j * s + end];
-                let row: &mut [f64] = if STORE {
-                    &mut out[j * s + first..j * s + end]
-                } else {
-                    &mut []
-                };
-                for i in 0..n {
-                    // The book's operations in the book's order, written
-                    // without branches so they vectorise.
-                    let delta = ccp_m + mis[i] - relief[i];
-                    let hit = mask(delta > 0.0);
-                    column[i] += f64::from_bits(hit & (delta + damping_m).to_bits());
-                    touching[i] += hit & 1;
-                    // `f64::max` here: a compare-and-select on a value
-                    // kept in memory compiles to a masked store, which is
-                    // slower than the NaN handling.
-                    max_c[i] = max_c[i].max(delta);
-                    if STORE {
-                        row[i] = delta;
-                    }
-                }
-            }
-            // The force is summed over slices in order, as the book does;
-            // counts and maxima do not depend on the order.
-            for &c in column.iter() {
-                total += c;
-            }
-            // Whole buffers (fixed length, so these vectorise): the unused
-            // tail holds zeros and −∞.
-            count += touching_buf.iter().sum::<u64>();
-            let mut lanes = [f64::NEG_INFINITY; 4];
-            for quad in max_buf.chunks_exact(4) {
-                for l in 0..4 {
-                    lanes[l] = larger(lanes[l], quad[l]);
-                }
-            }
-            max_i = larger(
-                max_i,
-                larger(larger(lanes[0], lanes[1]), larger(lanes[2], lanes[3])),
-            );
-            first = end;
         }
         ContactForce {
             force_n: total * self.tooth_stiffness_n_per_m2 * self.slice_width_m,
@@ -595,7 +548,7 @@ impl ContactModel {
     /// The damping term folded into a touching slice's interference,
     /// `c·ccpv/k` (m), for relative velocity `ccpv_m_per_s` (m/s).
     #[inline(always)]
-    fn damping_shift_m(&self, ccpv_m_per_s: f64) -> f64 {
+    pub(crate) fn damping_shift_m(&self, ccpv_m_per_s: f64) -> f64 {
         self.tooth_damping_n_s_per_m2 * ccpv_m_per_s / self.tooth_stiffness_n_per_m2
     }
 
@@ -603,6 +556,25 @@ impl ContactModel {
     pub fn full_contact_stiffness_n_per_m(&self) -> f64 {
         self.tooth_stiffness_n_per_m2 * self.slice_width_m * (self.slices * self.lines) as f64
     }
+}
+
+/// The smallest `relief − shift` over a line's slices (m), in four lanes (a
+/// minimum does not depend on the order).
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // indexed lane loops vectorise here
+fn lowest_gap(relief_row: &[f64], shift_m: &[f64]) -> f64 {
+    let mut lanes = [f64::INFINITY; 4];
+    let rows = relief_row.chunks_exact(4);
+    let shifts = shift_m.chunks_exact(4);
+    for (&r, &m) in rows.remainder().iter().zip(shifts.remainder()) {
+        lanes[0] = smaller(lanes[0], r - m);
+    }
+    for (r4, m4) in rows.zip(shifts) {
+        for l in 0..4 {
+            lanes[l] = smaller(lanes[l], r4[l] - m4[l]);
+        }
+    }
+    smaller(smaller(lanes[0], lanes[1]), smaller(lanes[2], lanes[3]))
 }
 
 #[cfg(test)]
@@ -626,49 +598,99 @@ mod tests {
         .expect("the book's config")
     }
 
+    /// The portable and AVX2 builds of the same evaluation give the same
+    /// bits: slice counts with and without a short last group of four;
+    /// pitch interferences from clear of contact to deep in it, with
+    /// closing and opening velocities; every position of a 25-step mesh.
     #[test]
-    #[cfg(target_arch = "x86_64")]
-    fn vector_and_portable_evaluations_agree_bit_for_bit() {
-        if !std::is_x86_feature_detected!("avx2") {
-            return;
+    fn every_build_of_the_evaluation_gives_the_same_bits() {
+        let isa = Isa::detect();
+        if isa == Isa::Portable {
+            eprintln!("only the portable build can run here");
         }
-        // Slice counts with and without a short last group of four; pitch
-        // interferences from clear of contact to deep in it, with closing
-        // and opening velocities; every mesh position of a 25-step mesh.
         for (slices, lines) in [(21, 4), (8, 2), (3, 1), (33, 3)] {
             let model = ContactModel::new(book_design(slices, lines).mesh());
             let values = slices * lines;
             let (mut relief, mut gap) = (vec![0.0; values], vec![0.0; lines]);
+            let (mut relief_p, mut gap_p) = (vec![0.0; values], vec![0.0; lines]);
             let (mut a, mut b) = (vec![0.0; values], vec![0.0; values]);
             for position in 1..=25 {
-                model.relief_pattern(
-                    model.mesh_shift_m(position as f64, 25.0),
-                    &mut relief,
-                    &mut gap,
-                );
+                let shift = model.mesh_shift_m(position as f64, 25.0);
+                model.relief_pattern_with(isa, shift, &mut relief, &mut gap);
+                model.relief_pattern_lanes(shift, &mut relief_p, &mut gap_p);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&relief), bits(&relief_p));
+                assert_eq!(bits(&gap), bits(&gap_p));
                 for ccp_um in [-40.0, -5.0, 0.0, 1.5, 7.0, 12.0, 30.0] {
                     for ccpv in [-0.02, 0.0, 0.013] {
                         let ccp = ccp_um * 1e-6;
-                        // SAFETY: AVX2 was checked above.
-                        let fast = unsafe { model.evaluate_avx2(ccp, ccpv, &relief, &gap, None) };
-                        let plain = model.evaluate_dispatch(ccp, ccpv, &relief, &gap, None);
+                        let damping = model.damping_shift_m(ccpv);
+                        let mis = &model.misalignment_shift_m;
                         let same = |x: ContactForce, y: ContactForce| {
                             x.force_n.to_bits() == y.force_n.to_bits()
                                 && x.slices_in_contact == y.slices_in_contact
                                 && x.max_interference_m.to_bits() == y.max_interference_m.to_bits()
                         };
+                        let fast = model.evaluate_with(isa, ccp, damping, mis, &relief, &gap, None);
+                        let plain = model.evaluate_lanes::<false>(
+                            ccp,
+                            damping,
+                            mis,
+                            &relief,
+                            &gap,
+                            &mut [],
+                        );
                         assert!(
                             same(fast, plain),
                             "{slices}×{lines} at {ccp_um} µm: {fast:?} against {plain:?}"
                         );
-                        // SAFETY: as above.
-                        let fast =
-                            unsafe { model.evaluate_avx2(ccp, ccpv, &relief, &gap, Some(&mut a)) };
-                        let plain = model.evaluate_dispatch(ccp, ccpv, &relief, &gap, Some(&mut b));
+                        let fast = model.evaluate_with(
+                            isa,
+                            ccp,
+                            damping,
+                            mis,
+                            &relief,
+                            &gap,
+                            Some(&mut a),
+                        );
+                        let plain =
+                            model.evaluate_lanes::<true>(ccp, damping, mis, &relief, &gap, &mut b);
                         assert!(same(fast, plain), "{slices}×{lines} at {ccp_um} µm, stored");
-                        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+                        assert_eq!(bits(&a), bits(&b));
                     }
                 }
+            }
+        }
+    }
+
+    /// The lane evaluation against the book's formula written out slice by
+    /// slice, summed over lines first and then over slices in order.
+    #[test]
+    fn the_evaluation_is_the_books_sum() {
+        let model = ContactModel::new(book_design(21, 4).mesh());
+        let (mut relief, mut gap) = (vec![0.0; 84], vec![0.0; 4]);
+        for position in [1.0, 7.0, 19.5] {
+            model.relief_pattern(model.mesh_shift_m(position, 25.0), &mut relief, &mut gap);
+            for ccp in [-3e-6, 2e-6, 9e-6, 2.5e-5] {
+                let ccpv = 0.01;
+                let mut total = 0.0;
+                let mut count = 0;
+                for i in 0..21 {
+                    let mut column = 0.0;
+                    for j in 0..4 {
+                        let d = ccp + model.misalignment_shift_m[i] - relief[j * 21 + i];
+                        if d > 0.0 {
+                            column += d + model.tooth_damping_n_s_per_m2 * ccpv
+                                / model.tooth_stiffness_n_per_m2;
+                            count += 1;
+                        }
+                    }
+                    total += column;
+                }
+                let f = model.evaluate(ccp, ccpv, &relief, &gap, None);
+                let want = total * model.tooth_stiffness_n_per_m2 * model.slice_width_m;
+                assert_eq!(f.force_n.to_bits(), want.to_bits(), "{position} {ccp}");
+                assert_eq!(f.slices_in_contact, count);
             }
         }
     }

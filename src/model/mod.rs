@@ -2,6 +2,7 @@
 //! contact. No time stepping and no files here.
 
 pub mod contact;
+pub(crate) mod isa;
 pub mod pair;
 
 pub use contact::{ContactForce, ContactModel};

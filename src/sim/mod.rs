@@ -9,12 +9,17 @@ pub(crate) mod summary;
 
 pub use observer::{Fanout, NoObserver, Observer, ObserverError, RunInfo, Sample, Termination};
 pub(crate) use summary::Summarizer;
-pub use summary::{ContactEvent, RunSummary, MAX_SPECTRUM_SAMPLES};
+pub use summary::{
+    BackFlankEvent, BackFlankSummary, ContactEvent, RunSummary, MAX_SPECTRUM_SAMPLES,
+};
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::config::Design;
-use crate::model::{ContactModel, Pair, State};
+#[cfg(target_arch = "x86_64")]
+use crate::model::isa::Avx2;
+use crate::model::isa::Isa;
+use crate::model::{ContactForce, ContactModel, Pair, State};
 
 /// Largest displacement (m) before a state counts as diverged.
 pub const DIVERGED_DISPLACEMENT_M: f64 = 1.0;
@@ -91,6 +96,9 @@ struct ReliefTable {
     relief_m: Vec<f64>,
     /// Smallest relief − misalignment per position and line (m).
     line_gap_m: Vec<f64>,
+    /// Smallest relief + misalignment per position and line (m): the back
+    /// flanks' gaps (empty without backlash).
+    back_line_gap_m: Vec<f64>,
     /// Values per position in `relief_m`.
     per_position: usize,
     /// Lines per position in `line_gap_m`.
@@ -99,6 +107,13 @@ struct ReliefTable {
 
 /// Largest relief table built (entries), about 4 MB.
 const MAX_RELIEF_TABLE: usize = 1 << 19;
+
+/// The relief pattern and line gaps used by one step.
+struct Pattern<'a> {
+    relief_m: &'a [f64],
+    line_gap_m: &'a [f64],
+    back_line_gap_m: &'a [f64],
+}
 
 impl ReliefTable {
     fn new(contact: &ContactModel, steps_per_mesh: f64) -> Option<ReliefTable> {
@@ -109,32 +124,38 @@ impl ReliefTable {
             return None;
         }
         let positions = steps_per_mesh as usize;
+        let lines = contact.lines;
         let mut relief_m = vec![0.0; positions * per_position];
-        let mut line_gap_m = vec![0.0; positions * contact.lines];
+        let mut line_gap_m = vec![0.0; positions * lines];
+        let back = contact.backlash_m.is_some();
+        let mut back_line_gap_m = vec![0.0; if back { positions * lines } else { 0 }];
         for p in 0..positions {
             let shift = contact.mesh_shift_m((p + 1) as f64, steps_per_mesh);
-            contact.relief_pattern(
-                shift,
-                &mut relief_m[p * per_position..(p + 1) * per_position],
-                &mut line_gap_m[p * contact.lines..(p + 1) * contact.lines],
-            );
+            let relief = &mut relief_m[p * per_position..(p + 1) * per_position];
+            contact.relief_pattern(shift, relief, &mut line_gap_m[p * lines..(p + 1) * lines]);
+            if back {
+                contact.back_line_gaps(relief, &mut back_line_gap_m[p * lines..(p + 1) * lines]);
+            }
         }
         Some(ReliefTable {
             relief_m,
             line_gap_m,
+            back_line_gap_m,
             per_position,
-            lines: contact.lines,
+            lines,
         })
     }
 
-    /// Relief and line gaps at whole-step position `position` (1-based).
+    /// The pattern at whole-step position `position` (1-based).
     #[inline]
-    fn at(&self, position: f64) -> (&[f64], &[f64]) {
+    fn at(&self, position: f64) -> Pattern<'_> {
         let p = position as usize - 1;
-        (
-            &self.relief_m[p * self.per_position..(p + 1) * self.per_position],
-            &self.line_gap_m[p * self.lines..(p + 1) * self.lines],
-        )
+        let lines = p * self.lines..(p + 1) * self.lines;
+        Pattern {
+            relief_m: &self.relief_m[p * self.per_position..(p + 1) * self.per_position],
+            line_gap_m: &self.line_gap_m[lines.clone()],
+            back_line_gap_m: self.back_line_gap_m.get(lines).unwrap_or(&[]),
+        }
     }
 }
 
@@ -225,6 +246,7 @@ impl Simulation {
             simulated_frequency_hz: self.design.simulated_frequency_hz(),
             slices: self.contact.slices,
             contact_lines: self.contact.lines,
+            backlash_m: self.contact.backlash_m,
         }
     }
 
@@ -249,39 +271,46 @@ impl Simulation {
         observer: &mut O,
         stop: Option<&AtomicBool>,
     ) -> Result<RunOutcome, SimError> {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU was just checked to support AVX2.
-                return unsafe { self.run_from_avx2(start, first_step, observer, stop) };
-            }
+        match Isa::detect() {
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2(proof) => self.run_from_avx2(proof, start, first_step, observer, stop),
+            Isa::Portable => self.march(start, first_step, observer, stop),
         }
-        self.march::<O, false>(start, first_step, observer, stop)
     }
 
     /// [`Simulation::run_from`] with the whole step compiled for AVX2, so
     /// that the contact evaluation is inlined into the loop and the state
     /// stays in registers (the same operations, no fused multiply-adds: the
-    /// same bits).
-    ///
-    /// # Safety
-    /// The CPU must support AVX2.
+    /// same bits). `proof` shows the CPU has AVX2.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn run_from_avx2<O: Observer + ?Sized>(
+    fn run_from_avx2<O: Observer + ?Sized>(
         &self,
+        proof: Avx2,
         start: State,
         first_step: u64,
         observer: &mut O,
         stop: Option<&AtomicBool>,
     ) -> Result<RunOutcome, SimError> {
-        self.march::<O, true>(start, first_step, observer, stop)
+        #[target_feature(enable = "avx2")]
+        fn compiled<O: Observer + ?Sized>(
+            sim: &Simulation,
+            start: State,
+            first_step: u64,
+            observer: &mut O,
+            stop: Option<&AtomicBool>,
+        ) -> Result<RunOutcome, SimError> {
+            sim.march(start, first_step, observer, stop)
+        }
+        let _ = proof;
+        // SAFETY: `proof` is an `Avx2` token, which only `Isa::detect`
+        // makes, after checking that the CPU supports AVX2.
+        unsafe { compiled(self, start, first_step, observer, stop) }
     }
 
-    /// The time march. `AVX2` is true only when entered through
-    /// [`Simulation::run_from_avx2`], after the CPU was checked.
+    /// The time march, always inlined into its caller: the portable build
+    /// in [`Simulation::run_from`], the AVX2 build in the wrapper above.
     #[inline(always)]
-    fn march<O: Observer + ?Sized, const AVX2: bool>(
+    fn march<O: Observer + ?Sized>(
         &self,
         start: State,
         first_step: u64,
@@ -293,9 +322,26 @@ impl Simulation {
         let info = self.info();
         let want_pattern = observer.wants_interference();
         let values = info.slices * info.contact_lines;
+        let back = self.contact.backlash_m;
         let mut pattern = vec![0.0; if want_pattern { values } else { 0 }];
+        let mut back_pattern = vec![
+            0.0;
+            if want_pattern && back.is_some() {
+                values
+            } else {
+                0
+            }
+        ];
         let mut relief_buf = vec![0.0; values];
         let mut gap_buf = vec![0.0; info.contact_lines];
+        let mut back_gap_buf = vec![
+            0.0;
+            if back.is_some() {
+                info.contact_lines
+            } else {
+                0
+            }
+        ];
         let mut summarizer = Summarizer::new(
             dt,
             self.design.settle_steps(),
@@ -311,33 +357,56 @@ impl Simulation {
         let mut state = start;
         let mut termination = Termination::Completed;
         let mut k: u64 = 0;
+        let c = &self.contact;
         loop {
             // Instant k: the state after k steps; its force drives step k+1.
             let ccp = state.pitch_interference_m();
             let ccpv = state.relative_velocity_m_per_s();
             let position = self.mesh_position(first_step + k + 1);
-            let shift = self.contact.mesh_shift_m(position, self.steps_per_mesh);
-            let (relief, gap) = match &self.relief_table {
+            let shift = c.mesh_shift_m(position, self.steps_per_mesh);
+            let step_pattern = match &self.relief_table {
                 Some(t) => t.at(position),
                 None => {
-                    // SAFETY: `AVX2` only in the march compiled for AVX2,
-                    // entered after the CPU was checked.
-                    unsafe {
-                        self.contact
-                            .relief_pattern_in::<AVX2>(shift, &mut relief_buf, &mut gap_buf)
-                    };
-                    (&relief_buf[..], &gap_buf[..])
+                    c.relief_pattern_lanes(shift, &mut relief_buf, &mut gap_buf);
+                    if back.is_some() {
+                        c.back_line_gaps(&relief_buf, &mut back_gap_buf);
+                    }
+                    Pattern {
+                        relief_m: &relief_buf,
+                        line_gap_m: &gap_buf,
+                        back_line_gap_m: &back_gap_buf,
+                    }
                 }
             };
-            let out = if want_pattern {
-                Some(&mut pattern[..])
+            let damping = c.damping_shift_m(ccpv);
+            let mis = &c.misalignment_shift_m;
+            let (relief, gap) = (step_pattern.relief_m, step_pattern.line_gap_m);
+            let contact = if want_pattern {
+                c.evaluate_lanes::<true>(ccp, damping, mis, relief, gap, &mut pattern)
             } else {
-                None
+                c.evaluate_lanes::<false>(ccp, damping, mis, relief, gap, &mut [])
             };
-            // SAFETY: as for the relief pattern above.
-            let contact = unsafe {
-                self.contact
-                    .evaluate_in::<AVX2>(ccp, ccpv, relief, gap, out)
+            // The back flanks, only in a design with backlash.
+            let (back_contact, force_n) = match back {
+                None => (ContactForce::default(), contact.force_n),
+                Some(b) => {
+                    let (pitch, damping) = (-ccp - b, c.damping_shift_m(-ccpv));
+                    let mis = &c.back_misalignment_shift_m;
+                    let gap = step_pattern.back_line_gap_m;
+                    let f = if want_pattern {
+                        c.evaluate_lanes::<true>(
+                            pitch,
+                            damping,
+                            mis,
+                            relief,
+                            gap,
+                            &mut back_pattern,
+                        )
+                    } else {
+                        c.evaluate_lanes::<false>(pitch, damping, mis, relief, gap, &mut [])
+                    };
+                    (f, contact.force_n - f.force_n)
+                }
             };
             let is_last = k == n_steps || termination != Termination::Completed;
             summarizer.sample(
@@ -349,16 +418,31 @@ impl Simulation {
                 state.pinion_lateral_m,
                 is_last,
             );
+            if let Some(b) = back {
+                summarizer.sample_back(
+                    k,
+                    b,
+                    back_contact.force_n,
+                    back_contact.slices_in_contact,
+                    -ccpv,
+                );
+            }
             let sample = Sample {
                 index: k,
                 time_s: (first_step + k) as f64 * dt,
                 state: &state,
                 contact,
+                back_contact,
                 pitch_interference_m: ccp,
                 relative_velocity_m_per_s: ccpv,
                 pinion_bearing_force_n: self.pair.pinion_bearing_force_n(&state),
                 mesh_shift_m: shift,
                 interference_m: if want_pattern { Some(&pattern) } else { None },
+                back_interference_m: if want_pattern && back.is_some() {
+                    Some(&back_pattern)
+                } else {
+                    None
+                },
             };
             if let Err(cause) = observer.sample(&sample) {
                 return Err(SimError::Observer { step: k, cause });
@@ -366,7 +450,7 @@ impl Simulation {
             if is_last {
                 break;
             }
-            self.pair.step(&mut state, contact.force_n, dt);
+            self.pair.step(&mut state, force_n, dt);
             k += 1;
             if !state.is_sane(DIVERGED_DISPLACEMENT_M, DIVERGED_VELOCITY_M_PER_S) {
                 let summary = summarizer.finish(k - 1);

@@ -23,6 +23,8 @@ pub struct RunInfo {
     pub slices: usize,
     /// Contact lines.
     pub contact_lines: usize,
+    /// Normal backlash (m), when the design has back flanks.
+    pub backlash_m: Option<f64>,
 }
 
 /// The system at one instant `t = index·dt`, every field evaluated there.
@@ -34,8 +36,11 @@ pub struct Sample<'a> {
     pub time_s: f64,
     /// Positions and velocities.
     pub state: &'a State,
-    /// Contact force and contact extent from this state.
+    /// Drive-flank contact force and contact extent from this state.
     pub contact: ContactForce,
+    /// Back-flank contact (all zeros in a design without backlash); the
+    /// pair carries `contact.force_n − back_contact.force_n`.
+    pub back_contact: ContactForce,
     /// Interference at the pitch point (m).
     pub pitch_interference_m: f64,
     /// Relative velocity at the mesh (m/s, positive closing).
@@ -47,6 +52,10 @@ pub struct Sample<'a> {
     /// Signed local interference of every slice (m, line-major: lines ×
     /// slices; negative is a gap), present when an observer asked for it.
     pub interference_m: Option<&'a [f64]>,
+    /// Signed back-flank interference of every slice (m, the same layout;
+    /// negative: the back flanks are apart), when an observer asked for the
+    /// interference and the design has backlash.
+    pub back_interference_m: Option<&'a [f64]>,
 }
 
 /// How a run ended.

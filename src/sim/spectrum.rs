@@ -23,6 +23,10 @@ use std::sync::{Arc, OnceLock};
 
 use rustfft::{num_complex::Complex, Fft, FftPlanner};
 
+#[cfg(target_arch = "x86_64")]
+use crate::model::isa::Avx2;
+use crate::model::isa::Isa;
+
 /// Lengths whose prime factors are all at most this are transformed
 /// directly; rustfft plans and runs those fast.
 const SMOOTH_FACTOR_LIMIT: usize = 7;
@@ -212,22 +216,26 @@ fn unit_root(r: u64, n: u64) -> (f64, f64) {
 /// `Y_m = Σ_b p_b Σ_j y_{bB+j} u_j` with the block phase
 /// `p_b = exp(−2πi·m·bB/n)` and the in-block twiddle `u_j = exp(−2πi·m·j/n)`.
 fn group_powers(y: &[f64], group: &[usize]) -> [f64; LANES] {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU was just checked to support AVX2.
-            return unsafe { group_powers_avx2(y, group) };
-        }
+    match Isa::detect() {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2(proof) => group_powers_avx2(proof, y, group),
+        Isa::Portable => group_powers_lanes(y, group),
     }
-    group_powers_lanes(y, group)
 }
 
 /// [`group_powers`] compiled for AVX2 (the four bins in one vector; no
-/// fused multiply-adds, so the same bits as the portable build).
+/// fused multiply-adds, so the same bits as the portable build); `proof`
+/// shows the CPU has AVX2.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn group_powers_avx2(y: &[f64], group: &[usize]) -> [f64; LANES] {
-    group_powers_lanes(y, group)
+fn group_powers_avx2(proof: Avx2, y: &[f64], group: &[usize]) -> [f64; LANES] {
+    #[target_feature(enable = "avx2")]
+    fn compiled(y: &[f64], group: &[usize]) -> [f64; LANES] {
+        group_powers_lanes(y, group)
+    }
+    let _ = proof;
+    // SAFETY: `proof` is an `Avx2` token, which only `Isa::detect` makes,
+    // after checking that the CPU supports AVX2.
+    unsafe { compiled(y, group) }
 }
 
 #[inline(always)]

@@ -40,6 +40,41 @@ pub struct ContactEvent {
     pub peak_force_after_impact_n: Option<f64>,
 }
 
+/// One back-flank contact of a design with backlash: from the instant the
+/// back flanks touch (a back-flank impact, the double-sided impact of the
+/// literature) until they part.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BackFlankEvent {
+    /// Instant of the impact (first instant with a back-flank slice in
+    /// contact).
+    pub impact_index: u64,
+    /// Time of the impact (s).
+    pub impact_time_s: f64,
+    /// Closing velocity of the back flanks at the impact, `−ccpv` (m/s).
+    pub impact_velocity_m_per_s: f64,
+    /// First instant with the back flanks apart again, if they parted.
+    pub release_index: Option<u64>,
+    /// Time of the release (s), if they parted.
+    pub release_time_s: Option<f64>,
+    /// Peak back-flank force during the contact (N).
+    pub peak_force_n: f64,
+}
+
+/// What the back flanks did in a run of a design with backlash.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BackFlankSummary {
+    /// Normal backlash (m).
+    pub backlash_m: f64,
+    /// Back-flank impacts (whole run).
+    pub impacts: usize,
+    /// Peak back-flank force (N, whole run; 0 without impacts).
+    pub max_force_n: f64,
+    /// Share of instants with a back-flank slice in contact (–).
+    pub contact_fraction: f64,
+    /// The contacts in time order.
+    pub events: Vec<BackFlankEvent>,
+}
+
 /// Summary figures of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {
@@ -67,6 +102,9 @@ pub struct RunSummary {
     pub loss_of_contact_events: usize,
     /// The events in time order.
     pub events: Vec<ContactEvent>,
+    /// The back flanks' contacts, for a design with backlash.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub back_flank: Option<BackFlankSummary>,
 }
 
 /// Gathers a [`RunSummary`] sample by sample.
@@ -93,6 +131,11 @@ pub struct Summarizer {
     events: Vec<ContactEvent>,
     open: Option<ContactEvent>,
     last_force_n: f64,
+    /// Backlash (m), once a back-flank sample has been taken.
+    backlash_m: Option<f64>,
+    back_events: Vec<BackFlankEvent>,
+    back_open: Option<BackFlankEvent>,
+    back_instants: u64,
 }
 
 impl Summarizer {
@@ -130,6 +173,46 @@ impl Summarizer {
             events: Vec::new(),
             open: None,
             last_force_n: 0.0,
+            backlash_m: None,
+            back_events: Vec::new(),
+            back_open: None,
+            back_instants: 0,
+        }
+    }
+
+    /// Takes the back flanks at instant `index` of a design with backlash
+    /// `backlash_m` (m): their force (N), slices in contact and closing
+    /// velocity `−ccpv` (m/s).
+    #[inline]
+    pub fn sample_back(
+        &mut self,
+        index: u64,
+        backlash_m: f64,
+        force_n: f64,
+        slices_in_contact: u32,
+        closing_velocity_m_per_s: f64,
+    ) {
+        self.backlash_m = Some(backlash_m);
+        let t = index as f64 * self.time_step_s;
+        if slices_in_contact > 0 {
+            self.back_instants += 1;
+            match self.back_open.as_mut() {
+                Some(e) => e.peak_force_n = e.peak_force_n.max(force_n),
+                None => {
+                    self.back_open = Some(BackFlankEvent {
+                        impact_index: index,
+                        impact_time_s: t,
+                        impact_velocity_m_per_s: closing_velocity_m_per_s,
+                        release_index: None,
+                        release_time_s: None,
+                        peak_force_n: force_n,
+                    })
+                }
+            }
+        } else if let Some(mut e) = self.back_open.take() {
+            e.release_index = Some(index);
+            e.release_time_s = Some(t);
+            self.back_events.push(e);
         }
     }
 
@@ -220,6 +303,24 @@ impl Summarizer {
             }
             self.events.push(e);
         }
+        if let Some(e) = self.back_open.take() {
+            self.back_events.push(e);
+        }
+        let back_flank = self.backlash_m.map(|backlash_m| BackFlankSummary {
+            backlash_m,
+            impacts: self.back_events.len(),
+            max_force_n: self
+                .back_events
+                .iter()
+                .map(|e| e.peak_force_n)
+                .fold(0.0, f64::max),
+            contact_fraction: if self.samples == 0 {
+                0.0
+            } else {
+                self.back_instants as f64 / self.samples as f64
+            },
+            events: std::mem::take(&mut self.back_events),
+        });
         let max_contact_force_n = if self.max_force_n.is_finite() {
             self.max_force_n
         } else {
@@ -248,6 +349,7 @@ impl Summarizer {
             },
             loss_of_contact_events: self.events.len(),
             events: self.events,
+            back_flank,
         }
     }
 }
