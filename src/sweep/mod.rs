@@ -403,19 +403,19 @@ pub fn work(
     Ok(total)
 }
 
-/// The points of `jobs` (load, direction, frequency) in order, each from
+/// The points of `jobs` (direction, frequency) in order, each from
 /// the point that ran for it (`source[j]`, whose result is in `ran`). A
 /// copy comes after the point it copies, so the first error in job order
 /// is the one reported; a point that was stopped (and its copies) is left
 /// out, and so reported as not computed.
 fn copy_points(
-    jobs: &[(f64, Direction, f64)],
+    jobs: &[(Direction, f64)],
     source: &[usize],
     mut ran: Vec<Option<PointResult<SweepPoint>>>,
 ) -> Result<(Vec<SweepPoint>, bool), SweepError> {
     let mut points: Vec<Option<SweepPoint>> = Vec::with_capacity(jobs.len());
     let mut stopped = false;
-    for (j, &(_, direction, frequency_hz)) in jobs.iter().enumerate() {
+    for (j, &(direction, frequency_hz)) in jobs.iter().enumerate() {
         let p = match source[j] {
             s if s == j => match ran[j].take() {
                 Some(Ok(p)) => Some(p),
@@ -508,17 +508,16 @@ impl Observer for PointRecorder<'_> {
     }
 }
 
-/// Runs one point from `start` (None: the static start); returns the point
-/// and the state it ended in.
+/// Runs one point, whose checked design is `first`, from `start` (None:
+/// the static start); returns the point and the state it ended in.
 fn run_point(
-    base: &Design,
-    load_n: f64,
-    frequency_hz: f64,
+    first: &Design,
     direction: Direction,
     start: Option<State>,
     stop: Option<&AtomicBool>,
     mut record: Option<&mut PointRecord>,
 ) -> PointResult<(SweepPoint, State)> {
+    let (load_n, frequency_hz) = (first.run().mean_load_n(), first.run().mesh_frequency_hz());
     let wrap = |cause| {
         PointEnd::Failed(SweepError::Sim {
             load_n,
@@ -526,8 +525,7 @@ fn run_point(
             cause,
         })
     };
-    let first = point_design(base, load_n, frequency_hz)?;
-    let sim = Simulation::new(&first);
+    let sim = Simulation::new(first);
     let state0 = start.unwrap_or_else(|| sim.pair().static_start());
     let run_block =
         |sim: &Simulation, state: State, offset: u64, record: &mut Option<&mut PointRecord>| {
@@ -551,7 +549,7 @@ fn run_point(
     let mut state = outcome.final_state;
     let mut steps = sim.total_steps();
     let mut settled = true;
-    if base.run().phase() == Phase::Exact {
+    if first.run().phase() == Phase::Exact {
         // Later blocks carry on from where the last stopped: nothing to settle out.
         let more = first
             .with_settle_s(0.0)
@@ -632,29 +630,34 @@ pub fn run_sweep_with(
     on_point: &(dyn Fn() + Sync),
     detail: Option<DetailSink<'_>>,
 ) -> Result<SweepOutcome, SweepError> {
-    // Every point's design is checked before any runs.
+    // Every point's design is checked before any runs, once:
+    // `designs[load index · frequencies + frequency index]`.
+    let nf = plan.frequencies_hz.len();
+    let mut designs = Vec::with_capacity(plan.loads_n.len() * nf);
     for &l in &plan.loads_n {
         for &f in &plan.frequencies_hz {
-            point_design(base, l, f)?;
+            designs.push(point_design(base, l, f)?);
         }
     }
-    let mut chains: Vec<(f64, Direction)> = Vec::new();
-    for &l in &plan.loads_n {
+    let mut chains: Vec<(usize, Direction)> = Vec::new();
+    for li in 0..plan.loads_n.len() {
         for &d in &plan.directions {
-            chains.push((l, d));
+            chains.push((li, d));
         }
     }
-    let ordered = |d: Direction| -> Vec<f64> {
-        let mut f = plan.frequencies_hz.clone();
+    // Frequency indices in the order a direction visits them.
+    let ordered = |d: Direction| -> Vec<usize> {
+        let mut f: Vec<usize> = (0..nf).collect();
         if d == Direction::Down {
             f.reverse();
         }
         f
     };
     let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
-    let point = |l: f64, f: f64, d: Direction, start: Option<State>| {
+    let point = |li: usize, fi: usize, d: Direction, start: Option<State>| {
+        let (l, f) = (plan.loads_n[li], plan.frequencies_hz[fi]);
         let mut record = detail.map(|_| PointRecord::default());
-        let (p, state) = run_point(base, l, f, d, start, stop, record.as_mut())?;
+        let (p, state) = run_point(&designs[li * nf + fi], d, start, stop, record.as_mut())?;
         if let (Some(sink), Some(r)) = (detail, &record) {
             sink(&p, r).map_err(|cause| SweepError::Detail {
                 load_n: l,
@@ -666,7 +669,7 @@ pub fn run_sweep_with(
     };
     let (points, interrupted) = match plan.start {
         Start::Static => {
-            let jobs: Vec<(f64, Direction, f64)> = chains
+            let jobs: Vec<(usize, Direction, usize)> = chains
                 .iter()
                 .flat_map(|&(l, d)| ordered(d).into_iter().map(move |f| (l, d, f)))
                 .collect();
@@ -679,10 +682,9 @@ pub fn run_sweep_with(
             let mut unique: Vec<usize> = Vec::new();
             let mut seen = std::collections::HashMap::new();
             for (i, &(l, _, f)) in jobs.iter().enumerate() {
-                let key = point_design(base, l, f)
-                    .ok()
-                    .filter(|_| detail.is_none())
-                    .map(|d| simulation_key(&d));
+                let key = detail
+                    .is_none()
+                    .then(|| simulation_key(&designs[l * nf + f]));
                 let first = match key {
                     Some(k) => *seen.entry(k).or_insert(i),
                     None => i,
@@ -717,7 +719,11 @@ pub fn run_sweep_with(
             for (&i, r) in unique.iter().zip(computed) {
                 ran[i] = Some(r);
             }
-            copy_points(&jobs, &source, ran)?
+            let labels: Vec<(Direction, f64)> = jobs
+                .iter()
+                .map(|&(_, d, f)| (d, plan.frequencies_hz[f]))
+                .collect();
+            copy_points(&labels, &source, ran)?
         }
         Start::Previous => {
             let results: Vec<Result<(Vec<SweepPoint>, bool), SweepError>> = chains
