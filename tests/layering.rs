@@ -1,0 +1,207 @@
+//! The layering of `ARCHITECTURE.md` holds in the code: every `crate::`
+//! path in a library module names that module or one listed before it,
+//! every module of the library is listed, and the files within each module
+//! use each other without a cycle.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+mod common;
+
+/// The layer list of ARCHITECTURE.md, lowest first.
+fn stated_layers() -> Vec<String> {
+    let text = std::fs::read_to_string(common::root().join("ARCHITECTURE.md")).expect("page");
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("Layers, lowest first:"))
+        .expect("ARCHITECTURE.md states the layers");
+    line.split('`')
+        .skip(1)
+        .step_by(2)
+        .map(str::to_string)
+        .collect()
+}
+
+/// Every `.rs` file under `dir`.
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).expect("dir") {
+        let path = entry.expect("entry").path();
+        if path.is_dir() {
+            rust_files(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+/// The code of a file without its comments (doc links may point anywhere).
+fn code_lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .expect("source")
+        .lines()
+        .map(|l| l.split("//").next().unwrap_or("").to_string())
+        .collect()
+}
+
+/// The identifiers that follow `prefix` in `line` (`crate::sweep::x` gives
+/// `sweep` for `crate::`).
+fn after<'a>(line: &'a str, prefix: &str) -> Vec<&'a str> {
+    line.match_indices(prefix)
+        .filter(|(i, _)| {
+            // Not part of a longer name (`_crate::`).
+            line[..*i]
+                .chars()
+                .last()
+                .is_none_or(|c| !c.is_alphanumeric() && c != '_')
+        })
+        .filter_map(|(i, _)| {
+            let rest = &line[i + prefix.len()..];
+            let end = rest
+                .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .unwrap_or(rest.len());
+            (end > 0).then(|| &rest[..end])
+        })
+        .collect()
+}
+
+/// The top-level module of a file under `src/` and, when it is in a
+/// folder, its second-level module (`src/record/mcap.rs` is `record`,
+/// `mcap`; `src/sweep/mod.rs` is `sweep`, `mod`).
+fn module_of(src: &Path, file: &Path) -> (String, String) {
+    let rel = file.strip_prefix(src).expect("under src");
+    let parts: Vec<String> = rel
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().trim_end_matches(".rs").to_string())
+        .collect();
+    match parts.as_slice() {
+        [top] => (top.clone(), "mod".to_string()),
+        [top, sub, ..] => (top.clone(), sub.clone()),
+        [] => (String::new(), String::new()),
+    }
+}
+
+#[test]
+fn no_module_uses_one_above_it() {
+    let layers = stated_layers();
+    let rank: BTreeMap<&str, usize> = layers
+        .iter()
+        .enumerate()
+        .map(|(i, m)| (m.as_str(), i))
+        .collect();
+    let src = common::root().join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    let mut modules = BTreeSet::new();
+    let mut violations = Vec::new();
+    for file in &files {
+        let (top, _) = module_of(&src, file);
+        if top == "main" || top == "cli" || top == "lib" {
+            continue; // the binary and the crate root sit above every layer
+        }
+        modules.insert(top.clone());
+        let Some(&own) = rank.get(top.as_str()) else {
+            violations.push(format!("{}: module `{top}` is not in ARCHITECTURE.md", file.display()));
+            continue;
+        };
+        for (n, line) in code_lines(file).iter().enumerate() {
+            for target in after(line, "crate::") {
+                match rank.get(target) {
+                    Some(&r) if r <= own => {}
+                    Some(_) => violations.push(format!(
+                        "{}:{}: `{top}` uses `{target}`, which is above it",
+                        file.display(),
+                        n + 1
+                    )),
+                    None if target == "VERSION" => {}
+                    None => violations.push(format!(
+                        "{}:{}: `crate::{target}` is not a stated layer",
+                        file.display(),
+                        n + 1
+                    )),
+                }
+            }
+        }
+    }
+    // Every library module is a stated layer and every stated layer exists
+    // (a layer may be planned ahead of its code only if the page says so).
+    let lib = std::fs::read_to_string(src.join("lib.rs")).expect("lib.rs");
+    for line in lib.lines() {
+        if let Some(name) = line
+            .trim()
+            .strip_prefix("pub mod ")
+            .and_then(|r| r.strip_suffix(';'))
+        {
+            assert!(rank.contains_key(name), "lib.rs declares `{name}`, not in ARCHITECTURE.md");
+        }
+    }
+    for layer in &layers {
+        assert!(
+            modules.contains(layer),
+            "ARCHITECTURE.md states `{layer}`, which src/ does not have"
+        );
+    }
+    assert!(violations.is_empty(), "{}", violations.join("\n"));
+}
+
+#[test]
+fn files_within_a_module_use_each_other_without_a_cycle() {
+    let src = common::root().join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    // Edges between second-level modules of the same top-level module.
+    let mut edges: BTreeMap<(String, String), BTreeSet<String>> = BTreeMap::new();
+    for file in &files {
+        let (top, sub) = module_of(&src, file);
+        if top == "main" || top == "cli" || sub == "mod" && !file.ends_with("mod.rs") {
+            continue;
+        }
+        let entry = edges.entry((top.clone(), sub.clone())).or_default();
+        for line in code_lines(file) {
+            let mut targets: Vec<String> = after(&line, &format!("crate::{top}::"))
+                .into_iter()
+                .map(str::to_string)
+                .collect();
+            if sub != "mod" {
+                targets.extend(after(&line, "super::").into_iter().map(str::to_string));
+            }
+            for t in targets {
+                let is_file = src.join(&top).join(format!("{t}.rs")).exists()
+                    || src.join(&top).join(&t).is_dir();
+                if is_file && t != sub {
+                    entry.insert(t);
+                }
+            }
+        }
+    }
+    // Depth-first search for a cycle in each module's graph.
+    fn visit(
+        node: &(String, String),
+        edges: &BTreeMap<(String, String), BTreeSet<String>>,
+        path: &mut Vec<(String, String)>,
+        done: &mut BTreeSet<(String, String)>,
+    ) -> Option<Vec<(String, String)>> {
+        if let Some(i) = path.iter().position(|n| n == node) {
+            return Some(path[i..].to_vec());
+        }
+        if done.contains(node) {
+            return None;
+        }
+        path.push(node.clone());
+        for next in edges.get(node).into_iter().flatten() {
+            let n = (node.0.clone(), next.clone());
+            if let Some(cycle) = visit(&n, edges, path, done) {
+                return Some(cycle);
+            }
+        }
+        path.pop();
+        done.insert(node.clone());
+        None
+    }
+    let mut done = BTreeSet::new();
+    for node in edges.keys() {
+        if let Some(cycle) = visit(node, &edges, &mut Vec::new(), &mut done) {
+            let names: Vec<String> = cycle.iter().map(|(t, s)| format!("{t}::{s}")).collect();
+            panic!("a cycle: {}", names.join(" → "));
+        }
+    }
+}
