@@ -11,6 +11,39 @@
 //! [`sweep`] (frequency and load sweeps) → [`products`] (recordings and
 //! tables of derived results) → [`archive`] (reading recordings back,
 //! inspect and compare).
+//!
+//! From a config file to the figures of a run, in a few lines:
+//!
+//! ```
+//! use gearbounce::config;
+//! use gearbounce::sim::{NoObserver, Simulation};
+//!
+//! let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
+//! // The book's pair at 3 kN and 800 Hz, 40 meshes instead of 20.
+//! let design = config::load(&path, &["run.meshes=40".parse()?])?;
+//! let outcome = Simulation::new(&design).run(&mut NoObserver, None)?;
+//! let s = &outcome.summary;
+//! println!(
+//!     "peak {:.0} N, dynamic factor {:.2}, {:.0} % of the time out of contact",
+//!     s.max_contact_force_n,
+//!     s.dynamic_factor,
+//!     100.0 * s.loss_of_contact_fraction
+//! );
+//! assert!(s.loss_of_contact_events > 0, "the book's case bounces");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! A design is only ever made by the checks of [`config`], and changed only
+//! into another checked design:
+//!
+//! ```
+//! # let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
+//! # let design = gearbounce::config::load(&path, &[])?;
+//! let faster = design.with(3000.0, 1200.0)?; // 3 kN, 1200 Hz: checked again
+//! assert!(design.with(3000.0, f64::NAN).is_err()); // refused, with the key and the range
+//! # let _ = faster;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod archive;
 pub mod config;

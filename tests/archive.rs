@@ -113,12 +113,11 @@ fn compare_names_the_differing_design_and_the_changes() {
     assert!(ok, "{err}");
     assert!(table.contains("mesh.tip_relief_m"), "{table}");
     assert!(table.contains("0.000025  |  0.00004"), "{table}");
-    assert!(
-        table.contains(
-            "peak contact force after settling (N)    18006.705  |  16215.380 (-1791.325, -9.95 %)"
-        ),
-        "{table}"
-    );
+    // Regression pin: the 40 µm relief variant's peak force is
+    // gearbounce's own figure (the book's 18006.705 N is Octave's too).
+    const PIN_RELIEF40_ROW: &str =
+        "peak contact force after settling (N)    18006.705  |  16215.380 (-1791.325, -9.95 %)";
+    assert!(table.contains(PIN_RELIEF40_ROW), "{table}");
     assert!(table.contains("relief40.rrd"), "{table}");
     let overlay = gearbounce::archive::rrd::read(std::path::Path::new(&f.path("overlay.rrd")));
     // The overlay is a plain rerun recording, not a gearbounce run.
@@ -147,7 +146,9 @@ fn inspect_lists_the_events_and_the_impact_pattern() {
             "{text}"
         );
         assert!(text.contains("loss-of-contact events: 20"), "{text}");
-        assert!(text.contains("     3       3.100          0.900"), "{text}");
+        // Regression pin: the third loss of contact (start, duration).
+        const PIN_EVENT_3: &str = "     3       3.100          0.900";
+        assert!(text.contains(PIN_EVENT_3), "{text}");
         let pattern: Vec<&str> = text
             .lines()
             .skip_while(|l| !l.starts_with("signed interference"))

@@ -153,15 +153,25 @@ fn a_missing_config_file_is_named() {
     assert!(err.contains("configs/nope.toml"), "{err}");
 }
 
+/// Regression pins: figures of gearbounce's own output (not references),
+/// checked so that a change to them is seen and explained. The top natural
+/// frequency of the book's pair in full contact and the book's step rule,
+/// as `modes` prints them.
+const PIN_TOP_MODE_HZ: &str = "1460.0";
+/// See [`PIN_TOP_MODE_HZ`].
+const PIN_BOOK_RULE: &str = "the book's rule (a tenth of it) 68.5 µs";
+/// Regression pin: the book case's peak force at 50 µs and at 25 µs.
+const PIN_HALF_STEP: &str = "peak contact force 18006.7 N -> 18008.0 N";
+
 #[test]
 fn modes_prints_the_books_numbers() {
     let (ok, out, err) = gearbounce(&["modes", "configs/smith-helical.toml", "--no-rrd"]);
     assert!(ok, "{err}");
-    assert!(out.contains("1460.0"), "full-contact top mode: {out}");
     assert!(
-        out.contains("the book's rule (a tenth of it) 68.5 µs"),
-        "{out}"
+        out.contains(PIN_TOP_MODE_HZ),
+        "full-contact top mode: {out}"
     );
+    assert!(out.contains(PIN_BOOK_RULE), "{out}");
     assert!(out.contains("within the book's rule"), "{out}");
     assert!(out.contains("receptance model"), "{out}");
 }
@@ -180,10 +190,7 @@ fn check_step_reports_the_change_at_half_the_step() {
         out.contains("check at half the time step (0.000025 s)"),
         "{out}"
     );
-    assert!(
-        out.contains("peak contact force 18006.7 N -> 18008.0 N"),
-        "{out}"
-    );
+    assert!(out.contains(PIN_HALF_STEP), "{out}");
 }
 
 /// Output piped into a reader that goes away (`| head`) ends the process

@@ -71,7 +71,12 @@ fn module_of(src: &Path, file: &Path) -> (String, String) {
     let rel = file.strip_prefix(src).expect("under src");
     let parts: Vec<String> = rel
         .components()
-        .map(|c| c.as_os_str().to_string_lossy().trim_end_matches(".rs").to_string())
+        .map(|c| {
+            c.as_os_str()
+                .to_string_lossy()
+                .trim_end_matches(".rs")
+                .to_string()
+        })
         .collect();
     match parts.as_slice() {
         [top] => (top.clone(), "mod".to_string()),
@@ -100,7 +105,10 @@ fn no_module_uses_one_above_it() {
         }
         modules.insert(top.clone());
         let Some(&own) = rank.get(top.as_str()) else {
-            violations.push(format!("{}: module `{top}` is not in ARCHITECTURE.md", file.display()));
+            violations.push(format!(
+                "{}: module `{top}` is not in ARCHITECTURE.md",
+                file.display()
+            ));
             continue;
         };
         for (n, line) in code_lines(file).iter().enumerate() {
@@ -131,7 +139,10 @@ fn no_module_uses_one_above_it() {
             .strip_prefix("pub mod ")
             .and_then(|r| r.strip_suffix(';'))
         {
-            assert!(rank.contains_key(name), "lib.rs declares `{name}`, not in ARCHITECTURE.md");
+            assert!(
+                rank.contains_key(name),
+                "lib.rs declares `{name}`, not in ARCHITECTURE.md"
+            );
         }
     }
     for layer in &layers {

@@ -77,9 +77,15 @@ fn up_and_down_continuation_sweeps_show_jump_hysteresis() {
     let points = points(&d, &plan);
     // Rising, the pair jumps onto the violent bouncing branch at 1600 Hz;
     // falling, it stays there down to 1200 Hz and drops off at 1150 Hz.
-    assert_eq!(jumps(&points, 3000.0, Direction::Up, 4.5), vec![1600.0]);
+    // (Regression pins: gearbounce's own figures, the book has none.)
+    const PIN_JUMP_UP_HZ: f64 = 1600.0;
+    const PIN_JUMP_DOWN_HZ: f64 = 1150.0;
+    assert_eq!(
+        jumps(&points, 3000.0, Direction::Up, 4.5),
+        vec![PIN_JUMP_UP_HZ]
+    );
     let down = jumps(&points, 3000.0, Direction::Down, 4.5);
-    assert_eq!(down.first(), Some(&1150.0), "{down:?}");
+    assert_eq!(down.first(), Some(&PIN_JUMP_DOWN_HZ), "{down:?}");
     for f in [1200.0, 1300.0, 1400.0, 1500.0, 1550.0] {
         let at = |dir| {
             points

@@ -17,9 +17,28 @@
 //! each requested frequency.
 //!
 //! Every point's design is checked ([`Design::with`]) and the work bounded
-//! ([`work`]) before any point runs. A stop request (SIGINT, SIGTERM) ends
-//! the running points at their next check and keeps every point already
-//! computed ([`SweepOutcome::interrupted`]).
+//! ([`work`]) before any point runs. A plan is made only by
+//! [`SweepPlan::new`], which checks it:
+//!
+//! ```compile_fail
+//! use gearbounce::sweep::{Direction, Start, SweepPlan};
+//! let plan = SweepPlan {
+//!     frequencies_hz: vec![0.0],
+//!     loads_n: vec![3000.0],
+//!     directions: vec![Direction::Up],
+//!     start: Start::Static,
+//! };
+//! ```
+//!
+//! ```
+//! use gearbounce::sweep::{Direction, PlanError, Start, SweepPlan};
+//! let refused = SweepPlan::new(vec![0.0], vec![3000.0], vec![Direction::Up], Start::Static);
+//! assert_eq!(refused, Err(PlanError::Frequency { value: 0.0 }));
+//! ```
+//!
+//! A stop request (SIGINT, SIGTERM) ends the running points at their next
+//! check and keeps every point already computed
+//! ([`SweepOutcome::interrupted`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
