@@ -9,7 +9,7 @@ use super::ArchiveError;
 use crate::schema::trace::CSV_COLUMNS;
 use crate::schema::TraceRow;
 
-/// Reads a trace CSV written by [`CsvRecorder`].
+/// Reads a trace CSV written by [`crate::record::csv::CsvRecorder`].
 pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, ArchiveError> {
     super::check_regular(path)?;
     let io = |e: std::io::Error| ArchiveError::Unreadable {

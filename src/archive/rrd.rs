@@ -263,7 +263,7 @@ fn decode_stream(
             break;
         };
         let entity = chunk.entity_path().to_string();
-        if wanted.iter().any(|w| *w == entity) {
+        if wanted.contains(&entity) {
             by_entity.entry(entity).or_default().push(Arc::new(chunk));
         }
     }

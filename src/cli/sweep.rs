@@ -3,7 +3,7 @@
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
-use anyhow::{Context as _, Result};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
 
 use gearbounce::config::Limits;
@@ -266,8 +266,7 @@ pub fn sweep(args: &SweepArgs, limits: &Limits) -> Result<()> {
         save_text(&product.csv(), outputs.take_file(*id)?, path)?;
     }
     if let Some(rec) = recording {
-        rec.finish(&product)
-            .with_context(|| format!("writing the sweep recording"))?;
+        rec.finish(&product)?;
     }
     if let Some((id, path)) = &mcap {
         save_mcap(&product, outputs.take_file(*id)?, path)?;

@@ -27,7 +27,7 @@
 //!
 //! The evaluation is written once, on four-lane arrays, and compiled twice
 //! (portable, and for AVX2 inside a target-feature wrapper the compiler
-//! vectorises): see [`crate::model::isa`].
+//! vectorises): see `model/isa.rs`.
 
 use crate::config::Mesh;
 #[cfg(target_arch = "x86_64")]

@@ -280,7 +280,10 @@ impl SweepPlan {
         start: Start,
     ) -> Result<SweepPlan, PlanError> {
         fn rising(what: &'static str, v: &[f64]) -> Result<(), PlanError> {
-            match v.windows(2).find(|w| !(w[1] > w[0])) {
+            match v
+                .windows(2)
+                .find(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+            {
                 Some(w) => Err(PlanError::Order {
                     what,
                     earlier: w[0],
