@@ -45,6 +45,10 @@ pub struct RunArgs {
     /// slice used by integration step STEP (1-based, as the book counts).
     #[arg(long, value_name = "STEP")]
     pub print_pattern: Option<u64>,
+    /// End the run after integration step STEP, short of its whole meshes
+    /// (to look at the start-up, or to end a recording at a chosen instant).
+    #[arg(long, value_name = "STEP")]
+    pub stop_after: Option<u64>,
 }
 
 /// Captures the book's contact-pattern check at one step.
@@ -126,7 +130,16 @@ pub fn print_summary(design: &Design, summary: &RunSummary, termination: Termina
 pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
     let design = args.design.load()?;
     super::check_step(&design, args.allow_unstable_step)?;
-    let sim = Simulation::new(&design);
+    let mut sim = Simulation::new(&design);
+    if let Some(steps) = args.stop_after {
+        sim = sim.stopping_after(steps).ok_or_else(|| {
+            anyhow::anyhow!(
+                "--stop-after {steps}: must be from the settling time, step {}, to the run's last step, {}",
+                design.settle_steps(),
+                sim.total_steps()
+            )
+        })?;
+    }
     let total = sim.total_steps();
     if let Some(step) = args.print_pattern {
         if step == 0 || step > total {

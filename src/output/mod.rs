@@ -488,12 +488,37 @@ impl Outputs {
         for (i, f) in self.files.iter_mut().enumerate() {
             if skip.contains(&OutputId(i)) {
                 f.remove();
-                continue;
             }
             f.file = None;
-            File::open(&f.temp)
-                .and_then(|file| file.sync_all())
-                .map_err(|e| OutputError::io(&f.temp, e))?;
+        }
+        // The files are synced at once (the disk writes them out together).
+        let synced: Vec<Result<(), OutputError>> = std::thread::scope(|scope| {
+            let syncs: Vec<_> = self
+                .files
+                .iter()
+                .filter(|f| f.live)
+                .map(|f| {
+                    scope.spawn(move || {
+                        File::open(&f.temp)
+                            .and_then(|file| file.sync_all())
+                            .map_err(|e| OutputError::io(&f.temp, e))
+                    })
+                })
+                .collect();
+            syncs
+                .into_iter()
+                .map(|s| {
+                    s.join().unwrap_or_else(|_| {
+                        Err(OutputError::io(
+                            Path::new("."),
+                            std::io::Error::other("a sync thread panicked"),
+                        ))
+                    })
+                })
+                .collect()
+        });
+        for r in synced {
+            r?;
         }
         let mut written = Vec::new();
         let mut dirs: Vec<PathBuf> = Vec::new();

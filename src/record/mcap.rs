@@ -23,7 +23,7 @@ use std::thread::JoinHandle;
 
 use super::mcap_file::{McapFile, Schema};
 use super::{RecordError, RecordingMeta};
-use crate::schema::cdr::{level, Cdr};
+use crate::schema::cdr::Cdr;
 use crate::schema::trace::{interference_um, lines_in_contact};
 use crate::schema::{
     key, TraceRow, EVENTS, INTERFERENCE, LINE_STATE, SCALAR_TRACES, SUMMARY_TOPIC,
@@ -33,7 +33,7 @@ use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Terminati
 /// Instants per block handed to the writer thread.
 const BLOCK: usize = 4096;
 /// Blocks in flight between the run and the writer thread.
-const BLOCKS_IN_FLIGHT: usize = 2;
+const BLOCKS_IN_FLIGHT: usize = 8;
 
 /// The channel ids of a run's topics.
 struct Channels {
@@ -324,14 +324,7 @@ impl Observer for McapRecorder {
         // Events in time order: loss (WARN), return (INFO).
         let events = crate::schema::events::event_log(summary)
             .into_iter()
-            .map(|entry| {
-                let log_level = if entry.is_loss {
-                    level::WARN
-                } else {
-                    level::INFO
-                };
-                (entry.time_s, log_level, entry.text)
-            })
+            .map(|entry| (entry.time_s, entry.kind.ros_level(), entry.text))
             .collect();
         let mut json = serde_json::Map::new();
         json.insert(key::KIND.into(), "run".into());

@@ -17,10 +17,14 @@ pub const SWEEP_POINT: &str = "gearbounce_msgs/msg/SweepPoint";
 pub const SWEEP_POINT_SCHEMA: &str = "float64 mesh_frequency_hz\nfloat64 mean_load_n\nstring direction\nfloat64 max_contact_force_n\nfloat64 dynamic_factor\nfloat64 pinion_bearing_force_pp_n\nfloat64 loss_of_contact_fraction\nuint32 loss_of_contact_events\nbool settled\nuint32 meshes_run\n";
 /// Log levels of `rcl_interfaces/msg/Log`.
 pub mod level {
-    /// Information (contact returns, back-flank release).
+    /// Debug (the back flanks part).
+    pub const DEBUG: u8 = 10;
+    /// Information (contact returns).
     pub const INFO: u8 = 20;
-    /// Warning (contact lost, back-flank impact).
+    /// Warning (contact lost).
     pub const WARN: u8 = 30;
+    /// Error (a back-flank impact).
+    pub const ERROR: u8 = 40;
 }
 
 const SEPARATOR: &str =

@@ -31,6 +31,14 @@ pub const INTERFERENCE: &str = "/contact/interference_um";
 /// instant (µm; negative: the back flanks are apart), present when the
 /// design has a backlash.
 pub const BACK_INTERFERENCE: &str = "/contact/back/interference_um";
+/// The back-flank contact force of a design with backlash (N; the pair
+/// carries the drive force minus this): `.rrd` entity and MCAP topic.
+pub const BACK_FORCE: ScalarTrace = ScalarTrace {
+    path: "/mesh/back_contact_force_n",
+    label: "back-flank contact force (N)",
+    rgb: [108, 52, 180],
+    per_si: 1.0,
+};
 /// The event log: the `.rrd` text-log entity and the MCAP `Log` topic.
 pub const EVENTS: &str = "/events/loss_of_contact";
 /// Markers on the force plot: where contact is lost.
@@ -39,6 +47,9 @@ pub const MARKERS_LOSS: &str = "/events/markers/loss";
 pub const MARKERS_IMPACT: &str = "/events/markers/impact";
 /// Markers on the force plot: back-flank impacts, at their peak force.
 pub const MARKERS_BACK_IMPACT: &str = "/events/markers/back_impact";
+/// The slice loads of the contact pattern in 3-D (face width, path of
+/// contact, load as height) (`.rrd`).
+pub const LOAD_3D: &str = "/contact/load_3d";
 /// The config that produced a recording, as TOML text (`.rrd`).
 pub const CONFIG_ENTITY: &str = "/config";
 /// Contact pattern on the plane of action (`.rrd`).

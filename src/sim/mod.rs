@@ -175,6 +175,17 @@ impl Simulation {
         }
     }
 
+    /// The same simulation ending after `steps` integration steps, when
+    /// that is fewer than a whole run and more than the settling time (to
+    /// look at the start-up, or to end a recording at a chosen instant);
+    /// `None` otherwise.
+    pub fn stopping_after(&self, steps: u64) -> Option<Simulation> {
+        (steps >= self.design.settle_steps() && steps <= self.total_steps).then(|| Simulation {
+            total_steps: steps,
+            ..self.clone()
+        })
+    }
+
     /// The design being simulated.
     pub fn design(&self) -> &Design {
         &self.design
