@@ -520,15 +520,43 @@ impl Outputs {
         for r in synced {
             r?;
         }
+        // Renamed at once too: a rename over an earlier file also frees
+        // that file, which takes as long as the sync on a large one.
+        let renamed: Vec<(usize, PathBuf, std::io::Result<()>)> = std::thread::scope(|scope| {
+            let renames: Vec<_> = self
+                .files
+                .iter()
+                .enumerate()
+                .filter(|(_, f)| f.live)
+                .map(|(i, f)| {
+                    let target = marked_path(&f.wanted.path, completion);
+                    let temp = f.temp.clone();
+                    (
+                        i,
+                        target.clone(),
+                        scope.spawn(move || std::fs::rename(temp, target)),
+                    )
+                })
+                .collect();
+            renames
+                .into_iter()
+                .map(|(i, target, r)| {
+                    let result = r
+                        .join()
+                        .unwrap_or_else(|_| Err(std::io::Error::other("a rename thread panicked")));
+                    (i, target, result)
+                })
+                .collect()
+        });
         let mut written = Vec::new();
         let mut dirs: Vec<PathBuf> = Vec::new();
-        for f in &mut self.files {
-            if !f.live {
+        let mut first_error = None;
+        for (i, target, result) in renamed {
+            if let Err(e) = result {
+                first_error.get_or_insert(OutputError::io(&target, e));
                 continue;
             }
-            let target = marked_path(&f.wanted.path, completion);
-            std::fs::rename(&f.temp, &target).map_err(|e| OutputError::io(&target, e))?;
-            f.live = false;
+            self.files[i].live = false;
             let dir = match target.parent() {
                 Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
                 _ => PathBuf::from("."),
@@ -537,6 +565,9 @@ impl Outputs {
                 dirs.push(dir);
             }
             written.push(target);
+        }
+        if let Some(e) = first_error {
+            return Err(e);
         }
         for dir in dirs {
             File::open(&dir)

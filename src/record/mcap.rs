@@ -89,6 +89,13 @@ struct Worker {
     slices: usize,
     /// One message, reused.
     cdr: Cdr,
+    /// A scalar trace's message, encoded once; only its last 8 bytes (the
+    /// value) change.
+    scalar: Vec<u8>,
+    /// An interference message's layout, encoded once; its data follow.
+    interference: Cdr,
+    /// Length of that layout (bytes).
+    interference_head: usize,
 }
 
 impl Worker {
@@ -101,19 +108,17 @@ impl Worker {
     fn write_block(&mut self, b: &Block) -> Result<(), RecordError> {
         let per = self.lines * self.slices;
         let mut changes = b.line_states.iter().peekable();
+        let value_at = self.scalar.len() - 8;
         for (i, (&ns, values)) in b.times_ns.iter().zip(&b.scalars).enumerate() {
-            for (k, &v) in values.iter().enumerate() {
-                self.cdr.clear();
-                self.cdr.layout(&[]);
-                self.cdr.f64s(&[v]);
-                self.put(self.channels.scalars[k], ns)?;
+            for (&channel, &v) in self.channels.scalars.iter().zip(values) {
+                self.scalar[value_at..].copy_from_slice(&v.to_le_bytes());
+                self.file.write(channel, ns, &self.scalar)?;
             }
             if let Some(um) = b.interference_um.get(i * per..(i + 1) * per) {
-                self.cdr.clear();
-                self.cdr
-                    .layout(&[("line", self.lines as u32), ("slice", self.slices as u32)]);
-                self.cdr.f32s(um);
-                self.put(self.channels.interference, ns)?;
+                self.interference.truncate(self.interference_head);
+                self.interference.f32s(um);
+                self.file
+                    .write(self.channels.interference, ns, self.interference.bytes())?;
             }
             if let Some((_, states)) = changes.next_if(|(at, _)| *at == i) {
                 let ones: Vec<f64> = states.iter().map(|&s| f64::from(u8::from(s))).collect();
@@ -212,12 +217,22 @@ impl McapRecorder {
             summary: w.add_channel(string_schema, SUMMARY_TOPIC, None)?,
         };
         w.write_design(&meta.variant, &meta.design_values, &meta.config_toml)?;
+        let mut one = Cdr::new();
+        one.layout(&[]);
+        one.f64s(&[0.0]);
+        let scalar = one.bytes().to_vec();
+        let mut interference = Cdr::new();
+        interference.layout(&[("line", lines as u32), ("slice", slices as u32)]);
+        let interference_head = interference.len();
         let worker = Worker {
             file: w,
             channels,
             lines,
             slices,
             cdr: Cdr::new(),
+            scalar,
+            interference,
+            interference_head,
         };
         let (jobs, inbox) = sync_channel(BLOCKS_IN_FLIGHT);
         let (spare_tx, spare) = sync_channel(BLOCKS_IN_FLIGHT + 1);

@@ -10,9 +10,9 @@
 //! writes into a streaming compressor, about 0.3 µs a message before any
 //! compression (measured: 280 ms for a 100,000-step run with compression
 //! off, three times the whole `.rrd`). So this writer encodes each chunk's
-//! records straight into one buffer, and a thread of its own compresses the
-//! full chunks in one call each and writes them out while the next chunk
-//! fills. Its files read back through the `mcap` crate record for record as
+//! records straight into one buffer; two threads of its own compress the
+//! full chunks, one call each, side by side, and a third writes them out in
+//! order while the next chunks fill. Its files read back through the `mcap` crate record for record as
 //! that crate's own writer's do (`tests/mcap_writer.rs`).
 
 use std::collections::BTreeMap;
@@ -20,6 +20,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use super::RecordError;
@@ -51,6 +52,10 @@ const CHUNK_SIZE: usize = 1 << 20;
 const ZSTD_LEVEL: i32 = -3;
 /// Chunks queued for compression.
 const CHUNKS_IN_FLIGHT: usize = 8;
+/// Threads compressing chunks side by side. Compression is most of the
+/// file's cost, and with a single thread it is the longest stage of a run
+/// that writes both an `.rrd` and an `.mcap`.
+const COMPRESSORS: usize = 2;
 
 /// Record opcodes of the MCAP format.
 mod op {
@@ -115,20 +120,65 @@ fn record(out: &mut Vec<u8>, opcode: u8, content: &[u8]) {
     out.extend_from_slice(content);
 }
 
-/// A full chunk, handed to the writing thread.
+/// A full chunk, handed to the writing thread; its records go to a
+/// compressing thread, which sends them back compressed through `records`.
 struct FullChunk {
-    records: Vec<u8>,
+    records: Receiver<std::io::Result<Compressed>>,
     start_ns: u64,
     end_ns: u64,
-    /// (channel, [(log time, offset in `records`)]) in channel order.
+    /// (channel, [(log time, offset in the records)]) in channel order.
     indexes: Vec<(u16, Vec<(u64, u64)>)>,
+}
+
+/// A chunk's records, compressed.
+struct Compressed {
+    /// zstd frame of the records.
+    bytes: Vec<u8>,
+    /// Length of the records before compression (bytes).
+    uncompressed_len: u64,
+    /// CRC-32 of the records before compression.
+    crc: u32,
+}
+
+/// Work for a compressing thread: a chunk's records, and where to send
+/// them compressed.
+type CompressJob = (Vec<u8>, SyncSender<std::io::Result<Compressed>>);
+
+/// A compressing thread: takes chunks from the shared queue until it
+/// closes, hands each back compressed, and returns the emptied buffer.
+fn compress_chunks(jobs: Arc<Mutex<Receiver<CompressJob>>>, spare: SyncSender<Vec<u8>>) {
+    let mut compressor = zstd::bulk::Compressor::new(ZSTD_LEVEL);
+    loop {
+        let job = match jobs.lock() {
+            Ok(queue) => queue.recv(),
+            Err(_) => return,
+        };
+        let Ok((mut records, done)) = job else {
+            return;
+        };
+        let result = match compressor.as_mut() {
+            Ok(c) => {
+                let mut bytes = Vec::with_capacity(zstd::zstd_safe::compress_bound(records.len()));
+                c.compress_to_buffer(&records, &mut bytes)
+                    .map(|_| Compressed {
+                        bytes,
+                        uncompressed_len: records.len() as u64,
+                        crc: crc32fast::hash(&records),
+                    })
+            }
+            Err(e) => Err(std::io::Error::new(e.kind(), e.to_string())),
+        };
+        let _ = done.send(result);
+        records.clear();
+        let _ = spare.try_send(records);
+    }
 }
 
 /// What the writing thread is told, in file order.
 enum Piece {
     /// Records written as they are, outside any chunk.
     Records(Vec<u8>),
-    /// A chunk to compress and write, with its message indexes.
+    /// A chunk to write once compressed, with its message indexes.
     Chunk(FullChunk),
 }
 
@@ -142,13 +192,13 @@ struct Written {
     top_level_positions: Vec<u64>,
 }
 
-/// The writing thread: compresses chunks and writes pieces in order,
-/// keeping the data section's CRC and the chunk indexes.
+/// The writing thread: writes pieces in order (each chunk once its
+/// compressing thread is done with it), keeping the data section's CRC and
+/// the chunk indexes.
 fn write_pieces(
     out: BufWriter<File>,
     start: &[u8],
     pieces: Receiver<Piece>,
-    spare: SyncSender<Vec<u8>>,
 ) -> std::io::Result<Written> {
     let mut w = Written {
         out,
@@ -167,8 +217,6 @@ fn write_pieces(
     // compute it.
     emit(&mut w, MAGIC)?;
     emit(&mut w, start)?;
-    let mut compressor = zstd::bulk::Compressor::new(ZSTD_LEVEL)?;
-    let mut compressed = Vec::new();
     let mut buf = Vec::new();
     while let Ok(piece) = pieces.recv() {
         match piece {
@@ -177,15 +225,19 @@ fn write_pieces(
                 emit(&mut w, &bytes)?;
             }
             Piece::Chunk(chunk) => {
-                compressed.clear();
-                compressed.reserve(zstd::zstd_safe::compress_bound(chunk.records.len()));
-                compressor.compress_to_buffer(&chunk.records, &mut compressed)?;
-                let crc = crc32fast::hash(&chunk.records);
+                let Compressed {
+                    bytes: compressed,
+                    uncompressed_len,
+                    crc,
+                } = chunk
+                    .records
+                    .recv()
+                    .map_err(|_| std::io::Error::other("a chunk compressing thread stopped"))??;
                 // The chunk record.
                 buf.clear();
                 buf.u64(chunk.start_ns);
                 buf.u64(chunk.end_ns);
-                buf.u64(chunk.records.len() as u64);
+                buf.u64(uncompressed_len);
                 buf.u32(crc);
                 buf.string("zstd");
                 buf.u64(compressed.len() as u64);
@@ -229,13 +281,10 @@ fn write_pieces(
                 buf.u64(index_length);
                 buf.string("zstd");
                 buf.u64(compressed.len() as u64);
-                buf.u64(chunk.records.len() as u64);
+                buf.u64(uncompressed_len);
                 let mut rec = Vec::new();
                 record(&mut rec, op::CHUNK_INDEX, &buf);
                 w.chunk_indexes.push(rec);
-                let mut records = chunk.records;
-                records.clear();
-                let _ = spare.try_send(records);
             }
         }
     }
@@ -255,9 +304,11 @@ pub struct McapFile {
     /// The chunk being filled: its records, time bounds and indexes.
     chunk: Vec<u8>,
     chunk_bounds: Option<(u64, u64)>,
-    chunk_indexes: BTreeMap<u16, Vec<(u64, u64)>>,
+    /// The chunk's message index, per channel id: (log time, offset).
+    chunk_indexes: Vec<Vec<(u64, u64)>>,
     schemas: Vec<Vec<u8>>,
-    channels: BTreeMap<u16, ChannelInfo>,
+    /// Channels by id (ids are given out from 0 in order).
+    channels: Vec<ChannelInfo>,
     /// (top-level piece, length, name, media type, data size).
     attachment_indexes: Vec<(usize, u64, String, String, u64)>,
     /// (top-level piece, length, name).
@@ -267,6 +318,9 @@ pub struct McapFile {
     pieces_handed: usize,
     message_bounds: Option<(u64, u64)>,
     pieces: Option<SyncSender<Piece>>,
+    /// The compressing threads' queue.
+    compress: Option<SyncSender<CompressJob>>,
+    compressors: Vec<JoinHandle<()>>,
     spare: Receiver<Vec<u8>>,
     writer: Option<JoinHandle<std::io::Result<Written>>>,
 }
@@ -281,24 +335,37 @@ impl McapFile {
         record(&mut start, op::HEADER, &header);
         let (pieces, inbox) = sync_channel(CHUNKS_IN_FLIGHT);
         let (spare_tx, spare) = sync_channel(CHUNKS_IN_FLIGHT + 1);
+        let (compress, jobs) = sync_channel::<CompressJob>(CHUNKS_IN_FLIGHT);
+        let jobs = Arc::new(Mutex::new(jobs));
+        let mut compressors = Vec::with_capacity(COMPRESSORS);
+        for _ in 0..COMPRESSORS {
+            let (jobs, spare) = (Arc::clone(&jobs), spare_tx.clone());
+            let handle = std::thread::Builder::new()
+                .name("mcap-zstd".into())
+                .spawn(move || compress_chunks(jobs, spare))
+                .map_err(|e| RecordError::io(path, e))?;
+            compressors.push(handle);
+        }
         let out = BufWriter::with_capacity(1 << 20, file);
         let writer = std::thread::Builder::new()
             .name("mcap-chunks".into())
-            .spawn(move || write_pieces(out, &start, inbox, spare_tx))
+            .spawn(move || write_pieces(out, &start, inbox))
             .map_err(|e| RecordError::io(path, e))?;
         Ok(McapFile {
             path: path.to_path_buf(),
             sequence: 0,
             chunk: Vec::with_capacity(CHUNK_SIZE + (1 << 16)),
             chunk_bounds: None,
-            chunk_indexes: BTreeMap::new(),
+            chunk_indexes: Vec::new(),
             schemas: Vec::new(),
-            channels: BTreeMap::new(),
+            channels: Vec::new(),
             attachment_indexes: Vec::new(),
             metadata_indexes: Vec::new(),
             pieces_handed: 0,
             message_bounds: None,
             pieces: Some(pieces),
+            compress: Some(compress),
+            compressors,
             spare,
             writer: Some(writer),
         })
@@ -384,13 +451,11 @@ impl McapFile {
         content.map(&metadata);
         let mut rec = Vec::new();
         record(&mut rec, op::CHANNEL, &content);
-        self.channels.insert(
-            id,
-            ChannelInfo {
-                record: rec.clone(),
-                messages: 0,
-            },
-        );
+        self.channels.push(ChannelInfo {
+            record: rec.clone(),
+            messages: 0,
+        });
+        self.chunk_indexes.push(Vec::new());
         self.top_level(rec)?;
         Ok(id)
     }
@@ -467,7 +532,10 @@ impl McapFile {
         time_ns: u64,
         data: &[u8],
     ) -> Result<(), RecordError> {
-        let Some(info) = self.channels.get_mut(&channel) else {
+        let (Some(info), Some(index)) = (
+            self.channels.get_mut(usize::from(channel)),
+            self.chunk_indexes.get_mut(usize::from(channel)),
+        ) else {
             return Err(RecordError::io(
                 &self.path,
                 std::io::Error::other(format!("channel {channel} was never added")),
@@ -476,18 +544,18 @@ impl McapFile {
         info.messages += 1;
         self.sequence = self.sequence.wrapping_add(1);
         let offset = self.chunk.len() as u64;
-        let c = &mut self.chunk;
-        c.u8(op::MESSAGE);
-        c.u64((2 + 4 + 8 + 8 + data.len()) as u64);
-        c.u16(channel);
-        c.u32(self.sequence);
-        c.u64(time_ns);
-        c.u64(time_ns);
-        c.extend_from_slice(data);
-        self.chunk_indexes
-            .entry(channel)
-            .or_default()
-            .push((time_ns, offset));
+        // The record's head in one copy: opcode, length, channel,
+        // sequence, log time, publish time.
+        let mut head = [0u8; 31];
+        head[0] = op::MESSAGE;
+        head[1..9].copy_from_slice(&((2 + 4 + 8 + 8 + data.len()) as u64).to_le_bytes());
+        head[9..11].copy_from_slice(&channel.to_le_bytes());
+        head[11..15].copy_from_slice(&self.sequence.to_le_bytes());
+        head[15..23].copy_from_slice(&time_ns.to_le_bytes());
+        head[23..31].copy_from_slice(&time_ns.to_le_bytes());
+        self.chunk.extend_from_slice(&head);
+        self.chunk.extend_from_slice(data);
+        index.push((time_ns, offset));
         let widen = |b: Option<(u64, u64)>| match b {
             None => (time_ns, time_ns),
             Some((lo, hi)) => (lo.min(time_ns), hi.max(time_ns)),
@@ -508,11 +576,26 @@ impl McapFile {
         let mut next = self.spare.try_recv().unwrap_or_default();
         next.reserve(CHUNK_SIZE + (1 << 16));
         let records = std::mem::replace(&mut self.chunk, next);
-        let indexes = std::mem::take(&mut self.chunk_indexes)
-            .into_iter()
+        let indexes = self
+            .chunk_indexes
+            .iter_mut()
+            .enumerate()
+            .filter(|(_, entries)| !entries.is_empty())
+            .map(|(id, entries)| (id as u16, std::mem::take(entries)))
             .collect();
+        let (done, compressed) = sync_channel(1);
+        let queued = self
+            .compress
+            .as_ref()
+            .is_some_and(|c| c.send((records, done)).is_ok());
+        if !queued {
+            return Err(RecordError::io(
+                &self.path,
+                std::io::Error::other("the MCAP compressing threads stopped"),
+            ));
+        }
         self.hand(Piece::Chunk(FullChunk {
-            records,
+            records: compressed,
             start_ns,
             end_ns,
             indexes,
@@ -520,10 +603,14 @@ impl McapFile {
     }
 
     /// Writes the last chunk, the data end, the summary section and the
-    /// footer, and flushes the file (the caller syncs and renames it).
+    /// footer, and flushes and syncs the file (the caller renames it).
     pub(crate) fn close(mut self) -> Result<(), RecordError> {
         self.finish_chunk()?;
         self.pieces = None;
+        self.compress = None;
+        for c in std::mem::take(&mut self.compressors) {
+            let _ = c.join();
+        }
         let written = match self.writer.take().map(JoinHandle::join) {
             Some(Ok(Ok(w))) => w,
             Some(Ok(Err(e))) => return Err(RecordError::io(&self.path, e)),
@@ -562,11 +649,11 @@ impl McapFile {
         };
         group(&mut tail, op::SCHEMA, &self.schemas);
         let channel_records: Vec<Vec<u8>> =
-            self.channels.values().map(|c| c.record.clone()).collect();
+            self.channels.iter().map(|c| c.record.clone()).collect();
         group(&mut tail, op::CHANNEL, &channel_records);
         let mut stats = Vec::new();
         let (start_ns, end_ns) = self.message_bounds.unwrap_or((0, 0));
-        stats.u64(self.channels.values().map(|c| c.messages).sum());
+        stats.u64(self.channels.iter().map(|c| c.messages).sum());
         stats.u16(self.schemas.len() as u16);
         stats.u32(self.channels.len() as u32);
         stats.u32(self.attachment_indexes.len() as u32);
@@ -577,8 +664,9 @@ impl McapFile {
         let counted: Vec<(u16, u64)> = self
             .channels
             .iter()
+            .enumerate()
             .filter(|(_, c)| c.messages > 0)
-            .map(|(id, c)| (*id, c.messages))
+            .map(|(id, c)| (id as u16, c.messages))
             .collect();
         stats.u32((counted.len() * 10) as u32);
         for (id, n) in counted {
@@ -642,7 +730,10 @@ impl McapFile {
         out.write_all(&tail).map_err(io)?;
         position += tail.len() as u64;
         let _ = position;
-        out.into_inner().map_err(|e| io(e.into_error()))?;
+        let file = out.into_inner().map_err(|e| io(e.into_error()))?;
+        // Synced here, on the writer's thread, while other writers may
+        // still be working: the commit's own sync then finds nothing left.
+        file.sync_all().map_err(io)?;
         Ok(())
     }
 }
@@ -652,6 +743,10 @@ impl Drop for McapFile {
     /// writing thread first.
     fn drop(&mut self) {
         self.pieces = None;
+        self.compress = None;
+        for c in std::mem::take(&mut self.compressors) {
+            let _ = c.join();
+        }
         if let Some(w) = self.writer.take() {
             let _ = w.join();
         }

@@ -164,8 +164,8 @@ impl RrdStream {
     }
 
     /// Sends everything logged, writes the footer with the chunk manifest
-    /// and flushes the file. Only then is the file whole (the caller syncs
-    /// and renames it).
+    /// and flushes and syncs the file. Only then is the file whole (the
+    /// caller renames it).
     pub(crate) fn close(self) -> Result<(), RecordError> {
         let RrdStream { rec, state, path } = self;
         let flushed = rec.flush_blocking();
@@ -181,10 +181,14 @@ impl RrdStream {
             .ok_or_else(|| RecordError::rerun(&path, "the stream was already closed"))?;
         encoder.finish().map_err(|e| encode_error(&path, e))?;
         let writer = encoder.into_inner().map_err(|e| encode_error(&path, e))?;
-        writer.into_inner().map_err(|e| RecordError::Io {
+        let file = writer.into_inner().map_err(|e| RecordError::Io {
             path: path.clone(),
             cause: e.into_error(),
         })?;
+        // Synced here, on the writer's thread, while other writers may
+        // still be working: the commit's own sync then finds nothing left.
+        file.sync_all()
+            .map_err(|cause| RecordError::Io { path, cause })?;
         Ok(())
     }
 }

@@ -61,6 +61,15 @@ impl Cdr {
     pub fn clear(&mut self) {
         self.buf.truncate(4);
     }
+    /// Length of the message so far (bytes, header included).
+    pub fn len(&self) -> usize {
+        self.buf.len()
+    }
+    /// Cuts the message back to its first `len` bytes (never below the
+    /// header): a prefix encoded once, refilled per message.
+    pub fn truncate(&mut self, len: usize) {
+        self.buf.truncate(len.max(4));
+    }
     fn align(&mut self, n: usize) {
         while (self.buf.len() - 4) % n != 0 {
             self.buf.push(0);
@@ -97,15 +106,19 @@ impl Cdr {
         if !v.is_empty() {
             self.align(8);
         }
-        for x in v {
-            self.buf.extend_from_slice(&x.to_le_bytes());
+        let start = self.buf.len();
+        self.buf.resize(start + 8 * v.len(), 0);
+        for (out, x) in self.buf[start..].chunks_exact_mut(8).zip(v) {
+            out.copy_from_slice(&x.to_le_bytes());
         }
     }
     /// A `float32[]`.
     pub fn f32s(&mut self, v: &[f32]) {
         self.u32(v.len() as u32);
-        for x in v {
-            self.buf.extend_from_slice(&x.to_le_bytes());
+        let start = self.buf.len();
+        self.buf.resize(start + 4 * v.len(), 0);
+        for (out, x) in self.buf[start..].chunks_exact_mut(4).zip(v) {
+            out.copy_from_slice(&x.to_le_bytes());
         }
     }
     /// A `std_msgs/MultiArrayLayout` with the given (label, size) dims.
