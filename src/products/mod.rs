@@ -6,6 +6,7 @@
 //! files a command was handed by [`crate::output`].
 
 pub mod linear;
+pub mod map;
 pub mod overlay;
 pub mod sweep;
 

@@ -3,7 +3,8 @@
 //! - `.rrd`: the curves against mesh frequency (one per load and direction,
 //!   on a `mesh_frequency_hz` timeline in whole Hz), and for several loads,
 //!   maps of loads × frequencies coloured by dynamic factor and by share of
-//!   time out of contact. With the points' detail, every point's instants
+//!   time out of contact, each drawn with its loads and frequencies written
+//!   beside it and a colour key ([`super::map`]). With the points' detail, every point's instants
 //!   too, on the `step` and `sim_time` timelines under
 //!   `/detail/<load>N/<direction>/<frequency>Hz/` (the run recording's
 //!   scalar entities and `contact/interference_um`), written while the
@@ -20,10 +21,10 @@
 use std::fs::File;
 use std::path::Path;
 
-use rerun::blueprint::{Blueprint, Horizontal, TensorView, TimeSeriesView, Vertical};
-use rerun::external::re_sdk_types::datatypes::TensorBuffer;
-use rerun::{AnyValues, Color, Scalars, SeriesLines, Tensor, TensorData, TextDocument, TimeColumn};
+use rerun::blueprint::{Blueprint, Horizontal, Spatial2DView, TimeSeriesView, Vertical};
+use rerun::{AnyValues, Color, Scalars, SeriesLines, TextDocument, TimeColumn};
 
+use super::map::{Colouring, LabelledMap};
 use super::Product;
 use crate::record::mcap_file::{McapFile, Schema};
 use crate::record::rrd_stream::{send_traces, RrdStream};
@@ -51,6 +52,15 @@ const CURVES: [(&str, &str); 4] = [
     ("dynamic_factor", "Dynamic factor (peak / mean load)"),
     ("loss_of_contact_fraction", "Share of time out of contact"),
 ];
+
+/// A load as a label: `3 kN`, `500 N`.
+fn load_label(load_n: f64) -> String {
+    if load_n >= 1000.0 {
+        format!("{} kN", crate::config::trim_number(load_n / 1000.0))
+    } else {
+        format!("{} N", crate::config::trim_number(load_n))
+    }
+}
 
 /// Curve `k` of [`CURVES`] at one point.
 fn value(p: &SweepPoint, k: usize) -> f64 {
@@ -99,6 +109,23 @@ impl SweepProduct<'_> {
     fn maps(&self) -> bool {
         self.loads_n.len() > 1
     }
+
+    /// A load × frequency grid (lightest load on top) drawn with its axes.
+    fn load_map(&self, grid: Vec<f32>, colouring: Colouring) -> LabelledMap {
+        LabelledMap {
+            row_labels: self.loads_n.iter().map(|&l| load_label(l)).collect(),
+            column_labels: self
+                .frequencies_hz
+                .iter()
+                .map(|&f| crate::config::trim_number(f))
+                .collect(),
+            column_values: self.frequencies_hz.to_vec(),
+            column_title: "mesh frequency (Hz)".into(),
+            row_title: "mean load".into(),
+            values: grid.into_iter().map(f64::from).collect(),
+            colouring,
+        }
+    }
 }
 
 impl Product for SweepProduct<'_> {
@@ -120,19 +147,17 @@ impl Product for SweepProduct<'_> {
             Horizontal::new([views.remove(0), views.remove(0)]).into(),
         ];
         if self.maps() {
-            // Each map gets the full width: a few loads by many frequencies is a
-            // wide, short picture.
+            // The two maps side by side under the curves.
             rows.push(
-                TensorView::new(
-                    "Dynamic factor (1 to 4): loads (rows, lightest on top) × frequencies",
-                )
-                .with_origin("/map/dynamic_factor")
+                Horizontal::new([
+                    Spatial2DView::new("Dynamic factor by load and mesh frequency")
+                        .with_origin("/map/dynamic_factor")
+                        .into(),
+                    Spatial2DView::new("Share of time out of contact by load and mesh frequency")
+                        .with_origin("/map/loss_of_contact_fraction")
+                        .into(),
+                ])
                 .into(),
-            );
-            rows.push(
-                TensorView::new("Share of time out of contact (0 to 1): loads × frequencies")
-                    .with_origin("/map/loss_of_contact_fraction")
-                    .into(),
             );
         }
         if self.detail {
@@ -147,8 +172,19 @@ impl Product for SweepProduct<'_> {
         }
         // Open on the frequency axis of the curves, even when the points'
         // detail (on step and sim_time) has more rows.
-        Blueprint::new(Vertical::new(rows))
-            .with_time_panel(rerun::blueprint::TimePanel::new().with_timeline("mesh_frequency_hz"))
+        // The maps get twice a row of curves: their labels are as large on
+        // screen as the curves' but sit on a picture that scales.
+        let shares: Vec<f32> = (0..rows.len())
+            .map(|i| if i == 2 && self.maps() { 2.0 } else { 1.0 })
+            .collect();
+        let layout = Vertical::new(rows).with_row_shares(shares);
+        crate::record::rrd::collapsed_panels(Blueprint::new(layout)).with_time_panel(
+            rerun::blueprint::TimePanel::new()
+                .with_timeline("mesh_frequency_hz")
+                .with_state(
+                    rerun::external::re_sdk_types::blueprint::components::PanelState::Collapsed,
+                ),
+        )
     }
 
     fn write_rrd(&self, out: &RrdStream) -> Result<(), RecordError> {
@@ -213,20 +249,24 @@ impl Product for SweepProduct<'_> {
                     load_frequency_map(self.points, self.loads_n, self.frequencies_hz, |p| {
                         value(p, k)
                     });
-                let data = TensorData::new(
-                    vec![self.loads_n.len() as u64, self.frequencies_hz.len() as u64],
-                    TensorBuffer::F32(grid.into()),
-                )
-                .with_dim_names(["load", "frequency"]);
-                // Colour range: a dynamic factor of 4 and more saturates, so the
-                // onset of bouncing stands out.
-                let range = if k == 2 { (1.0, 4.0) } else { (0.0, 1.0) };
-                rec.log_static(
-                    format!("/map/{name}"),
-                    &Tensor::new(data)
-                        .with_value_range(rerun::components::ValueRange::new(range.0, range.1)),
-                )
-                .map_err(e)?;
+                // A dynamic factor of 4 and more saturates, so that the onset
+                // of bouncing stands out.
+                let colouring = if k == 2 {
+                    Colouring::Scale {
+                        low: 1.0,
+                        high: 4.0,
+                        name: "dynamic factor".into(),
+                    }
+                } else {
+                    Colouring::Scale {
+                        low: 0.0,
+                        high: 1.0,
+                        name: "share of time out of contact".into(),
+                    }
+                };
+                self.load_map(grid, colouring)
+                    .log(rec, &format!("/map/{name}"))
+                    .map_err(e)?;
             }
         }
         let text = |s: &str| [rerun::components::Text::from(s)];

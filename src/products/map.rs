@@ -1,0 +1,362 @@
+//! A grid of results drawn so that it can be read off the picture: one
+//! coloured cell per (row, column), the value of every labelled row and
+//! column written beside the grid, axis titles, and a colour key with its
+//! values. Used for load × frequency maps and for design × frequency maps.
+//!
+//! The picture is one image in a 2D view, in pixels: the grid spans
+//! `columns × cell_width` by `rows × cell_height` with row 0 at the top,
+//! inside white margins that hold the labels (left and below) and the key
+//! (right).
+
+use rerun::{Color, Image, LineStrips2D, Points2D, RecordingStream};
+
+/// Width of the grid in view units when it has many columns.
+const GRID_WIDTH: usize = 1000;
+/// Height of the grid in view units when it has many rows.
+const GRID_HEIGHT: usize = 420;
+/// Most labelled columns, so that the labels never run into each other.
+const MAX_COLUMN_LABELS: usize = 8;
+/// Most labelled rows.
+const MAX_ROW_LABELS: usize = 14;
+/// Margins of the picture around the grid and key (pixels).
+const MARGIN_LEFT: usize = 120;
+const MARGIN_TOP: usize = 60;
+const MARGIN_BOTTOM: usize = 80;
+const MARGIN_RIGHT: usize = 170;
+/// Gap between the grid and the key, and the key's width (pixels).
+const KEY_GAP: usize = 36;
+const KEY_WIDTH: usize = 24;
+/// Height of one category's box in the key (pixels).
+const CATEGORY_BOX: usize = 34;
+
+/// How cell values become colours.
+#[derive(Debug, Clone)]
+pub enum Colouring {
+    /// A continuous value from `low` to `high` (saturating beyond), on a
+    /// perceptually even scale from dark blue to yellow.
+    Scale {
+        /// Value at the dark end.
+        low: f64,
+        /// Value at the bright end.
+        high: f64,
+        /// Name and unit of the value, for the key.
+        name: String,
+    },
+    /// Whole-number categories `0..names.len()`, one colour each.
+    Categories {
+        /// (name, colour) of each category.
+        names: Vec<(String, [u8; 3])>,
+    },
+}
+
+/// A labelled grid, ready to be logged.
+#[derive(Debug, Clone)]
+pub struct LabelledMap {
+    /// Label of every row, top to bottom.
+    pub row_labels: Vec<String>,
+    /// Label of every column, left to right.
+    pub column_labels: Vec<String>,
+    /// Numeric value of every column (for choosing which to label).
+    pub column_values: Vec<f64>,
+    /// Title of the horizontal axis (below the grid).
+    pub column_title: String,
+    /// Title of the vertical axis (left of the grid).
+    pub row_title: String,
+    /// Cell values, row-major (`rows × columns`); NaN for a cell not
+    /// computed (drawn grey).
+    pub values: Vec<f64>,
+    /// How values become colours.
+    pub colouring: Colouring,
+}
+
+/// Colour for a value on the continuous scale, `t` in 0..=1.
+fn scale_colour(t: f64) -> [u8; 3] {
+    // Key colours of the viridis scale at 0, 1/4, 1/2, 3/4 and 1.
+    const KEYS: [[f64; 3]; 5] = [
+        [68.0, 1.0, 84.0],
+        [59.0, 82.0, 139.0],
+        [33.0, 145.0, 140.0],
+        [94.0, 201.0, 98.0],
+        [253.0, 231.0, 37.0],
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = t * 4.0;
+    let i = (x.floor() as usize).min(3);
+    let f = x - i as f64;
+    let mut out = [0u8; 3];
+    for (c, o) in out.iter_mut().enumerate() {
+        *o = (KEYS[i][c] + (KEYS[i + 1][c] - KEYS[i][c]) * f).round() as u8;
+    }
+    out
+}
+
+/// Grey for cells with no value.
+const NO_VALUE: [u8; 3] = [200, 200, 200];
+/// Colour of the labels and ticks.
+const INK: [u8; 3] = [40, 40, 40];
+
+impl LabelledMap {
+    fn rows(&self) -> usize {
+        self.row_labels.len()
+    }
+    fn columns(&self) -> usize {
+        self.column_labels.len()
+    }
+
+    /// Cell size in view units: the grid fills about
+    /// [`GRID_WIDTH`] × [`GRID_HEIGHT`], each cell at least 1 × 1.
+    fn cell(&self) -> (usize, usize) {
+        let w = (GRID_WIDTH / self.columns().max(1)).max(1);
+        let h = (GRID_HEIGHT / self.rows().max(1)).clamp(1, 60);
+        (w, h)
+    }
+
+    fn colour(&self, v: f64) -> [u8; 3] {
+        if !v.is_finite() {
+            return NO_VALUE;
+        }
+        match &self.colouring {
+            Colouring::Scale { low, high, .. } => {
+                let span = if high > low { high - low } else { 1.0 };
+                scale_colour((v - low) / span)
+            }
+            Colouring::Categories { names } => {
+                let k = v.round();
+                if k >= 0.0 && (k as usize) < names.len() {
+                    names[k as usize].1
+                } else {
+                    NO_VALUE
+                }
+            }
+        }
+    }
+
+    /// Which columns get a label: those at round values when there are
+    /// many (every 100 Hz, say), else every k-th.
+    fn labelled_columns(&self) -> Vec<usize> {
+        let n = self.columns();
+        if n <= MAX_COLUMN_LABELS {
+            return (0..n).collect();
+        }
+        let (lo, hi) = match (self.column_values.first(), self.column_values.last()) {
+            (Some(&a), Some(&b)) if b > a => (a, b),
+            _ => (0.0, 0.0),
+        };
+        if hi > lo {
+            let raw = (hi - lo) / MAX_COLUMN_LABELS as f64;
+            let decade = 10f64.powf(raw.log10().floor());
+            for m in [1.0, 2.0, 2.5, 5.0, 10.0] {
+                let step = m * decade;
+                if step < raw {
+                    continue;
+                }
+                let picked: Vec<usize> = self
+                    .column_values
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &v)| {
+                        let r = v / step;
+                        (r - r.round()).abs() < 1e-6
+                    })
+                    .map(|(j, _)| j)
+                    .collect();
+                if picked.len() >= 3 && picked.len() <= MAX_COLUMN_LABELS + 1 {
+                    return picked;
+                }
+            }
+        }
+        let every = n.div_ceil(MAX_COLUMN_LABELS);
+        (0..n).step_by(every).collect()
+    }
+
+    /// Logs the map under `entity` as static data: one picture holding the
+    /// grid, the colour key and white margins, with the labels and ticks
+    /// on those margins. Being one picture, it is what the viewer frames.
+    pub fn log(
+        &self,
+        rec: &RecordingStream,
+        entity: &str,
+    ) -> Result<(), rerun::RecordingStreamError> {
+        let (rows, cols) = (self.rows(), self.columns());
+        if rows == 0 || cols == 0 {
+            return Ok(());
+        }
+        let (cw, ch) = self.cell();
+        let (gw, gh) = (cols * cw, rows * ch);
+        // Margins: row labels left, column labels and title below, the key
+        // and its labels right, titles above.
+        let (left, top, bottom) = (MARGIN_LEFT, MARGIN_TOP, MARGIN_BOTTOM);
+        let key_x = left + gw + KEY_GAP;
+        let key_h = match &self.colouring {
+            Colouring::Scale { .. } => gh.max(60),
+            Colouring::Categories { names } => CATEGORY_BOX * names.len().max(1),
+        };
+        let width = key_x + KEY_WIDTH + MARGIN_RIGHT;
+        let height = top + gh.max(key_h) + bottom;
+        let mut pixels = vec![255u8; width * height * 3];
+        let mut fill = |x0: usize, y0: usize, w: usize, h: usize, rgb: [u8; 3]| {
+            for y in y0..(y0 + h).min(height) {
+                for x in x0..(x0 + w).min(width) {
+                    let at = (y * width + x) * 3;
+                    pixels[at..at + 3].copy_from_slice(&rgb);
+                }
+            }
+        };
+        for i in 0..rows {
+            for j in 0..cols {
+                let v = self.values.get(i * cols + j).copied().unwrap_or(f64::NAN);
+                fill(left + j * cw, top + i * ch, cw, ch, self.colour(v));
+            }
+        }
+        let (lf, tf, gwf, ghf) = (left as f32, top as f32, gw as f32, gh as f32);
+        let mut ticks: Vec<[[f32; 2]; 2]> = Vec::new();
+        let mut positions: Vec<[f32; 2]> = Vec::new();
+        let mut labels: Vec<String> = Vec::new();
+        // Columns, below the grid.
+        for j in self.labelled_columns() {
+            let x = lf + (j as f32 + 0.5) * cw as f32;
+            ticks.push([[x, tf + ghf], [x, tf + ghf + 8.0]]);
+            positions.push([x, tf + ghf + 24.0]);
+            labels.push(self.column_labels[j].clone());
+        }
+        // Rows, left of the grid.
+        let every = rows.div_ceil(MAX_ROW_LABELS);
+        for i in (0..rows).step_by(every) {
+            let y = tf + (i as f32 + 0.5) * ch as f32;
+            ticks.push([[lf - 8.0, y], [lf, y]]);
+            positions.push([lf - 50.0, y]);
+            labels.push(self.row_labels[i].clone());
+        }
+        // Axis titles.
+        positions.push([lf + gwf / 2.0, tf + ghf + 58.0]);
+        labels.push(self.column_title.clone());
+        positions.push([lf - 50.0, tf - 28.0]);
+        labels.push(self.row_title.clone());
+        // The key.
+        let kx = key_x as f32;
+        match &self.colouring {
+            Colouring::Scale { low, high, name } => {
+                for y in 0..key_h {
+                    // High values on top.
+                    let t = 1.0 - y as f64 / (key_h - 1).max(1) as f64;
+                    fill(key_x, top + y, KEY_WIDTH, 1, scale_colour(t));
+                }
+                for k in 0..=4 {
+                    let t = k as f64 / 4.0;
+                    let v = low + (high - low) * t;
+                    let y = tf + (1.0 - t as f32) * (key_h - 1) as f32;
+                    ticks.push([[kx + KEY_WIDTH as f32, y], [kx + KEY_WIDTH as f32 + 6.0, y]]);
+                    positions.push([kx + KEY_WIDTH as f32 + 40.0, y]);
+                    labels.push(if k == 4 {
+                        format!("≥ {}", short(v))
+                    } else {
+                        short(v)
+                    });
+                }
+                positions.push([kx + KEY_WIDTH as f32, tf - 28.0]);
+                labels.push(name.clone());
+            }
+            Colouring::Categories { names } => {
+                for (k, (name, rgb)) in names.iter().enumerate() {
+                    fill(
+                        key_x,
+                        top + k * CATEGORY_BOX + 3,
+                        KEY_WIDTH,
+                        CATEGORY_BOX - 6,
+                        *rgb,
+                    );
+                    positions.push([
+                        kx + KEY_WIDTH as f32 + 14.0 + 3.5 * name.chars().count() as f32,
+                        tf + (k as f32 + 0.5) * CATEGORY_BOX as f32,
+                    ]);
+                    labels.push(name.clone());
+                }
+            }
+        }
+        rec.log_static(
+            format!("{entity}/picture"),
+            &Image::from_rgb24(pixels, [width as u32, height as u32]),
+        )?;
+        let ink = Color::from_rgb(INK[0], INK[1], INK[2]);
+        rec.log_static(
+            format!("{entity}/ticks"),
+            &LineStrips2D::new(ticks)
+                .with_colors([ink])
+                .with_radii([0.8]),
+        )?;
+        rec.log_static(
+            format!("{entity}/labels"),
+            &Points2D::new(positions)
+                .with_labels(labels)
+                .with_radii([0.1])
+                .with_colors([ink])
+                .with_show_labels(true),
+        )?;
+        Ok(())
+    }
+}
+
+/// A value for a key label: three significant figures, no trailing zeros.
+fn short(v: f64) -> String {
+    let s = format!("{v:.2}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map(freqs: &[f64]) -> LabelledMap {
+        LabelledMap {
+            row_labels: vec!["1 kN".into()],
+            column_labels: freqs.iter().map(|f| format!("{f}")).collect(),
+            column_values: freqs.to_vec(),
+            column_title: "f".into(),
+            row_title: "load".into(),
+            values: vec![1.0; freqs.len()],
+            colouring: Colouring::Scale {
+                low: 1.0,
+                high: 4.0,
+                name: "x".into(),
+            },
+        }
+    }
+
+    #[test]
+    fn round_frequencies_are_the_ones_labelled() {
+        let freqs: Vec<f64> = (1..=200).map(|k| 10.0 * k as f64).collect();
+        let m = map(&freqs);
+        let picked: Vec<f64> = m.labelled_columns().iter().map(|&j| freqs[j]).collect();
+        assert!(picked.len() <= MAX_COLUMN_LABELS + 1, "{picked:?}");
+        // Evenly spaced at a round step (1, 2, 2.5 or 5 times a power of ten).
+        let step = picked[1] - picked[0];
+        assert!(picked.windows(2).all(|w| w[1] - w[0] == step), "{picked:?}");
+        let mantissa = step / 10f64.powf(step.log10().floor());
+        assert!([1.0, 2.0, 2.5, 5.0].contains(&mantissa), "{picked:?}");
+        assert!(picked.iter().all(|f| f % step == 0.0), "{picked:?}");
+    }
+
+    #[test]
+    fn odd_frequencies_get_every_kth_label() {
+        let freqs: Vec<f64> = (0..37).map(|k| 203.7 + 50.3 * k as f64).collect();
+        let picked = map(&freqs).labelled_columns();
+        assert!(
+            picked.len() >= 3 && picked.len() <= MAX_COLUMN_LABELS + 1,
+            "{picked:?}"
+        );
+    }
+
+    #[test]
+    fn the_scale_runs_dark_to_bright_and_saturates() {
+        let sum = |c: [u8; 3]| c.iter().map(|&x| u32::from(x)).sum::<u32>();
+        assert!(sum(scale_colour(0.0)) < sum(scale_colour(0.5)));
+        assert!(sum(scale_colour(0.5)) < sum(scale_colour(1.0)));
+        assert_eq!(scale_colour(7.0), scale_colour(1.0));
+        assert_eq!(scale_colour(f64::NAN), scale_colour(0.0));
+    }
+}
