@@ -123,6 +123,10 @@ pub struct Comparison {
     pub different_time_base: Vec<String>,
     /// Events matched by order (runs).
     pub events: Vec<EventMatch>,
+    /// Back-flank impacts matched by order (runs of designs with
+    /// backlash): their impact time and peak back-flank force.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub back_events: Vec<EventMatch>,
     /// Curves at common frequencies (sweeps).
     pub sweep_rows: Vec<SweepRow>,
     /// Bounce ranges (sweeps).
@@ -265,6 +269,17 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
         ),
         figure("steps", s(|r| r.summary.steps as f64)),
     ];
+    let mut figures = figures;
+    if runs.iter().any(|r| r.summary.back_flank.is_some()) {
+        let back = |f: fn(&crate::sim::BackFlankSummary) -> f64| {
+            runs.iter()
+                .map(|r| r.summary.back_flank.as_ref().map_or(0.0, f))
+                .collect::<Vec<_>>()
+        };
+        figures.push(figure("back-flank impacts", back(|b| b.impacts as f64)));
+        figures.push(figure("peak back-flank force (N)", back(|b| b.max_force_n)));
+    }
+    let mut back_events = Vec::new();
     let first = runs[0];
     let mut traces = Vec::new();
     let mut different = Vec::new();
@@ -316,6 +331,26 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
                 peak_force_n: b.and_then(|e| e.peak_force_after_impact_n),
             });
         }
+        let none = Vec::new();
+        let of = |r: &ArchivedRun| {
+            r.summary
+                .back_flank
+                .as_ref()
+                .map_or(&none, |b| &b.events)
+                .clone()
+        };
+        let (ours, theirs) = (of(first), of(r));
+        for i in 0..ours.len().max(theirs.len()) {
+            let (a, b) = (ours.get(i), theirs.get(i));
+            back_events.push(EventMatch {
+                label: label.to_string(),
+                event: i + 1,
+                first_start_s: a.map(|e| e.impact_time_s),
+                start_s: b.map(|e| e.impact_time_s),
+                first_peak_force_n: a.map(|e| e.peak_force_n),
+                peak_force_n: b.map(|e| e.peak_force_n),
+            });
+        }
     }
     Comparison {
         kind: "run".into(),
@@ -330,6 +365,7 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
         traces,
         different_time_base: different,
         events,
+        back_events,
         sweep_rows: Vec::new(),
         bounce_ranges: Vec::new(),
     }
@@ -415,6 +451,7 @@ fn compare_sweeps(files: &[(&str, &ArchivedSweep)]) -> Comparison {
         traces: Vec::new(),
         different_time_base: Vec::new(),
         events: Vec::new(),
+        back_events: Vec::new(),
         sweep_rows: rows,
         bounce_ranges: ranges,
     }

@@ -6,7 +6,7 @@ use std::io::{BufRead, BufReader};
 use std::path::Path;
 
 use super::ArchiveError;
-use crate::schema::trace::CSV_COLUMNS;
+use crate::schema::trace::{CSV_BACK_COLUMNS, CSV_COLUMNS};
 use crate::schema::TraceRow;
 
 /// Reads a trace CSV written by [`crate::record::csv::CsvRecorder`].
@@ -22,32 +22,42 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, ArchiveError> {
     };
     let reader = BufReader::new(File::open(path).map_err(io)?);
     let mut rows = Vec::new();
+    let plain = CSV_COLUMNS.join(",");
+    let with_back = format!("{plain},{}", CSV_BACK_COLUMNS.join(","));
+    let mut columns: Vec<&str> = CSV_COLUMNS.to_vec();
     for (n, line) in reader.lines().enumerate() {
         let line = line.map_err(io)?;
         if n == 0 {
-            if line.trim() != CSV_COLUMNS.join(",") {
+            let header = line.trim();
+            if header == with_back {
+                columns.extend(CSV_BACK_COLUMNS);
+            } else if header != plain {
                 return Err(bad(
                     1,
-                    format!("expected the header {}", CSV_COLUMNS.join(",")),
+                    format!(
+                        "expected the header {plain} (with {} after it for a design with backlash)",
+                        CSV_BACK_COLUMNS.join(",")
+                    ),
                 ));
             }
             continue;
         }
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != CSV_COLUMNS.len() {
+        if f.len() != columns.len() {
             return Err(bad(
                 n + 1,
-                format!("expected {} fields, found {}", CSV_COLUMNS.len(), f.len()),
+                format!("expected {} fields, found {}", columns.len(), f.len()),
             ));
         }
         let num = |i: usize| -> Result<f64, ArchiveError> {
             f[i].parse::<f64>().map_err(|_| {
                 bad(
                     n + 1,
-                    format!("column {} is not a number: {:?}", CSV_COLUMNS[i], f[i]),
+                    format!("column {} is not a number: {:?}", columns[i], f[i]),
                 )
             })
         };
+        let back = columns.len() > CSV_COLUMNS.len();
         rows.push(TraceRow {
             step: num(0)? as u64,
             time_s: num(1)?,
@@ -61,6 +71,8 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, ArchiveError> {
             pinion_bearing_force_n: num(9)?,
             slices_in_contact: num(10)? as u32,
             mesh_shift_m: num(11)?,
+            back_contact_force_n: if back { num(12)? } else { 0.0 },
+            back_slices_in_contact: if back { num(13)? as u32 } else { 0 },
         });
     }
     Ok(rows)

@@ -17,8 +17,8 @@ use mcap::records::Record;
 use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
 use crate::schema::cdr::{level, CdrReader};
 use crate::schema::{
-    key, TraceRow, EVENTS, INTERFERENCE, MCAP_CONFIG_ATTACHMENT, MCAP_DESIGN_METADATA,
-    SCALAR_TRACES, SUMMARY_TOPIC,
+    key, TraceRow, BACK_INTERFERENCE, EVENTS, INTERFERENCE, MCAP_CONFIG_ATTACHMENT,
+    MCAP_DESIGN_METADATA, SCALAR_TRACES, SUMMARY_TOPIC,
 };
 use crate::sim::RunSummary;
 
@@ -64,6 +64,7 @@ pub fn read_bytes(
     let mut config_toml = String::new();
     let mut rows: BTreeMap<u64, TraceRow> = BTreeMap::new();
     let mut interference: BTreeMap<u64, Vec<f32>> = BTreeMap::new();
+    let mut back_interference: BTreeMap<u64, Vec<f32>> = BTreeMap::new();
     let mut shape = (0usize, 0usize);
     let mut log_raw = Vec::new();
     let mut summary_json = None;
@@ -129,6 +130,9 @@ pub fn read_bytes(
                         shape = (*l as usize, *s as usize);
                     }
                     interference.insert(header.log_time, r.f32s().ok_or_else(malformed)?);
+                } else if topic == BACK_INTERFERENCE && options.interference {
+                    r.layout().ok_or_else(malformed)?;
+                    back_interference.insert(header.log_time, r.f32s().ok_or_else(malformed)?);
                 } else if topic == EVENTS {
                     let _sec = r.u32().ok_or_else(malformed)?;
                     let _nanosec = r.u32().ok_or_else(malformed)?;
@@ -214,6 +218,7 @@ pub fn read_bytes(
         rows,
         interference_shape: shape,
         interference_um: interference.into_values().collect(),
+        back_interference_um: back_interference.into_values().collect(),
         log: log_raw
             .into_iter()
             .map(|(t, level, text)| LogEntry {

@@ -217,6 +217,9 @@ pub struct ArchivedRun {
     pub interference_shape: (usize, usize),
     /// Interference per instant (µm, line-major).
     pub interference_um: Vec<Vec<f32>>,
+    /// Back-flank interference per instant (µm, the same layout), for a
+    /// design with backlash; empty otherwise.
+    pub back_interference_um: Vec<Vec<f32>>,
     /// Event log entries.
     pub log: Vec<LogEntry>,
     /// The file ends before its footer: what it holds was read, but more

@@ -31,8 +31,8 @@ use rerun::external::arrow::record_batch::RecordBatch;
 use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
 use crate::schema::compat::{recording_manifest, tensor_at};
 use crate::schema::{
-    key, property_entity, TraceRow, CONFIG_ENTITY, EVENTS, INTERFERENCE, PROPERTY_DESIGN,
-    PROPERTY_GEARBOUNCE, SCALAR_TRACES,
+    key, property_entity, TraceRow, BACK_INTERFERENCE, CONFIG_ENTITY, EVENTS, INTERFERENCE,
+    PROPERTY_DESIGN, PROPERTY_GEARBOUNCE, SCALAR_TRACES,
 };
 use crate::sim::RunSummary;
 
@@ -62,6 +62,7 @@ fn wanted_entities(options: ReadOptions) -> Vec<String> {
     ]);
     if options.interference {
         e.push(INTERFERENCE.to_string());
+        e.push(BACK_INTERFERENCE.to_string());
     }
     e
 }
@@ -501,22 +502,25 @@ fn read_from(
     let summary: RunSummary = serde_json::from_str(&summary_json)
         .map_err(|e| unreadable(path, format!("summary: {e}")))?;
     let rows = source.scalar_rows("", summary.time_step_s);
-    // Interference tensors.
-    let mut interference_um: BTreeMap<i64, Vec<f32>> = BTreeMap::new();
+    // Interference tensors, of the drive flanks and (with backlash) the
+    // back flanks.
     let mut shape = (0usize, 0usize);
-    let tensors = if options.interference {
-        source.temporal(INTERFERENCE, ":Tensor:data")
-    } else {
-        Vec::new()
-    };
-    for (steps, list) in tensors {
-        for (i, s) in steps.iter().enumerate() {
-            if let Some((dims, values)) = tensor_at(&list, i) {
-                shape = dims;
-                interference_um.insert(*s, values);
+    let mut tensors_of = |entity: &str| {
+        let mut by_step: BTreeMap<i64, Vec<f32>> = BTreeMap::new();
+        if options.interference {
+            for (steps, list) in source.temporal(entity, ":Tensor:data") {
+                for (i, s) in steps.iter().enumerate() {
+                    if let Some((dims, values)) = tensor_at(&list, i) {
+                        shape = dims;
+                        by_step.insert(*s, values);
+                    }
+                }
             }
         }
-    }
+        by_step
+    };
+    let back_interference_um = tensors_of(BACK_INTERFERENCE);
+    let interference_um = tensors_of(INTERFERENCE);
     // Event log.
     let mut log = Vec::new();
     let texts_of = source.temporal(EVENTS, ":TextLog:text");
@@ -548,6 +552,7 @@ fn read_from(
         rows,
         interference_shape: shape,
         interference_um: interference_um.into_values().collect(),
+        back_interference_um: back_interference_um.into_values().collect(),
         log,
         truncated,
     })))

@@ -17,9 +17,11 @@ use gearbounce::schema::TraceRow;
 pub struct InspectArgs {
     /// A `.rrd` or `.mcap` recording (a run or a sweep).
     pub file: PathBuf,
-    /// Print the lines × slices interference (µm) at the impact of event N (1-based).
-    #[arg(long, value_name = "N")]
-    pub event: Option<usize>,
+    /// Print the lines × slices interference (µm) at an impact: N for the
+    /// drive-flank impact ending loss-of-contact event N, BN for back-flank
+    /// impact N (both 1-based, as the listing numbers them).
+    #[arg(long, value_name = "N|BN", value_parser = parse_event)]
+    pub event: Option<EventRef>,
     /// Print what each entity costs on disk (`.rrd` only), per step and in all.
     #[arg(long)]
     pub sizes: bool,
@@ -43,6 +45,38 @@ pub struct CompareArgs {
     /// Largest file read (bytes; default 4294967296, 4 GiB).
     #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_MAX_FILE_BYTES)]
     pub max_file_bytes: u64,
+}
+
+/// An impact named on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventRef {
+    /// The impact that ends loss-of-contact event N (1-based).
+    Drive(usize),
+    /// Back-flank impact N (1-based).
+    Back(usize),
+}
+
+fn parse_event(text: &str) -> std::result::Result<EventRef, String> {
+    let (back, digits) = match text.strip_prefix(['B', 'b']) {
+        Some(rest) => (true, rest),
+        None => (false, text),
+    };
+    let n: usize = digits.parse().ok().filter(|&n| n >= 1).ok_or_else(|| {
+        format!("{text:?} is not an event: give N (1, 2, …) for loss-of-contact event N, or BN (B1, B2, …) for back-flank impact N")
+    })?;
+    Ok(if back {
+        EventRef::Back(n)
+    } else {
+        EventRef::Drive(n)
+    })
+}
+
+/// Prints one interference array (µm), a row per contact line.
+fn print_pattern(pattern: &[f32], slices: usize) {
+    for line in pattern.chunks(slices.max(1)) {
+        let row: Vec<String> = line.iter().map(|v| format!("{v:.1}")).collect();
+        println!("{}", row.join(","));
+    }
 }
 
 fn design_value(run: &ArchivedRun, key: &str) -> f64 {
@@ -214,27 +248,77 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
                     );
                 }
             }
-            if let Some(n) = args.event {
-                let ev = n
-                    .checked_sub(1)
-                    .and_then(|i| s.events.get(i))
-                    .ok_or_else(|| {
-                        anyhow::anyhow!("--event {n}: the run has events 1 to {}", s.events.len())
-                    })?;
-                let at = ev.impact_index.ok_or_else(|| {
-                    anyhow::anyhow!("--event {n}: contact never returned, so there is no impact")
-                })?;
-                let pattern = r.interference_um.get(at as usize).ok_or_else(|| {
-                    anyhow::anyhow!("--event {n}: the recording has no interference at step {at}")
-                })?;
+            if let Some(back) = &s.back_flank {
                 println!(
-                    "\nsigned interference (µm, negative is a gap) at the impact of event {n}, step {at} (t = {:.3} ms): one row per contact line, one column per slice",
-                    at as f64 * s.time_step_s * 1e3
+                    "  back flanks (backlash {:.1} µm): {} impacts, peak back-flank force {:.0} N, in contact {:.1} % of the time",
+                    back.backlash_m * 1e6,
+                    back.impacts,
+                    back.max_force_n,
+                    100.0 * back.contact_fraction
                 );
-                for line in pattern.chunks(r.interference_shape.1.max(1)) {
-                    let row: Vec<String> = line.iter().map(|v| format!("{v:.1}")).collect();
-                    println!("{}", row.join(","));
+                if !back.events.is_empty() {
+                    println!("     #  impact (ms)  release (ms)  closing velocity (mm/s)  peak back-flank force (N)");
+                    for (i, e) in back.events.iter().enumerate() {
+                        println!(
+                            "  {:>4}  {:>11.3}  {:>12}  {:>23.1}  {:>25.0}",
+                            format!("B{}", i + 1),
+                            e.impact_time_s * 1e3,
+                            e.release_time_s
+                                .map_or("(open)".to_string(), |t| format!("{:.3}", t * 1e3)),
+                            e.impact_velocity_m_per_s * 1e3,
+                            e.peak_force_n
+                        );
+                    }
                 }
+            }
+            match args.event {
+                Some(EventRef::Drive(n)) => {
+                    let ev = s.events.get(n - 1).ok_or_else(|| {
+                        anyhow::anyhow!(
+                            "--event {n}: the run has loss-of-contact events 1 to {}",
+                            s.events.len()
+                        )
+                    })?;
+                    let at = ev.impact_index.ok_or_else(|| {
+                        anyhow::anyhow!(
+                            "--event {n}: contact never returned, so there is no impact"
+                        )
+                    })?;
+                    let pattern = r.interference_um.get(at as usize).ok_or_else(|| {
+                        anyhow::anyhow!(
+                            "--event {n}: the recording has no interference at step {at}"
+                        )
+                    })?;
+                    println!(
+                        "\nsigned interference (µm, negative is a gap) at the impact of event {n}, step {at} (t = {:.3} ms): one row per contact line, one column per slice",
+                        at as f64 * s.time_step_s * 1e3
+                    );
+                    print_pattern(pattern, r.interference_shape.1);
+                }
+                Some(EventRef::Back(n)) => {
+                    let events = s.back_flank.as_ref().map_or(&[][..], |b| &b.events[..]);
+                    if s.back_flank.is_none() {
+                        anyhow::bail!(
+                            "--event B{n}: the design has no backlash, so no back-flank impacts"
+                        );
+                    }
+                    let ev = events.get(n - 1).ok_or_else(|| {
+                        anyhow::anyhow!(
+                            "--event B{n}: the run has back-flank impacts B1 to B{}",
+                            events.len()
+                        )
+                    })?;
+                    let at = ev.impact_index;
+                    let pattern = r.back_interference_um.get(at as usize).ok_or_else(|| {
+                        anyhow::anyhow!("--event B{n}: the recording has no back-flank interference at step {at}")
+                    })?;
+                    println!(
+                        "\nsigned back-flank interference (µm, negative is a gap) at back-flank impact B{n}, step {at} (t = {:.3} ms): one row per contact line, one column per slice",
+                        at as f64 * s.time_step_s * 1e3
+                    );
+                    print_pattern(pattern, r.interference_shape.1);
+                }
+                None => {}
             }
         }
     }
@@ -304,6 +388,23 @@ fn print_comparison(c: &Comparison) {
         for e in &c.events {
             println!(
                 "  {:<24} #{:<3} [1] {} / {}   this {} / {}",
+                e.label,
+                e.event,
+                show(e.first_start_s, 1e3),
+                show(e.first_peak_force_n, 1.0),
+                show(e.start_s, 1e3),
+                show(e.peak_force_n, 1.0)
+            );
+        }
+    }
+    if !c.back_events.is_empty() {
+        println!("\nback-flank impacts matched by order (impact ms / peak back-flank force N):");
+        let show = |v: Option<f64>, scale: f64| {
+            v.map_or("—".to_string(), |x| format!("{:.3}", x * scale))
+        };
+        for e in &c.back_events {
+            println!(
+                "  {:<24} B{:<3} [1] {} / {}   this {} / {}",
                 e.label,
                 e.event,
                 show(e.first_start_s, 1e3),

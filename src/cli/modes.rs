@@ -102,6 +102,14 @@ pub fn modes(args: &ModesArgs) -> Result<()> {
             .as_slice()
     );
     let all = full_contact_system(&design);
+    if let Some(b) = design.mesh().backlash_m() {
+        // A slice's two flanks cannot touch at once: their interferences
+        // add up to −backlash − 2·relief, below zero.
+        println!(
+            "back flanks (backlash {:.1} µm): a slice touches on one flank at most, so the bound\n  with every slice in contact below still holds with the back flanks engaged\n",
+            b * 1e6
+        );
+    }
     for (case, k, system) in [
         ("mean mesh stiffness at the static load", mean_k, None),
         (

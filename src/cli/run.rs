@@ -207,8 +207,7 @@ pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
             outputs.take_file(*id)?,
             path,
             &meta,
-            contact.lines,
-            contact.slices,
+            &contact,
         )?),
         None => None,
     };

@@ -209,6 +209,7 @@ pub fn sweep(args: &SweepArgs, limits: &Limits) -> Result<()> {
         points: &[],
         detail: args.detail,
         status: "complete",
+        backlash: design.mesh().backlash_m().is_some(),
     };
     // The recording is opened first so that each point's detail is written
     // as soon as the point is done, not held in memory for the whole sweep.

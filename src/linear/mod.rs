@@ -36,7 +36,10 @@ pub enum LinearError {
 
 /// Largest stable time step (s) of the semi-implicit Euler scheme for the
 /// design with every modelled slice in contact (the stiffest the mesh can
-/// be, so a step below this is stable whatever the contact).
+/// be, so a step below this is stable whatever the contact). With
+/// backlash it still is: a slice's drive and back flanks cannot touch at
+/// once (their interferences sum to `−b − 2·relief < 0`), so at most one
+/// flank per slice carries load.
 pub fn stable_step_limit_s(design: &Design) -> Result<f64, LinearError> {
     semi_implicit_euler_limit_s(&full_contact_system(design))
 }

@@ -26,8 +26,11 @@ const MARGIN_RIGHT: usize = 170;
 /// Gap between the grid and the key, and the key's width (pixels).
 const KEY_GAP: usize = 36;
 const KEY_WIDTH: usize = 24;
+/// Where in its row a row's label point sits (share of the row from its
+/// top), so that the text the viewer draws below it is centred.
+const LABEL_LIFT: f32 = 0.15;
 /// Height of one category's box in the key (pixels).
-const CATEGORY_BOX: usize = 34;
+const CATEGORY_BOX: usize = 64;
 
 /// How cell values become colours.
 #[derive(Debug, Clone)]
@@ -111,7 +114,7 @@ impl LabelledMap {
     /// [`GRID_WIDTH`] × [`GRID_HEIGHT`], each cell at least 1 × 1.
     fn cell(&self) -> (usize, usize) {
         let w = (GRID_WIDTH / self.columns().max(1)).max(1);
-        let h = (GRID_HEIGHT / self.rows().max(1)).clamp(1, 60);
+        let h = (GRID_HEIGHT / self.rows().max(1)).max(1);
         (w, h)
     }
 
@@ -228,13 +231,15 @@ impl LabelledMap {
         for i in (0..rows).step_by(every) {
             let y = tf + (i as f32 + 0.5) * ch as f32;
             ticks.push([[lf - 8.0, y], [lf, y]]);
-            positions.push([lf - 50.0, y]);
+            // The viewer draws a label below its point: the point sits
+            // near the top of its row so the text lands across the middle.
+            positions.push([lf - 50.0, tf + (i as f32 + LABEL_LIFT) * ch as f32]);
             labels.push(self.row_labels[i].clone());
         }
         // Axis titles.
         positions.push([lf + gwf / 2.0, tf + ghf + 58.0]);
         labels.push(self.column_title.clone());
-        positions.push([lf - 50.0, tf - 28.0]);
+        positions.push([lf - 50.0, tf - 44.0]);
         labels.push(self.row_title.clone());
         // The key.
         let kx = key_x as f32;
@@ -250,14 +255,14 @@ impl LabelledMap {
                     let v = low + (high - low) * t;
                     let y = tf + (1.0 - t as f32) * (key_h - 1) as f32;
                     ticks.push([[kx + KEY_WIDTH as f32, y], [kx + KEY_WIDTH as f32 + 6.0, y]]);
-                    positions.push([kx + KEY_WIDTH as f32 + 40.0, y]);
+                    positions.push([kx + KEY_WIDTH as f32 + 40.0, y - 8.0]);
                     labels.push(if k == 4 {
                         format!("≥ {}", short(v))
                     } else {
                         short(v)
                     });
                 }
-                positions.push([kx + KEY_WIDTH as f32, tf - 28.0]);
+                positions.push([kx + KEY_WIDTH as f32, tf - 44.0]);
                 labels.push(name.clone());
             }
             Colouring::Categories { names } => {
@@ -271,7 +276,7 @@ impl LabelledMap {
                     );
                     positions.push([
                         kx + KEY_WIDTH as f32 + 14.0 + 3.5 * name.chars().count() as f32,
-                        tf + (k as f32 + 0.5) * CATEGORY_BOX as f32,
+                        tf + (k as f32 + LABEL_LIFT) * CATEGORY_BOX as f32,
                     ]);
                     labels.push(name.clone());
                 }

@@ -34,6 +34,7 @@ use crate::schema::{
     detail_prefix, key, sweep_curve_entity, sweep_topic, CONFIG_ENTITY, PALETTE,
     PROPERTY_GEARBOUNCE, SUMMARY_TOPIC,
 };
+use crate::sim::ImpactRegime;
 use crate::sweep::{load_frequency_map, Direction, PointRecord, SweepPoint};
 
 /// Instants per chunk of a point's detail.
@@ -52,6 +53,18 @@ const CURVES: [(&str, &str); 4] = [
     ("dynamic_factor", "Dynamic factor (peak / mean load)"),
     ("loss_of_contact_fraction", "Share of time out of contact"),
 ];
+
+/// Colours of the impact regimes, in [`ImpactRegime::ALL`] order.
+const REGIME_COLOURS: [[u8; 3]; 3] = [[90, 170, 90], [240, 180, 40], [200, 50, 50]];
+
+/// An impact regime as the maps' key says it.
+fn regime_label(r: ImpactRegime) -> &'static str {
+    match r {
+        ImpactRegime::None => "no impact",
+        ImpactRegime::SingleSided => "single-sided impacts",
+        ImpactRegime::DoubleSided => "double-sided impacts",
+    }
+}
 
 /// A load as a label: `3 kN`, `500 N`.
 fn load_label(load_n: f64) -> String {
@@ -92,12 +105,19 @@ pub struct SweepProduct<'a> {
     /// `complete`, or `interrupted` when a signal stopped the sweep (the
     /// points are those computed).
     pub status: &'a str,
+    /// Whether the design has back flanks (`mesh.backlash_m`): the points
+    /// then carry back-flank impacts and the impact regime.
+    pub backlash: bool,
 }
 
 impl SweepProduct<'_> {
     /// The points as CSV: a header and one row per point.
     pub fn csv(&self) -> String {
         let mut out = String::from(crate::sweep::CSV_COLUMNS);
+        if self.back_flank() {
+            out.push(',');
+            out.push_str(crate::sweep::CSV_BACK_COLUMNS);
+        }
         out.push('\n');
         for p in self.points {
             out.push_str(&p.csv_row());
@@ -108,6 +128,11 @@ impl SweepProduct<'_> {
 
     fn maps(&self) -> bool {
         self.loads_n.len() > 1
+    }
+
+    /// Whether the design has back flanks (its points carry the regime).
+    fn back_flank(&self) -> bool {
+        self.backlash
     }
 
     /// A load × frequency grid (lightest load on top) drawn with its axes.
@@ -147,18 +172,33 @@ impl Product for SweepProduct<'_> {
             Horizontal::new([views.remove(0), views.remove(0)]).into(),
         ];
         if self.maps() {
-            // The two maps side by side under the curves.
-            rows.push(
-                Horizontal::new([
-                    Spatial2DView::new("Dynamic factor by load and mesh frequency")
-                        .with_origin("/map/dynamic_factor")
+            // The maps side by side under the curves.
+            let mut maps: Vec<rerun::blueprint::ContainerLike> = vec![
+                Spatial2DView::new("Dynamic factor by load and mesh frequency")
+                    .with_origin("/map/dynamic_factor")
+                    .into(),
+                Spatial2DView::new("Share of time out of contact by load and mesh frequency")
+                    .with_origin("/map/loss_of_contact_fraction")
+                    .into(),
+            ];
+            if self.back_flank() {
+                maps.insert(
+                    0,
+                    Spatial2DView::new("Impact regime by load and mesh frequency")
+                        .with_origin("/map/impact_regime")
                         .into(),
-                    Spatial2DView::new("Share of time out of contact by load and mesh frequency")
-                        .with_origin("/map/loss_of_contact_fraction")
-                        .into(),
-                ])
-                .into(),
-            );
+                );
+            }
+            let shares: Vec<f32> = (0..maps.len())
+                .map(|i| {
+                    if i == 0 && self.back_flank() {
+                        1.4
+                    } else {
+                        1.0
+                    }
+                })
+                .collect();
+            rows.push(Horizontal::new(maps).with_column_shares(shares).into());
         }
         if self.detail {
             rows.push(
@@ -268,6 +308,20 @@ impl Product for SweepProduct<'_> {
                     .log(rec, &format!("/map/{name}"))
                     .map_err(e)?;
             }
+        }
+        if self.back_flank() {
+            // The regimes of a clearance system over load and frequency.
+            let grid = load_frequency_map(self.points, self.loads_n, self.frequencies_hz, |p| {
+                p.impact_regime.map_or(f64::NAN, |r| r.index() as f64)
+            });
+            let names = ImpactRegime::ALL
+                .iter()
+                .zip(REGIME_COLOURS)
+                .map(|(r, rgb)| (regime_label(*r).to_string(), rgb))
+                .collect();
+            self.load_map(grid, Colouring::Categories { names })
+                .log(rec, "/map/impact_regime")
+                .map_err(e)?;
         }
         let text = |s: &str| [rerun::components::Text::from(s)];
         let points_json =

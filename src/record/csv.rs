@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use super::RecordError;
 use crate::schema::csv::Num;
-use crate::schema::trace::CSV_COLUMNS;
+use crate::schema::trace::{CSV_BACK_COLUMNS, CSV_COLUMNS};
 use crate::schema::TraceRow;
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
@@ -16,6 +16,8 @@ use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Terminati
 pub struct CsvRecorder {
     path: PathBuf,
     out: Option<BufWriter<File>>,
+    /// Whether the design has back flanks (two more columns).
+    back: bool,
 }
 
 impl CsvRecorder {
@@ -24,12 +26,13 @@ impl CsvRecorder {
         CsvRecorder {
             path: path.to_path_buf(),
             out: Some(BufWriter::with_capacity(1 << 16, file)),
+            back: false,
         }
     }
 }
 
-fn write_row(out: &mut impl Write, r: &TraceRow) -> std::io::Result<()> {
-    writeln!(
+fn write_row(out: &mut impl Write, r: &TraceRow, back: bool) -> std::io::Result<()> {
+    write!(
         out,
         "{},{},{},{},{},{},{},{},{},{},{},{}",
         r.step,
@@ -44,20 +47,34 @@ fn write_row(out: &mut impl Write, r: &TraceRow) -> std::io::Result<()> {
         Num(r.pinion_bearing_force_n),
         r.slices_in_contact,
         Num(r.mesh_shift_m)
-    )
+    )?;
+    if back {
+        write!(
+            out,
+            ",{},{}",
+            Num(r.back_contact_force_n),
+            r.back_slices_in_contact
+        )?;
+    }
+    writeln!(out)
 }
 
 impl Observer for CsvRecorder {
-    fn begin(&mut self, _info: &RunInfo) -> Result<(), ObserverError> {
+    fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
+        self.back = info.backlash_m.is_some();
         if let Some(out) = self.out.as_mut() {
-            writeln!(out, "{}", CSV_COLUMNS.join(","))
-                .map_err(|e| RecordError::io(&self.path, e))?;
+            let mut header = CSV_COLUMNS.join(",");
+            if self.back {
+                header.push(',');
+                header.push_str(&CSV_BACK_COLUMNS.join(","));
+            }
+            writeln!(out, "{header}").map_err(|e| RecordError::io(&self.path, e))?;
         }
         Ok(())
     }
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), ObserverError> {
         if let Some(out) = self.out.as_mut() {
-            write_row(out, &TraceRow::from_sample(s))
+            write_row(out, &TraceRow::from_sample(s), self.back)
                 .map_err(|e| RecordError::io(&self.path, e))?;
         }
         Ok(())

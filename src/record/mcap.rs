@@ -23,10 +23,12 @@ use std::thread::JoinHandle;
 
 use super::mcap_file::{McapFile, Schema};
 use super::{RecordError, RecordingMeta};
+use crate::model::ContactModel;
 use crate::schema::cdr::Cdr;
 use crate::schema::trace::{interference_um, lines_in_contact};
 use crate::schema::{
-    key, TraceRow, EVENTS, INTERFERENCE, LINE_STATE, SCALAR_TRACES, SUMMARY_TOPIC,
+    key, TraceRow, BACK_FORCE, BACK_INTERFERENCE, EVENTS, INTERFERENCE, LINE_STATE, SCALAR_TRACES,
+    SUMMARY_TOPIC,
 };
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
@@ -42,6 +44,8 @@ struct Channels {
     line_state: u16,
     events: u16,
     summary: u16,
+    /// The back-flank force and interference, for a design with backlash.
+    back: Option<(u16, u16)>,
 }
 
 /// Instants waiting to be written.
@@ -56,6 +60,10 @@ struct Block {
     /// Instants (index in this block) where a line's contact state
     /// changed, with every line's state there.
     line_states: Vec<(usize, Vec<bool>)>,
+    /// Back-flank force of each instant (N), with backlash.
+    back_force_n: Vec<f64>,
+    /// Back-flank interference of every instant (µm), with backlash.
+    back_interference_um: Vec<f32>,
 }
 
 impl Block {
@@ -64,6 +72,8 @@ impl Block {
         self.scalars.clear();
         self.interference_um.clear();
         self.line_states.clear();
+        self.back_force_n.clear();
+        self.back_interference_um.clear();
     }
 }
 
@@ -119,6 +129,19 @@ impl Worker {
                 self.interference.f32s(um);
                 self.file
                     .write(self.channels.interference, ns, self.interference.bytes())?;
+            }
+            if let Some((force_channel, pattern_channel)) = self.channels.back {
+                if let (Some(&f), Some(um)) = (
+                    b.back_force_n.get(i),
+                    b.back_interference_um.get(i * per..(i + 1) * per),
+                ) {
+                    self.scalar[value_at..].copy_from_slice(&f.to_le_bytes());
+                    self.file.write(force_channel, ns, &self.scalar)?;
+                    self.interference.truncate(self.interference_head);
+                    self.interference.f32s(um);
+                    self.file
+                        .write(pattern_channel, ns, self.interference.bytes())?;
+                }
             }
             if let Some((_, states)) = changes.next_if(|(at, _)| *at == i) {
                 let ones: Vec<f64> = states.iter().map(|&s| f64::from(u8::from(s))).collect();
@@ -197,9 +220,9 @@ impl McapRecorder {
         file: File,
         path: &Path,
         meta: &RecordingMeta,
-        lines: usize,
-        slices: usize,
+        contact: &ContactModel,
     ) -> Result<Self, RecordError> {
+        let (lines, slices) = (contact.lines, contact.slices);
         let mut w = McapFile::open(file, path)?;
         let f64_schema = w.add_schema(Schema::Float64MultiArray)?;
         let f32_schema = w.add_schema(Schema::Float32MultiArray)?;
@@ -215,6 +238,13 @@ impl McapRecorder {
             line_state: w.add_channel(f64_schema, LINE_STATE, None)?,
             events: w.add_channel(log_schema, EVENTS, None)?,
             summary: w.add_channel(string_schema, SUMMARY_TOPIC, None)?,
+            back: match contact.backlash_m {
+                Some(_) => Some((
+                    w.add_channel(f64_schema, BACK_FORCE.path, Some(BACK_FORCE.label))?,
+                    w.add_channel(f32_schema, BACK_INTERFERENCE, None)?,
+                )),
+                None => None,
+            },
         };
         w.write_design(&meta.variant, &meta.design_values, &meta.config_toml)?;
         let mut one = Cdr::new();
@@ -327,6 +357,10 @@ impl Observer for McapRecorder {
                 let states = self.line_state.iter().map(|s| *s == Some(true)).collect();
                 b.line_states.push((i, states));
             }
+        }
+        if let Some(back) = s.back_interference_m {
+            b.back_force_n.push(s.back_contact.force_n);
+            b.back_interference_um.extend(interference_um(back));
         }
         if self.block.times_ns.len() >= BLOCK {
             self.send_block()?;

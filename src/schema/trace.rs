@@ -107,6 +107,10 @@ pub struct TraceRow {
     pub slices_in_contact: u32,
     /// Shift of the contact lines along the path of contact (m).
     pub mesh_shift_m: f64,
+    /// Back-flank contact force (N; 0 without backlash or out of contact).
+    pub back_contact_force_n: f64,
+    /// Back-flank slices in contact.
+    pub back_slices_in_contact: u32,
 }
 
 /// Column names of the trace CSV, in order.
@@ -125,6 +129,10 @@ pub const CSV_COLUMNS: [&str; 12] = [
     "mesh_shift_m",
 ];
 
+/// Columns the trace CSV adds after [`CSV_COLUMNS`] for a design with
+/// backlash (a design without keeps the twelve columns it always had).
+pub const CSV_BACK_COLUMNS: [&str; 2] = ["back_contact_force_n", "back_slices_in_contact"];
+
 impl TraceRow {
     /// The row for one observed instant.
     pub fn from_sample(s: &Sample<'_>) -> TraceRow {
@@ -141,6 +149,8 @@ impl TraceRow {
             pinion_bearing_force_n: s.pinion_bearing_force_n,
             slices_in_contact: s.contact.slices_in_contact,
             mesh_shift_m: s.mesh_shift_m,
+            back_contact_force_n: s.back_contact.force_n,
+            back_slices_in_contact: s.back_contact.slices_in_contact,
         }
     }
 }

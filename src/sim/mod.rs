@@ -10,7 +10,7 @@ pub(crate) mod summary;
 pub use observer::{Fanout, NoObserver, Observer, ObserverError, RunInfo, Sample, Termination};
 pub(crate) use summary::Summarizer;
 pub use summary::{
-    BackFlankEvent, BackFlankSummary, ContactEvent, RunSummary, MAX_SPECTRUM_SAMPLES,
+    BackFlankEvent, BackFlankSummary, ContactEvent, ImpactRegime, RunSummary, MAX_SPECTRUM_SAMPLES,
 };
 
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -75,6 +75,44 @@ pub struct BackFlankSummary {
     pub events: Vec<BackFlankEvent>,
 }
 
+/// How the teeth meet once the start-up transient has passed, in the
+/// classes of Kahraman and Singh's clearance studies: never apart, apart
+/// but meeting only on the drive flanks, or striking the back flanks too.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ImpactRegime {
+    /// The drive flanks never part after settling.
+    None,
+    /// The drive flanks part and strike again; the back flanks are never
+    /// reached.
+    SingleSided,
+    /// The back flanks are struck too.
+    DoubleSided,
+}
+
+impl ImpactRegime {
+    /// Every regime, in order of severity.
+    pub const ALL: [ImpactRegime; 3] = [
+        ImpactRegime::None,
+        ImpactRegime::SingleSided,
+        ImpactRegime::DoubleSided,
+    ];
+
+    /// The name files use: `none`, `single_sided`, `double_sided`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ImpactRegime::None => "none",
+            ImpactRegime::SingleSided => "single_sided",
+            ImpactRegime::DoubleSided => "double_sided",
+        }
+    }
+
+    /// Position in [`ImpactRegime::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
 /// Summary figures of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {
@@ -105,6 +143,34 @@ pub struct RunSummary {
     /// The back flanks' contacts, for a design with backlash.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub back_flank: Option<BackFlankSummary>,
+}
+
+impl RunSummary {
+    /// Back-flank impacts from the end of settling on (`None` without
+    /// backlash).
+    pub fn back_flank_impacts_after_settling(&self) -> Option<usize> {
+        self.back_flank.as_ref().map(|b| {
+            b.events
+                .iter()
+                .filter(|e| e.impact_index >= self.settle_steps)
+                .count()
+        })
+    }
+
+    /// The impact regime from the end of settling on.
+    pub fn impact_regime(&self) -> ImpactRegime {
+        if self.back_flank_impacts_after_settling().unwrap_or(0) > 0 {
+            ImpactRegime::DoubleSided
+        } else if self
+            .events
+            .iter()
+            .any(|e| e.start_index >= self.settle_steps)
+        {
+            ImpactRegime::SingleSided
+        } else {
+            ImpactRegime::None
+        }
+    }
 }
 
 /// Gathers a [`RunSummary`] sample by sample.

@@ -49,8 +49,8 @@ use crate::config::{ConfigError, Design, Phase, Work};
 use crate::model::State;
 use crate::schema::TraceRow;
 use crate::sim::{
-    NoObserver, Observer, ObserverError, RunInfo, RunSummary, Sample, SimError, Simulation,
-    Termination,
+    ImpactRegime, NoObserver, Observer, ObserverError, RunInfo, RunSummary, Sample, SimError,
+    Simulation, Termination,
 };
 
 /// Relative agreement of successive blocks that counts as settled.
@@ -244,17 +244,33 @@ pub struct SweepPoint {
     pub settled: bool,
     /// Meshes simulated for this point.
     pub meshes_run: u64,
+    /// Back-flank impacts after settling (designs with backlash only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub back_flank_impacts: Option<usize>,
+    /// How the teeth meet after settling (designs with backlash only: a
+    /// design without cannot reach its back flanks).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impact_regime: Option<ImpactRegime>,
 }
 
 /// CSV column names of a sweep's table, in order.
 pub const CSV_COLUMNS: &str = "mesh_frequency_hz,mean_load_n,direction,max_contact_force_n,dynamic_factor,pinion_bearing_force_pp_n,loss_of_contact_fraction,loss_of_contact_events,settled,meshes_run";
 
+/// Columns a sweep of a design with backlash adds after [`CSV_COLUMNS`]
+/// (a design without keeps the columns it always had).
+pub const CSV_BACK_COLUMNS: &str = "back_flank_impacts,impact_regime";
+
 impl SweepPoint {
-    /// The point as a CSV row (numbers in round-trip form).
+    /// The point as a CSV row (numbers in round-trip form), with the
+    /// back-flank columns when the point has them.
     pub fn csv_row(&self) -> String {
         use crate::schema::csv::Num;
+        let back = match (self.back_flank_impacts, self.impact_regime) {
+            (Some(n), Some(r)) => format!(",{n},{}", r.as_str()),
+            _ => String::new(),
+        };
         format!(
-            "{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{}{back}",
             Num(self.mesh_frequency_hz),
             Num(self.mean_load_n),
             self.direction.as_str(),
@@ -607,6 +623,8 @@ fn run_point(
             loss_of_contact_events: summary.loss_of_contact_events,
             settled,
             meshes_run,
+            back_flank_impacts: summary.back_flank_impacts_after_settling(),
+            impact_regime: summary.back_flank.as_ref().map(|_| summary.impact_regime()),
         },
         state,
     ))
