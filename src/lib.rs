@@ -54,6 +54,7 @@ pub mod products;
 pub mod record;
 pub mod schema;
 pub mod sim;
+pub mod study;
 pub mod sweep;
 
 /// Version of this crate, stored in every recording.

@@ -25,7 +25,7 @@ fn open_run(name: &str) -> ArchivedRun {
     let path = fixture(name);
     match archive::open(&path) {
         Ok(Archived::Run(r)) => *r,
-        Ok(Archived::Sweep(_)) => panic!("{name}: read as a sweep"),
+        Ok(_) => panic!("{name}: not read as a run"),
         Err(e) => panic!("{name} is no longer readable: {e}"),
     }
 }
@@ -145,7 +145,7 @@ fn archived_sweeps_keep_their_points() {
         let path = fixture(name);
         let s = match archive::open(&path) {
             Ok(Archived::Sweep(s)) => s,
-            Ok(Archived::Run(_)) => panic!("{name}: read as a run"),
+            Ok(_) => panic!("{name}: not read as a sweep"),
             Err(e) => panic!("{name} is no longer readable: {e}"),
         };
         assert_eq!(s.status, "complete");

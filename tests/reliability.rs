@@ -722,21 +722,14 @@ fn a_truncated_recording_is_reported_as_truncated() {
             assert!(text.contains("truncated"), "{cut} of {name}: {text}");
             match archive::open(&path) {
                 Ok(a) => {
-                    let truncated = match &a {
-                        Archived::Run(r) => r.truncated,
-                        Archived::Sweep(s) => s.truncated,
-                    };
-                    assert!(truncated, "{cut} of {name} read as whole");
+                    assert!(a.truncated(), "{cut} of {name} read as whole");
                 }
                 Err(e) => assert!(e.to_string().contains("truncated"), "{e}"),
             }
         }
         // The whole file is not.
         let whole = archive::open(&common::fixture(&format!("archive/{name}"))).expect("whole");
-        match whole {
-            Archived::Run(r) => assert!(!r.truncated),
-            Archived::Sweep(s) => assert!(!s.truncated),
-        }
+        assert!(!whole.truncated(), "{name} read as truncated");
     }
 }
 

@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep};
+use crate::study::{DesignSummary, StudySummary};
 use crate::sweep::Direction;
 
 /// A labelled recording.
@@ -131,6 +132,10 @@ pub struct Comparison {
     pub sweep_rows: Vec<SweepRow>,
     /// Bounce ranges (sweeps).
     pub bounce_ranges: Vec<BounceRange>,
+    /// Designs matched across studies: the best ten of each, by the
+    /// first study's rank (studies).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub study_rows: Vec<StudyRow>,
 }
 
 /// Why files cannot be compared.
@@ -153,6 +158,28 @@ pub enum CompareError {
         /// A sweep file.
         sweep: PathBuf,
     },
+    /// A study against a run or a sweep.
+    #[error("{study} is a study and {other} is not: compare studies with studies")]
+    MixedStudy {
+        /// A study file.
+        study: PathBuf,
+        /// A run or sweep file.
+        other: PathBuf,
+    },
+}
+
+/// One design across the studies compared, matched by its factor values
+/// (by design number when the studies' factors differ).
+#[derive(Debug, Clone, Serialize)]
+pub struct StudyRow {
+    /// Design number in the first study.
+    pub design: usize,
+    /// Its factor values (`key=value`).
+    pub values: Vec<String>,
+    /// Its rank in each study (none where not ranked or absent).
+    pub ranks: Vec<Option<usize>>,
+    /// Its objective value in each study.
+    pub objective: Vec<Option<f64>>,
 }
 
 /// Reads the files (never re-simulating), in parallel; the first error in
@@ -368,6 +395,7 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
         back_events,
         sweep_rows: Vec::new(),
         bounce_ranges: Vec::new(),
+        study_rows: Vec::new(),
     }
 }
 
@@ -454,11 +482,150 @@ fn compare_sweeps(files: &[(&str, &ArchivedSweep)]) -> Comparison {
         back_events: Vec::new(),
         sweep_rows: rows,
         bounce_ranges: ranges,
+        study_rows: Vec::new(),
     }
 }
 
-/// Compares loaded recordings: all runs or all sweeps.
+fn compare_studies(files: &[(&str, &StudySummary)]) -> Comparison {
+    let first = files[0].1;
+    let same_factors = files.iter().all(|(_, s)| s.factors == first.factors);
+    let key_of = |s: &StudySummary, d: &DesignSummary| -> Vec<String> {
+        s.factors
+            .iter()
+            .zip(&d.values)
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect()
+    };
+    let find = |s: &StudySummary, d: &DesignSummary| -> Option<DesignSummary> {
+        if same_factors {
+            let want = key_of(first, d);
+            s.designs.iter().find(|e| key_of(s, e) == want).cloned()
+        } else {
+            s.designs.iter().find(|e| e.design == d.design).cloned()
+        }
+    };
+    let objective = |s: &StudySummary, d: &DesignSummary| {
+        d.metrics
+            .as_ref()
+            .and_then(|m| m.get(&s.objective, &s.loads_n))
+    };
+    // The best ten of each study, as designs of the first.
+    let mut chosen: Vec<DesignSummary> = Vec::new();
+    for (_, s) in files {
+        let mut ranked: Vec<&DesignSummary> =
+            s.designs.iter().filter(|d| d.rank.is_some()).collect();
+        ranked.sort_by_key(|d| d.rank);
+        for d in ranked.into_iter().take(10) {
+            let in_first = if std::ptr::eq(*s, first) {
+                Some(d.clone())
+            } else {
+                let want: Vec<String> = key_of(s, d);
+                first
+                    .designs
+                    .iter()
+                    .find(|e| {
+                        if same_factors {
+                            key_of(first, e) == want
+                        } else {
+                            e.design == d.design
+                        }
+                    })
+                    .cloned()
+            };
+            if let Some(e) = in_first {
+                if !chosen.iter().any(|c| c.design == e.design) {
+                    chosen.push(e);
+                }
+            }
+        }
+    }
+    chosen.sort_by_key(|d| (d.rank.unwrap_or(usize::MAX), d.design));
+    let study_rows = chosen
+        .iter()
+        .map(|d| {
+            let matched: Vec<Option<DesignSummary>> =
+                files.iter().map(|(_, s)| find(s, d)).collect();
+            StudyRow {
+                design: d.design,
+                values: key_of(first, d),
+                ranks: matched
+                    .iter()
+                    .map(|m| m.as_ref().and_then(|m| m.rank))
+                    .collect(),
+                objective: files
+                    .iter()
+                    .zip(&matched)
+                    .map(|((_, s), m)| m.as_ref().and_then(|m| objective(s, m)))
+                    .collect(),
+            }
+        })
+        .collect();
+    let per = |f: fn(&StudySummary) -> f64| files.iter().map(|(_, s)| f(s)).collect::<Vec<_>>();
+    let best = |s: &StudySummary| {
+        s.designs
+            .iter()
+            .filter(|d| d.rank == Some(1))
+            .find_map(|d| {
+                d.metrics
+                    .as_ref()
+                    .and_then(|m| m.get(&s.objective, &s.loads_n))
+            })
+            .unwrap_or(f64::NAN)
+    };
+    let figures = vec![
+        figure("designs", per(|s| s.designs.len() as f64)),
+        figure(
+            "designs evaluated",
+            per(|s| s.designs.iter().filter(|d| d.metrics.is_some()).count() as f64),
+        ),
+        figure("best objective", per(best)),
+        figure(
+            "designs that bounce somewhere",
+            per(|s| {
+                s.designs
+                    .iter()
+                    .filter(|d| d.metrics.as_ref().is_some_and(|m| m.bounce_fraction > 0.0))
+                    .count() as f64
+            }),
+        ),
+    ];
+    Comparison {
+        kind: "study".into(),
+        files: files.iter().map(|f| f.0.to_string()).collect(),
+        design_differences: Vec::new(),
+        figures,
+        traces: Vec::new(),
+        different_time_base: Vec::new(),
+        events: Vec::new(),
+        back_events: Vec::new(),
+        sweep_rows: Vec::new(),
+        bounce_ranges: Vec::new(),
+        study_rows,
+    }
+}
+
+/// Compares loaded recordings: all runs, all sweeps or all studies.
 pub fn compare(files: &[Labelled]) -> Result<Comparison, CompareError> {
+    let studies: Vec<(&str, &StudySummary)> = files
+        .iter()
+        .filter_map(|f| Some((f.label.as_str(), f.archived.as_study()?)))
+        .collect();
+    if !studies.is_empty() {
+        if studies.len() == files.len() {
+            return Ok(compare_studies(&studies));
+        }
+        let find = |study: bool| {
+            files
+                .iter()
+                .find(|f| f.archived.as_study().is_some() == study)
+                .map(|f| f.path.clone())
+                .unwrap_or_default()
+        };
+        return Err(CompareError::MixedStudy {
+            study: find(true),
+            other: find(false),
+        });
+    }
     let runs: Vec<(&str, &ArchivedRun)> = files
         .iter()
         .filter_map(|f| Some((f.label.as_str(), f.archived.as_run()?)))

@@ -176,6 +176,12 @@ pub fn read_bytes(
     )
     .map_err(|e| bad(format!("summary: {e}")))?;
     let text = |field: &str| json[field].as_str().unwrap_or_default().to_string();
+    if json[key::KIND].as_str() == Some("study") {
+        return Ok(Archived::Study(Box::new(
+            serde_json::from_value(json["study"].clone())
+                .map_err(|e| bad(format!("study: {e}")))?,
+        )));
+    }
     if json[key::KIND].as_str() == Some("sweep") {
         return Ok(Archived::Sweep(ArchivedSweep {
             variant,

@@ -10,6 +10,7 @@ pub mod compare;
 pub mod csv;
 pub mod mcap;
 pub mod rrd;
+pub mod study;
 
 use std::path::{Path, PathBuf};
 
@@ -247,13 +248,16 @@ pub struct ArchivedSweep {
     pub truncated: bool,
 }
 
-/// A recording of either kind.
+/// A recording of any kind.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum Archived {
     /// One run.
     Run(Box<ArchivedRun>),
     /// A sweep.
     Sweep(ArchivedSweep),
+    /// A design study's designs, metrics and ranks.
+    Study(Box<crate::study::StudySummary>),
 }
 
 impl Archived {
@@ -265,6 +269,10 @@ impl Archived {
                 path: path.to_path_buf(),
                 why: "it is a sweep recording, not a run".to_string(),
             }),
+            Archived::Study(_) => Err(ArchiveError::NotGearbounce {
+                path: path.to_path_buf(),
+                why: "it is a study recording, not a run".to_string(),
+            }),
         }
     }
 
@@ -272,7 +280,7 @@ impl Archived {
     pub fn as_run(&self) -> Option<&ArchivedRun> {
         match self {
             Archived::Run(r) => Some(r),
-            Archived::Sweep(_) => None,
+            Archived::Sweep(_) | Archived::Study(_) => None,
         }
     }
 
@@ -280,7 +288,25 @@ impl Archived {
     pub fn as_sweep(&self) -> Option<&ArchivedSweep> {
         match self {
             Archived::Sweep(s) => Some(s),
-            Archived::Run(_) => None,
+            Archived::Run(_) | Archived::Study(_) => None,
+        }
+    }
+
+    /// Whether the file ended before its footer (see
+    /// [`ArchivedRun::truncated`]); a study is read whole or not at all.
+    pub fn truncated(&self) -> bool {
+        match self {
+            Archived::Run(r) => r.truncated,
+            Archived::Sweep(s) => s.truncated,
+            Archived::Study(_) => false,
+        }
+    }
+
+    /// The study, if this is one.
+    pub fn as_study(&self) -> Option<&crate::study::StudySummary> {
+        match self {
+            Archived::Study(s) => Some(s),
+            Archived::Run(_) | Archived::Sweep(_) => None,
         }
     }
 }

@@ -485,6 +485,12 @@ fn read_from(
     super::check_version(path, &version)?;
     let config_toml = source.config_toml();
     let status = take(key::STATUS).unwrap_or_else(|| "unknown".to_string());
+    if kind == "study" {
+        let json = take(key::STUDY_JSON).ok_or_else(|| missing("a study without its designs"))?;
+        return Ok(Archived::Study(Box::new(
+            serde_json::from_str(&json).map_err(|e| unreadable(path, format!("study: {e}")))?,
+        )));
+    }
     if kind == "sweep" {
         let points = take(key::POINTS_JSON).ok_or_else(|| missing("a sweep without points"))?;
         return Ok(Archived::Sweep(ArchivedSweep {

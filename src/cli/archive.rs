@@ -15,7 +15,8 @@ use gearbounce::schema::TraceRow;
 /// Arguments of `gearbounce inspect`.
 #[derive(Debug, Args)]
 pub struct InspectArgs {
-    /// A `.rrd` or `.mcap` recording (a run or a sweep).
+    /// A `.rrd` or `.mcap` recording (a run, a sweep or a study; a study
+    /// folder stands for its recording).
     pub file: PathBuf,
     /// Print the lines × slices interference (µm) at an impact: N for the
     /// drive-flank impact ending loss-of-contact event N, BN for back-flank
@@ -33,7 +34,8 @@ pub struct InspectArgs {
 /// Arguments of `gearbounce compare`.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// Two or more recordings: all runs or all sweeps (`.rrd` or `.mcap`).
+    /// Two or more recordings: all runs, all sweeps or all studies (`.rrd`
+    /// or `.mcap`; a study folder stands for its recording).
     #[arg(required = true, num_args = 2..)]
     pub files: Vec<PathBuf>,
     /// Print the comparison as JSON instead of tables.
@@ -69,6 +71,89 @@ fn parse_event(text: &str) -> std::result::Result<EventRef, String> {
     } else {
         EventRef::Drive(n)
     })
+}
+
+/// A study folder stands for its recording (`study.rrd`, else
+/// `study.mcap`); any other path is itself.
+pub fn study_recording(path: &std::path::Path) -> PathBuf {
+    if path.is_dir() {
+        for name in ["study.rrd", "study.mcap"] {
+            let p = path.join(name);
+            if p.is_file() {
+                return p;
+            }
+        }
+    }
+    path.to_path_buf()
+}
+
+/// Prints a study: what it is, its counts and its best designs.
+fn print_study(file: &std::path::Path, s: &gearbounce::study::StudySummary) {
+    use gearbounce::study::DesignStatus;
+    let count = |f: fn(&DesignStatus) -> bool| s.designs.iter().filter(|d| f(&d.status)).count();
+    println!(
+        "{}: gearbounce study {} of {}, {} (study hash {})",
+        file.display(),
+        s.name,
+        s.variant,
+        s.status,
+        &s.hash[..s.hash.len().min(16)]
+    );
+    if !s.description.trim().is_empty() {
+        println!("  {}", s.description.trim().replace('\n', "\n  "));
+    }
+    println!(
+        "  {} designs: {} evaluated, {} rejected, {} failed; {} loads × {} frequencies each",
+        s.designs.len(),
+        count(|x| matches!(x, DesignStatus::Ok)),
+        count(|x| matches!(x, DesignStatus::Rejected(_))),
+        count(|x| matches!(x, DesignStatus::Failed(_))),
+        s.loads_n.len(),
+        s.frequencies_hz.len()
+    );
+    println!("  factors: {}", s.factors.join(", "));
+    println!(
+        "  ranked by {} ({})",
+        s.objective,
+        if s.minimize {
+            "smallest first"
+        } else {
+            "largest first"
+        }
+    );
+    let mut ranked: Vec<&gearbounce::study::DesignSummary> =
+        s.designs.iter().filter(|d| d.rank.is_some()).collect();
+    ranked.sort_by_key(|d| d.rank);
+    println!(
+        "  rank  design  {:<14}  worst DF  bounce  factors",
+        s.objective.chars().take(14).collect::<String>()
+    );
+    for d in ranked.iter().take(10) {
+        let m = d.metrics.as_ref();
+        println!(
+            "  {:>4}  {:>6}  {:>14}  {:>8.3}  {:>5.0} %  {}",
+            d.rank.unwrap_or(0),
+            d.design,
+            m.and_then(|m| m.get(&s.objective, &s.loads_n))
+                .map_or("–".to_string(), |v| format!("{v:.4}")),
+            m.map_or(f64::NAN, |m| m.worst_dynamic_factor),
+            100.0 * m.map_or(f64::NAN, |m| m.bounce_fraction),
+            s.factors
+                .iter()
+                .zip(&d.values)
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+    }
+    for d in s
+        .designs
+        .iter()
+        .filter(|d| d.status != DesignStatus::Ok)
+        .take(5)
+    {
+        println!("  design {}: {}", d.design, d.status.as_text());
+    }
 }
 
 /// Prints one interference array (µm), a row per contact line.
@@ -145,7 +230,17 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
         max_file_bytes: args.max_file_bytes,
         ..ReadOptions::ALL
     };
-    match archive::open_with(&args.file, options)? {
+    let file = study_recording(&args.file);
+    match archive::open_with(&file, options)? {
+        Archived::Study(s) => {
+            if args.event.is_some() {
+                anyhow::bail!(
+                    "{}: --event applies to run recordings; this is a study",
+                    file.display()
+                );
+            }
+            print_study(&file, &s);
+        }
         Archived::Sweep(s) => {
             if args.event.is_some() {
                 anyhow::bail!(
@@ -321,6 +416,11 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
                 None => {}
             }
         }
+        other => anyhow::bail!(
+            "{}: a recording of a kind this command cannot describe ({:?})",
+            file.display(),
+            std::mem::discriminant(&other)
+        ),
     }
     Ok(())
 }
@@ -414,6 +514,29 @@ fn print_comparison(c: &Comparison) {
             );
         }
     }
+    if !c.study_rows.is_empty() {
+        println!("\ndesigns matched by factor values (rank; objective):");
+        for r in &c.study_rows {
+            let cells: Vec<String> = r
+                .ranks
+                .iter()
+                .zip(&r.objective)
+                .map(|(k, o)| {
+                    format!(
+                        "{}; {}",
+                        k.map_or("–".to_string(), |k| format!("#{k}")),
+                        o.map_or("–".to_string(), |o| format!("{o:.4}"))
+                    )
+                })
+                .collect();
+            println!(
+                "  design {:>5}  {}  {}",
+                r.design,
+                cells.join("  |  "),
+                r.values.join(" ")
+            );
+        }
+    }
     if !c.sweep_rows.is_empty() {
         println!("\ncurves at common frequencies (dynamic factor; share out of contact):");
         for r in &c.sweep_rows {
@@ -457,7 +580,8 @@ pub fn compare_files(args: &CompareArgs) -> Result<()> {
         .as_ref()
         .map(|p| (plan.output("--rrd", p, Format::Rrd), p.clone()));
     plan.check()?;
-    let files = load(&args.files, args.max_file_bytes)?;
+    let paths: Vec<PathBuf> = args.files.iter().map(|f| study_recording(f)).collect();
+    let files = load(&paths, args.max_file_bytes)?;
     let c = compare(&files)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&c)?);

@@ -6,6 +6,7 @@ mod archive;
 mod modes;
 mod run;
 mod signals;
+mod study;
 mod sweep;
 
 use std::path::PathBuf;
@@ -43,6 +44,11 @@ pub enum Command {
     Inspect(archive::InspectArgs),
     /// Compare recordings of design variants, from the files alone.
     Compare(archive::CompareArgs),
+    /// Run a design study: many variants of a design, swept, measured and
+    /// ranked (whole, or one shard of it).
+    Study(study::StudyArgs),
+    /// Merge the shards of a study into the whole study's outputs.
+    Merge(study::MergeArgs),
 }
 
 /// A count given as a whole number or in scientific notation (`2e9`).
@@ -249,5 +255,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Modes(a) => modes::modes(&a),
         Command::Inspect(a) => archive::inspect(&a),
         Command::Compare(a) => archive::compare_files(&a),
+        Command::Study(a) => study::study(&a, &limits),
+        Command::Merge(a) => study::merge(&a),
     }
 }

@@ -17,7 +17,7 @@ const GRID_HEIGHT: usize = 420;
 /// Most labelled columns, so that the labels never run into each other.
 const MAX_COLUMN_LABELS: usize = 8;
 /// Most labelled rows.
-const MAX_ROW_LABELS: usize = 14;
+const MAX_ROW_LABELS: usize = 16;
 /// Margins of the picture around the grid and key (pixels).
 const MARGIN_LEFT: usize = 120;
 const MARGIN_TOP: usize = 60;
@@ -70,6 +70,9 @@ pub struct LabelledMap {
     pub values: Vec<f64>,
     /// How values become colours.
     pub colouring: Colouring,
+    /// Cells to mark with a white dot (row, column): the best of each
+    /// column, say.
+    pub marks: Vec<(usize, usize)>,
 }
 
 /// Colour for a value on the continuous scale, `t` in 0..=1.
@@ -192,7 +195,15 @@ impl LabelledMap {
         let (gw, gh) = (cols * cw, rows * ch);
         // Margins: row labels left, column labels and title below, the key
         // and its labels right, titles above.
-        let (left, top, bottom) = (MARGIN_LEFT, MARGIN_TOP, MARGIN_BOTTOM);
+        // The left margin fits the longest row label.
+        let longest = self
+            .row_labels
+            .iter()
+            .map(|l| l.chars().count())
+            .max()
+            .unwrap_or(0);
+        let left = MARGIN_LEFT.max(12 * longest + 40);
+        let (top, bottom) = (MARGIN_TOP, MARGIN_BOTTOM);
         let key_x = left + gw + KEY_GAP;
         let key_h = match &self.colouring {
             Colouring::Scale { .. } => gh.max(60),
@@ -233,7 +244,12 @@ impl LabelledMap {
             ticks.push([[lf - 8.0, y], [lf, y]]);
             // The viewer draws a label below its point: the point sits
             // near the top of its row so the text lands across the middle.
-            positions.push([lf - 50.0, tf + (i as f32 + LABEL_LIFT) * ch as f32]);
+            // Labels are drawn centred on their point: right-align them on
+            // the grid by their length.
+            // About 12 picture pixels a character at the scale a map is
+            // usually shown.
+            let half = 6.0 * self.row_labels[i].chars().count() as f32;
+            positions.push([lf - 16.0 - half, tf + (i as f32 + LABEL_LIFT) * ch as f32]);
             labels.push(self.row_labels[i].clone());
         }
         // Axis titles.
@@ -282,6 +298,25 @@ impl LabelledMap {
                 }
             }
         }
+        if !self.marks.is_empty() {
+            let r = 0.3 * cw.min(ch) as f32;
+            let dots: Vec<[f32; 2]> = self
+                .marks
+                .iter()
+                .map(|&(i, j)| {
+                    [
+                        lf + (j as f32 + 0.5) * cw as f32,
+                        tf + (i as f32 + 0.5) * ch as f32,
+                    ]
+                })
+                .collect();
+            rec.log_static(
+                format!("{entity}/marks"),
+                &Points2D::new(dots)
+                    .with_radii([r.max(1.5)])
+                    .with_colors([Color::from_rgb(255, 255, 255)]),
+            )?;
+        }
         rec.log_static(
             format!("{entity}/picture"),
             &Image::from_rgb24(pixels, [width as u32, height as u32]),
@@ -329,6 +364,7 @@ mod tests {
                 high: 4.0,
                 name: "x".into(),
             },
+            marks: Vec::new(),
         }
     }
 

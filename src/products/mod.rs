@@ -8,6 +8,8 @@
 pub mod linear;
 pub mod map;
 pub mod overlay;
+pub mod plot;
+pub mod study;
 pub mod sweep;
 
 use std::fs::File;

@@ -149,6 +149,7 @@ impl SweepProduct<'_> {
             row_title: "mean load".into(),
             values: grid.into_iter().map(f64::from).collect(),
             colouring,
+            marks: Vec::new(),
         }
     }
 }

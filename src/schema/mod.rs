@@ -95,6 +95,8 @@ pub mod key {
     pub const POINTS_JSON: &str = "points_json";
     /// Whether a sweep holds every point's instants.
     pub const DETAIL: &str = "detail";
+    /// A study's designs, metrics and ranks, as JSON.
+    pub const STUDY_JSON: &str = "study_json";
 }
 
 /// Colours given to loads (sweep curves), to variants (compare overlays)
