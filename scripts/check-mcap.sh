@@ -1,18 +1,56 @@
 #!/usr/bin/env bash
-# Runs the book case and checks its MCAP with third-party readers (Python
-# mcap + ROS 2 decoder, and rerun's own MCAP converter). Installs them into
-# a virtual environment under target/ the first time.
+# Runs the book case and checks its files with third-party readers: the
+# `.rrd` with `rerun rrd verify` of the SDK that writes it (0.36.3) and of
+# the newest viewer (0.41.0); the `.mcap` with the Python mcap reader and
+# ROS 2 decoder, and with rerun's own MCAP converter; a sweep's `.mcap` and
+# a study's `.mcap` likewise. Installs the readers into virtual environments
+# under target/ the first time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv=${GEARBOUNCE_CHECK_VENV:-target/check-venv}
+newest=${GEARBOUNCE_CHECK_VENV_NEWEST:-target/check-venv-0.41}
 if [ ! -x "$venv/bin/rerun" ]; then
   python3 -m venv "$venv"
   "$venv/bin/pip" install -q rerun-sdk==0.36.3 mcap mcap-ros2-support
 fi
+if [ ! -x "$newest/bin/rerun" ]; then
+  python3 -m venv "$newest"
+  "$newest/bin/pip" install -q rerun-sdk==0.41.0
+fi
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 ./target/release/gearbounce run configs/smith-helical.toml --rrd "$out/book.rrd" --mcap "$out/book.mcap" --csv "$out/book.csv" >/dev/null
-"$venv/bin/rerun" rrd verify "$out/book.rrd"
+./target/release/gearbounce run configs/smith-helical.toml --set mesh.backlash_m=100e-6 --set run.mean_load_n=500 --set run.mesh_frequency_hz=1150 --rrd "$out/back.rrd" --no-mcap >/dev/null
+./target/release/gearbounce sweep configs/smith-helical.toml --loads 3000,6000 --from 600 --to 1000 --step 100 --rrd "$out/map.rrd" --no-mcap >/dev/null
+./target/release/gearbounce study configs/studies/relief-harris.toml --out "$out/study" >/dev/null
+for rrd in book back map study/study; do
+  for v in "$venv" "$newest"; do
+    echo "rerun $("$v/bin/rerun" --version 2>/dev/null | head -1 | awk '{print $2}') rrd verify $rrd.rrd"
+    "$v/bin/rerun" rrd verify "$out/$rrd.rrd"
+  done
+done
 "$venv/bin/python" scripts/check_mcap.py "$out/book.mcap" "$out/book.csv" "$venv/bin/rerun"
 ./target/release/gearbounce sweep configs/smith-helical.toml --direction both --start previous --loads 3000,6000 --from 500 --to 1500 --step 100 --no-rrd --mcap "$out/sweep.mcap" --csv "$out/sweep.csv" >/dev/null
 "$venv/bin/python" scripts/check_sweep_mcap.py "$out/sweep.mcap" "$out/sweep.csv"
+"$venv/bin/python" - "$out/study/study.mcap" "$out/study/designs.csv" <<'PY'
+import csv, json, sys
+from mcap.reader import make_reader
+designs = {}
+summary = None
+with open(sys.argv[1], "rb") as f:
+    for schema, channel, message in make_reader(f).iter_messages():
+        text = message.data[8:].split(b"\0")[0].decode()
+        if channel.topic == "/study/design":
+            d = json.loads(text)
+            designs[d["design"]] = d
+        elif channel.topic == "/gearbounce/summary":
+            summary = json.loads(text)
+rows = list(csv.DictReader(open(sys.argv[2])))
+assert summary is not None and summary["kind"] == "study", "no study summary"
+assert len(designs) == len(rows), (len(designs), len(rows))
+for r in rows:
+    d = designs[int(r["design"])]
+    assert (str(d["rank"]) if d["rank"] is not None else "") == r["rank"], (d, r)
+    assert d["metrics"]["worst_dynamic_factor"] == float(r["worst_dynamic_factor"]), (d, r)
+print(f"study mcap: {len(designs)} designs decoded, ranks and metrics equal designs.csv")
+PY

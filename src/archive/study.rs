@@ -43,7 +43,6 @@ pub enum StudyFolderError {
         /// The file.
         path: PathBuf,
         /// Why.
-        #[source]
         cause: std::io::Error,
     },
     /// A table that does not read.
@@ -62,7 +61,6 @@ pub enum StudyFolderError {
         /// The folder.
         folder: PathBuf,
         /// Why.
-        #[source]
         cause: Box<crate::study::StudyError>,
     },
     /// Its copies hash differently from its manifest: edited since.

@@ -47,7 +47,7 @@ pub struct Plot {
 }
 
 /// Round tick values covering `lo..=hi`: steps of 1, 2, 2.5 or 5 times a
-/// power of ten, at most [`MAX_TICKS`] of them.
+/// power of ten, at most seven of them.
 pub fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
     if !(lo.is_finite() && hi.is_finite()) {
         return Vec::new();

@@ -22,7 +22,6 @@ pub enum StudyError {
         /// The file.
         path: PathBuf,
         /// Why.
-        #[source]
         cause: std::io::Error,
     },
     /// Not valid TOML.
@@ -51,7 +50,6 @@ pub enum StudyError {
         /// The study file.
         origin: String,
         /// Why.
-        #[source]
         cause: crate::config::ConfigError,
     },
 }

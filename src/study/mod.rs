@@ -1,7 +1,7 @@
 //! Design studies: many variants of one base design, each swept over the
 //! same operating points, measured by the same metrics and ranked.
 //!
-//! A study file ([`file`]) names a base config, the operating points (loads
+//! A study file ([`mod@file`]) names a base config, the operating points (loads
 //! × mesh frequencies, as a sweep), and factors: config keys given a grid of
 //! values (a full factorial) or a distribution to draw from. Design `i` is
 //! the grid design `i / samples` with draw `i % samples` of the random
