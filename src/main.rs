@@ -42,7 +42,17 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
     tune_allocator();
+    // A panic inside another crate's decoder of a damaged file is turned
+    // into an error about that file (`archive::guarded`): it is not printed
+    // as a crash.
+    let report = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !gearbounce::archive::decoding() {
+            report(info);
+        }
+    }));
     let args = cli::Cli::parse();
+    cli::install_signal_handlers();
     match cli::dispatch(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => match e.downcast_ref::<cli::Interrupted>() {

@@ -650,6 +650,7 @@ fn a_second_process_on_the_same_output_is_refused() {
     );
     assert!(err.contains(&format!("(pid {})", first.id())), "{err}");
     // The second process changed nothing of the first one's files.
+    std::thread::sleep(Duration::from_millis(300));
     signal(&first, "TERM");
     let out = wait_within(first, Duration::from_secs(60), &["long run"]);
     assert_eq!(out.status.code(), Some(143));
@@ -819,5 +820,49 @@ fn library_designs_go_through_the_same_checks() {
             SweepPlan::new(f, vec![3000.0], vec![Direction::Up], Start::Static),
             Err(want)
         );
+    }
+}
+
+/// A recording whose stream footer points outside the file: rerun 0.36's
+/// footer reader indexes the file with the span as found (a panic, found by
+/// the `rrd` fuzz target); the span is checked first, and the file is
+/// reported as cut short.
+#[test]
+fn a_footer_pointing_outside_the_file_is_an_error_not_a_crash() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let bytes = std::fs::read(common::fixture("archive/book-run.rrd")).expect("fixture");
+    let n = bytes.len();
+    assert_eq!(&bytes[n - 12..n - 4], b"RRF2FOOT", "a footer ends the file");
+    // The footer's one entry: start (u64), length (u64), CRC (u32).
+    let entry = n - 12 - 20;
+    for (what, at, value) in [
+        ("length", entry + 8, u64::MAX / 2),
+        ("start", entry, n as u64),
+        ("both", entry, u64::MAX - 3),
+    ] {
+        let mut damaged = bytes.clone();
+        damaged[at..at + 8].copy_from_slice(&value.to_le_bytes());
+        if what == "both" {
+            damaged[entry + 8..entry + 16].copy_from_slice(&8u64.to_le_bytes());
+        }
+        let path = d.join(format!("{what}.rrd"));
+        std::fs::write(&path, &damaged).expect("write");
+        match archive::rrd::read_bytes(&damaged, &path, ReadOptions::ALL) {
+            Ok(a) => assert!(a.truncated(), "{what}: read as whole"),
+            Err(e) => assert!(!e.to_string().is_empty()),
+        }
+        let out = run_within(
+            d,
+            &["inspect", path.to_str().expect("utf-8"), "--sizes"],
+            Duration::from_secs(30),
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{what}: {err}");
+        assert_eq!(out.status.code(), Some(1), "{what}: {err}");
+        assert!(err.contains(&format!("{what}.rrd")), "{what}: {err}");
+        // Refused by the footer check, before rerun's reader could fail
+        // (which `archive::guarded` would also turn into an error).
+        assert!(!err.contains("failed on it"), "{what}: {err}");
     }
 }

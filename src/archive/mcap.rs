@@ -47,6 +47,16 @@ pub fn read_bytes(
     path: &Path,
     options: ReadOptions,
 ) -> Result<Archived, ArchiveError> {
+    super::guarded(path, "the mcap crate's reader", || {
+        read_unguarded(bytes, path, options)
+    })
+}
+
+fn read_unguarded(
+    bytes: &[u8],
+    path: &Path,
+    options: ReadOptions,
+) -> Result<Archived, ArchiveError> {
     let bad = |message: String| ArchiveError::unreadable(path, message);
     let not_ours = |why: &str| ArchiveError::NotGearbounce {
         path: path.to_path_buf(),

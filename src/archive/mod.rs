@@ -182,6 +182,44 @@ pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, ArchiveError> {
     Ok(out)
 }
 
+/// Decoders of other crates (rerun's, `mcap`'s) running now, on any
+/// thread: while there are, a panic is one of theirs on a damaged file,
+/// which [`guarded`] turns into an error, and a panic hook may stay quiet.
+static DECODING: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Whether a third-party decoder is running under [`guarded`] (for a panic
+/// hook: its panic is reported as an error about the file instead).
+pub fn decoding() -> bool {
+    DECODING.load(std::sync::atomic::Ordering::SeqCst) > 0
+}
+
+/// Runs `f`, which drives another crate's decoder over the untrusted file
+/// `path`: a panic inside it (a decoder's own bug on damaged input) becomes
+/// an error naming the file and `what` decoded it, instead of ending the
+/// command. The file checks of this crate run first, so that this is only
+/// the last line of defence.
+pub(crate) fn guarded<T>(
+    path: &Path,
+    what: &str,
+    f: impl FnOnce() -> Result<T, ArchiveError>,
+) -> Result<T, ArchiveError> {
+    use std::sync::atomic::Ordering;
+    DECODING.fetch_add(1, Ordering::SeqCst);
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    DECODING.fetch_sub(1, Ordering::SeqCst);
+    result.unwrap_or_else(|payload| {
+        let why = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "no message".to_string());
+        Err(ArchiveError::unreadable(
+            path,
+            format!("{what} failed on it: {why}"),
+        ))
+    })
+}
+
 /// One entry of the event log.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LogEntry {
@@ -388,4 +426,27 @@ pub fn check_version(path: &Path, found: &str) -> Result<(), ArchiveError> {
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_decoder_panic_becomes_an_error_naming_the_file_and_the_decoder() {
+        let path = Path::new("damaged.rrd");
+        let err = guarded::<()>(path, "a decoder", || {
+            let index: usize = "7".parse().unwrap_or(0);
+            let v = [1u8, 2];
+            Ok(println!("{}", v[index]))
+        })
+        .expect_err("the panic is an error");
+        let text = err.to_string();
+        assert!(text.contains("damaged.rrd"), "{text}");
+        assert!(text.contains("a decoder failed on it"), "{text}");
+        assert!(text.contains("index out of bounds"), "{text}");
+        assert!(!decoding(), "the count is back to zero");
+        // A decoder that returns is passed through.
+        assert_eq!(guarded(path, "a decoder", || Ok(5)).ok(), Some(5));
+    }
 }

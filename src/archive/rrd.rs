@@ -291,7 +291,11 @@ pub struct EntitySize {
 /// manifest, largest first.
 pub fn entity_sizes(path: &Path, max_file_bytes: u64) -> Result<Vec<EntitySize>, ArchiveError> {
     let bytes = super::read_regular(path, max_file_bytes)?;
-    let manifest = recording_manifest(&bytes).ok_or_else(|| ArchiveError::Truncated {
+    super::guarded(path, "rerun's decoder", || sizes_of(&bytes, path))
+}
+
+fn sizes_of(bytes: &[u8], path: &Path) -> Result<Vec<EntitySize>, ArchiveError> {
+    let manifest = recording_manifest(bytes).ok_or_else(|| ArchiveError::Truncated {
         path: path.to_path_buf(),
         why: "no chunk manifest in the footer: the file was cut short".to_string(),
     })?;
@@ -440,8 +444,10 @@ pub fn read_bytes(
 }
 
 fn read_owned(bytes: Bytes, path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
-    let (source, truncated) = Source::from_bytes(bytes, path, &wanted_entities(options))?;
-    read_from(path, source, options, truncated)
+    super::guarded(path, "rerun's decoder", || {
+        let (source, truncated) = Source::from_bytes(bytes, path, &wanted_entities(options))?;
+        read_from(path, source, options, truncated)
+    })
 }
 
 /// [`read_with`] through `rerun::dataframe` whatever the file holds: the

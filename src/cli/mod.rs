@@ -17,7 +17,7 @@ use clap::{Args, Parser, Subcommand};
 use gearbounce::config::{self, Design, Limits, Override};
 use gearbounce::output::{Format, OutputId, OutputPlan};
 
-pub use signals::{stop_flag, Interrupted};
+pub use signals::{install as install_signal_handlers, stop_flag, Interrupted};
 
 /// Gear-pair dynamics with loss of tooth contact, recorded to rerun and MCAP files.
 #[derive(Debug, Parser)]

@@ -184,6 +184,8 @@ pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
         ),
         &work,
     )?;
+    // Signals from here on finish the files, even while they are opened.
+    let stop = super::stop_flag();
     let mut outputs = plan.open()?;
     let meta = RecordingMeta {
         variant: design.name().to_string(),
@@ -233,7 +235,6 @@ pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
     if let Some(p) = pattern.as_mut() {
         fan.observers.push(p);
     }
-    let stop = super::stop_flag();
     let outcome = sim.run(&mut fan, Some(&stop));
     drop(fan);
     drop((rrd_rec, mcap_rec, csv_rec));

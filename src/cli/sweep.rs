@@ -197,6 +197,8 @@ pub fn sweep(args: &SweepArgs, limits: &Limits) -> Result<()> {
         ),
         &work,
     )?;
+    // Signals from here on finish the files, even while they are opened.
+    let stop = super::stop_flag();
     let mut outputs = outputs_plan.open()?;
     let config_toml = design.config_toml();
     let design_values = design.numeric_values();
@@ -229,7 +231,6 @@ pub fn sweep(args: &SweepArgs, limits: &Limits) -> Result<()> {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let started = std::time::Instant::now();
-    let stop = super::stop_flag();
     let outcome = run_sweep_with(&design, &plan, Some(&stop), &|| bar.inc(1), detail);
     bar.finish_and_clear();
     let outcome = outcome?;

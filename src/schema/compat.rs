@@ -111,9 +111,43 @@ pub(crate) fn tensor_column(
     Ok(SerializedComponentColumn::new(list, one.descriptor))
 }
 
+/// Whether `bytes` end in a stream footer that rerun's footer reader can
+/// be given: `RRF2`, `FOOT`, one entry, and that entry's span inside the
+/// file before the footer. rerun 0.36's reader indexes the file with the
+/// span as found (and expects exactly one entry), so a damaged or foreign
+/// file must be kept from it.
+fn footer_is_sound(bytes: &[u8]) -> bool {
+    // The stream footer: one entry (start u64, length u64, CRC u32), then
+    // the FourCC, the identifier and the entry count (u32), little-endian.
+    const ENTRY: usize = 20;
+    const FIXED: usize = 12;
+    let n = bytes.len();
+    if n < ENTRY + FIXED {
+        return false;
+    }
+    let fixed = &bytes[n - FIXED..];
+    let u64_at = |b: &[u8], at: usize| {
+        let mut a = [0u8; 8];
+        a.copy_from_slice(&b[at..at + 8]);
+        u64::from_le_bytes(a)
+    };
+    let count = u32::from_le_bytes([fixed[8], fixed[9], fixed[10], fixed[11]]);
+    if &fixed[0..4] != b"RRF2" || &fixed[4..8] != b"FOOT" || count != 1 {
+        return false;
+    }
+    let entry = &bytes[n - FIXED - ENTRY..n - FIXED];
+    let (start, len) = (u64_at(entry, 0), u64_at(entry, 8));
+    start
+        .checked_add(len)
+        .is_some_and(|end| end <= (n - FIXED - ENTRY) as u64)
+}
+
 /// The chunk manifest of the recording (not the blueprint) in a finished
 /// file's footer.
 pub(crate) fn recording_manifest(bytes: &[u8]) -> Option<RrdManifest> {
+    if !footer_is_sound(bytes) {
+        return None;
+    }
     RawRrdManifest::from_rrd_bytes(bytes)
         .ok()?
         .into_iter()
