@@ -238,3 +238,107 @@ fn compare_reads_archives_of_both_formats() {
         "{text}"
     );
 }
+
+/// Recordings written by gearbounce 0.2.0, the first with back flanks and
+/// studies (`tests/fixtures/archive/0.2/`).
+fn fixture_02(name: &str) -> PathBuf {
+    fixture("0.2").join(name)
+}
+
+#[test]
+fn archives_of_0_2_equal_the_same_designs_simulated_today() {
+    let now = simulated(&[]);
+    let summary = now.summary.as_ref().expect("summary");
+    for name in ["book-run.rrd", "book-run.mcap"] {
+        let r = match archive::open(&fixture_02(name)) {
+            Ok(Archived::Run(r)) => *r,
+            Ok(_) => panic!("{name}: not read as a run"),
+            Err(e) => panic!("0.2/{name} is no longer readable: {e}"),
+        };
+        assert_eq!(r.gearbounce_version, "0.2.0", "{name}");
+        assert_eq!(&r.summary, summary, "{name}: every figure and event");
+        assert_eq!(r.rows.len(), now.rows.len(), "{name}");
+        assert_eq!(r.interference_um.len(), now.rows.len(), "{name}");
+        assert!(r.back_interference_um.is_empty(), "{name}: no back flanks");
+    }
+    for name in ["book-sweep.rrd", "book-sweep.mcap"] {
+        let s = match archive::open(&fixture_02(name)) {
+            Ok(Archived::Sweep(s)) => s,
+            Ok(_) => panic!("{name}: not read as a sweep"),
+            Err(e) => panic!("0.2/{name} is no longer readable: {e}"),
+        };
+        let p = s
+            .points
+            .iter()
+            .find(|p| p.mean_load_n == 3000.0 && p.mesh_frequency_hz == 800.0)
+            .expect("3000 N, 800 Hz");
+        assert_eq!(p.max_contact_force_n, BOOK_PEAK_N, "{name}");
+    }
+    // Back flanks: the impacts and the back-flank arrays.
+    let back = simulated(&[
+        "run.mean_load_n=500",
+        "run.mesh_frequency_hz=1150",
+        "mesh.backlash_m=100e-6",
+    ]);
+    let r = match archive::open(&fixture_02("back-flank-run.mcap")) {
+        Ok(Archived::Run(r)) => *r,
+        Ok(_) => panic!("not read as a run"),
+        Err(e) => panic!("0.2/back-flank-run.mcap is no longer readable: {e}"),
+    };
+    assert_eq!(Some(&r.summary), back.summary.as_ref());
+    let impacts = r.summary.back_flank.as_ref().expect("back flanks").impacts;
+    assert_eq!(impacts, 8);
+    assert_eq!(r.back_interference_um.len(), back.rows.len());
+    let text = cli(&[
+        "inspect",
+        fixture_02("back-flank-run.mcap").to_str().expect("path"),
+        "--event",
+        "B1",
+    ]);
+    assert!(
+        text.contains("back flanks (backlash 100.0 µm): 8 impacts"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_study_of_0_2_equals_the_same_study_run_today() {
+    use gearbounce::products::study::StudyProduct;
+    use gearbounce::study::{rank, Shard};
+    // The study folder as `study` wrote it: its manifest, the copies of its
+    // study file and base config, its designs table and its recording.
+    let folder = fixture_02("relief-study");
+    let archived = match archive::open(&folder.join("study.mcap")) {
+        Ok(Archived::Study(s)) => s,
+        Ok(_) => panic!("not read as a study"),
+        Err(e) => panic!("0.2/relief-study/study.mcap is no longer readable: {e}"),
+    };
+    let study = gearbounce::archive::study::study_of(&folder).expect("the folder's study");
+    assert_eq!(archived.hash, study.hash);
+    let outcome = study.run(Shard::WHOLE, None, &|_| {});
+    let ranks = rank(
+        &outcome.designs,
+        &study.file.objective,
+        study.file.plan.loads_n(),
+    );
+    let today = study.summary(&outcome.designs, &ranks, "complete");
+    assert_eq!(
+        archived.designs, today.designs,
+        "every design's metrics and rank"
+    );
+    let product = StudyProduct {
+        study: &study,
+        results: &outcome.designs,
+        ranks: &ranks,
+        status: "complete",
+        shard: Shard::WHOLE,
+    };
+    let table = std::fs::read_to_string(folder.join("designs.csv")).expect("designs.csv");
+    assert_eq!(product.designs_csv(), table, "designs.csv byte for byte");
+    let text = cli(&["inspect", folder.to_str().expect("path")]);
+    assert!(
+        text.contains("gearbounce study relief-harris of smith-helical, complete"),
+        "{text}"
+    );
+    assert!(text.contains("15 designs: 15 evaluated"), "{text}");
+}
