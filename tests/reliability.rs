@@ -866,3 +866,29 @@ fn a_footer_pointing_outside_the_file_is_an_error_not_a_crash() {
         assert!(!err.contains("failed on it"), "{what}: {err}");
     }
 }
+
+/// Files found by the `rrd` and `mcap` fuzz targets whose damaged length
+/// fields claim gigabytes (a message of the `.rrd` stream, a record inside
+/// an MCAP chunk): both decoders reserved the claimed size before reading
+/// and the process aborted. Now each length is checked against the file
+/// first and the file is reported as cut short there.
+#[test]
+fn lengths_claiming_more_than_the_file_are_refused_before_allocating() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for name in ["rrd-message-length.rrd", "mcap-record-length.mcap"] {
+        let path = common::fixture(&format!("damaged/{name}"));
+        let out = run_within(
+            dir.path(),
+            &["inspect", path.to_str().expect("utf-8")],
+            Duration::from_secs(30),
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert!(err.contains("truncated"), "{name}: {err}");
+        assert!(
+            archive::open(&path).is_err_and(|e| e.to_string().contains("truncated")),
+            "{name}"
+        );
+    }
+}

@@ -11,8 +11,8 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
-use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
 use crate::schema::cdr::{level, CdrReader};
@@ -52,6 +52,59 @@ pub fn read_bytes(
     })
 }
 
+/// The largest record the reader accepts, in bytes, for a file of `len`
+/// bytes: gearbounce writes 1 MiB chunks and a summary message of a few
+/// megabytes; a damaged length field is refused before anything is
+/// allocated for it (the `mcap` crate reserves a record's claimed length).
+fn record_limit(len: usize) -> usize {
+    const FLOOR: usize = 64 << 20;
+    const CEILING: usize = 1 << 30;
+    len.saturating_mul(16).clamp(FLOOR, CEILING)
+}
+
+/// The records of an MCAP file in memory, chunks unpacked, end magic not
+/// required (a cut file is read up to the cut); every record, compressed
+/// chunk and decompressed chunk bounded by [`record_limit`].
+struct Records<'a> {
+    rest: &'a [u8],
+    reader: LinearReader,
+}
+
+impl<'a> Records<'a> {
+    fn new(bytes: &'a [u8]) -> Records<'a> {
+        Records {
+            rest: bytes,
+            reader: LinearReader::new_with_options(
+                LinearReaderOptions::default()
+                    .with_skip_end_magic(true)
+                    .with_record_length_limit(record_limit(bytes.len())),
+            ),
+        }
+    }
+}
+
+impl Iterator for Records<'_> {
+    type Item = Result<Record<'static>, mcap::McapError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        while let Some(event) = self.reader.next_event() {
+            match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let len = need.min(self.rest.len());
+                    self.reader.insert(len).copy_from_slice(&self.rest[..len]);
+                    self.reader.notify_read(len);
+                    self.rest = &self.rest[len..];
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => {
+                    return Some(mcap::parse_record(opcode, data).map(|r| r.into_owned()));
+                }
+                Err(e) => return Some(Err(e)),
+            }
+        }
+        None
+    }
+}
+
 fn read_unguarded(
     bytes: &[u8],
     path: &Path,
@@ -82,8 +135,7 @@ fn read_unguarded(
     let mut last_time_ns = 0u64;
     let mut ended = false;
     let mut cut = None;
-    let records = ChunkFlattener::new_with_options(bytes, Options::IgnoreEndMagic.into())
-        .map_err(|e| ArchiveError::decode(path, e))?;
+    let records = Records::new(bytes);
     for record in records {
         let record = match record {
             Ok(r) => r,

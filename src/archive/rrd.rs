@@ -29,7 +29,7 @@ use rerun::external::arrow::datatypes::Float64Type;
 use rerun::external::arrow::record_batch::RecordBatch;
 
 use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
-use crate::schema::compat::{recording_manifest, tensor_at};
+use crate::schema::compat::{recording_manifest, scan_frames, tensor_at};
 use crate::schema::{
     key, property_entity, TraceRow, BACK_INTERFERENCE, CONFIG_ENTITY, EVENTS, INTERFERENCE,
     PROPERTY_DESIGN, PROPERTY_GEARBOUNCE, SCALAR_TRACES,
@@ -77,16 +77,40 @@ impl Source {
         path: &Path,
         wanted: &[String],
     ) -> Result<(Source, bool), ArchiveError> {
-        let Some(manifest) = recording_manifest(&bytes) else {
-            return Ok((Source::Chunks(decode_stream(&bytes, path, wanted)?), true));
+        // Only frames that fit the file reach rerun's decoder: it allocates
+        // what a frame claims before reading it.
+        let frames = scan_frames(&bytes);
+        let sound = &bytes[..frames.sound_len];
+        let manifest = recording_manifest(&bytes).filter(|_| frames.sound_len == bytes.len());
+        let Some(manifest) = manifest else {
+            return Ok((Source::Chunks(decode_stream(sound, path, wanted)?), true));
         };
+        let spans = manifest
+            .col_chunk_byte_offset()
+            .iter()
+            .zip(manifest.col_chunk_byte_size());
         let ids: Vec<ChunkId> = manifest
             .col_chunk_entity_path_raw()
             .iter()
             .zip(manifest.col_chunk_ids())
-            .filter(|(e, _)| e.is_some_and(|e| wanted.iter().any(|w| w == e)))
-            .map(|(_, id)| *id)
-            .collect();
+            .zip(spans)
+            .filter(|((e, _), _)| e.is_some_and(|e| wanted.iter().any(|w| w == e)))
+            .map(|((_, id), span)| (*id, span))
+            .map(|(id, (&start, &len))| {
+                // A manifest that points anywhere but at a whole Arrow
+                // message of this file is damaged.
+                frames
+                    .arrow_payloads
+                    .contains(&(start, len))
+                    .then_some(id)
+                    .ok_or_else(|| {
+                        ArchiveError::unreadable(
+                            path,
+                            format!("its footer's chunk manifest points at bytes {start}..{} that hold no chunk", start.saturating_add(len)),
+                        )
+                    })
+            })
+            .collect::<Result<_, _>>()?;
         // Chunks decode independently: split the list over the cores.
         let per_thread = ids
             .len()

@@ -2,10 +2,15 @@
 //! encodings, and would change with a rerun upgrade: the interference
 //! tensors stored as half floats (written as whole Arrow columns, read back
 //! from the union buffer), and the chunk manifest in a finished file's
-//! footer. Written for rerun 0.36; the 0.41 viewer reads what this writes
+//! footer, and the checks of a file's framing that keep a damaged file from
+//! rerun's decoder (which allocates what the file claims before reading
+//! it). Written for rerun 0.36; the 0.41 viewer reads what this writes
 //! (checked in CI with its `rerun rrd verify`).
 
+use std::collections::HashSet;
 use std::sync::Arc;
+
+use prost::Message as _;
 
 use half::slice::HalfFloatSliceExt as _;
 use rerun::dataframe::StoreKind;
@@ -140,6 +145,101 @@ fn footer_is_sound(bytes: &[u8]) -> bool {
     start
         .checked_add(len)
         .is_some_and(|end| end <= (n - FIXED - ENTRY) as u64)
+}
+
+/// What the framing of an `.rrd` stream holds, as rerun 0.36's decoder
+/// will walk it: its frames, each checked against the bytes there are.
+#[derive(Debug, Default)]
+pub(crate) struct Frames {
+    /// Bytes from the start that frame soundly (the whole file when
+    /// nothing is wrong): every message fits in the file, and every Arrow
+    /// message's claimed decompressed size is one its compressed payload
+    /// can have.
+    pub sound_len: usize,
+    /// The (start, length) spans of the Arrow message payloads in
+    /// `sound_len`, the spans a chunk manifest may point at.
+    pub arrow_payloads: HashSet<(u64, u64)>,
+}
+
+/// The stream header: `RRF2`, the version, the options.
+const STREAM_HEADER: usize = 12;
+/// A message header: kind (u64), payload length (u64).
+const MESSAGE_HEADER: usize = 16;
+/// The stream footer after an end message: one entry and the fixed part.
+const STREAM_FOOTER: usize = 32;
+/// The message kinds rerun 0.36 knows; any other number makes its decoder
+/// look for a new stream header at that place.
+const KIND_END: u64 = 0;
+const KIND_ARROW: u64 = 2;
+const KIND_LAST: u64 = 3;
+/// LZ4's block format expands at most 255-fold (a run of one byte), so a
+/// payload of `n` bytes decompresses to less than `255 n` bytes, plus a
+/// little for the headers.
+const LZ4_MAX_RATIO: u64 = 255;
+
+/// Walks the frames of `bytes` as rerun's stream decoder will, stopping at
+/// the first one that is cut short or claims more than the file can hold
+/// (the decoder would allocate a message's length, or an Arrow payload's
+/// decompressed size, before checking it against the data).
+pub(crate) fn scan_frames(bytes: &bytes::Bytes) -> Frames {
+    let n = bytes.len();
+    let u64_at = |at: usize| {
+        let mut a = [0u8; 8];
+        a.copy_from_slice(&bytes[at..at + 8]);
+        u64::from_le_bytes(a)
+    };
+    let mut frames = Frames::default();
+    let mut pos = 0usize;
+    'streams: while pos < n {
+        if n - pos < STREAM_HEADER || &bytes[pos..pos + 4] != b"RRF2" {
+            break;
+        }
+        pos += STREAM_HEADER;
+        frames.sound_len = pos;
+        while n - pos >= MESSAGE_HEADER {
+            let (kind, len) = (u64_at(pos), u64_at(pos + 8));
+            if kind > KIND_LAST {
+                // The decoder reads a stream header here.
+                continue 'streams;
+            }
+            let start = pos + MESSAGE_HEADER;
+            if len > (n - start) as u64 {
+                return frames;
+            }
+            let end = start + len as usize;
+            if kind == KIND_ARROW && !arrow_payload_is_sound(bytes.slice(start..end)) {
+                return frames;
+            }
+            if kind == KIND_ARROW {
+                frames.arrow_payloads.insert((start as u64, len));
+            }
+            pos = end;
+            if kind == KIND_END {
+                // The stream footer follows the end message.
+                if n - pos < STREAM_FOOTER {
+                    return frames;
+                }
+                pos += STREAM_FOOTER;
+                frames.sound_len = pos;
+                continue 'streams;
+            }
+            frames.sound_len = pos;
+        }
+        break;
+    }
+    frames
+}
+
+/// Whether an Arrow message's decompressed size is one its payload can
+/// decompress to. A message that does not decode is left to rerun's
+/// decoder, which reports it without allocating.
+fn arrow_payload_is_sound(message: bytes::Bytes) -> bool {
+    use re_protos::common::v1alpha1::Compression;
+    let Ok(msg) = re_protos::log_msg::v1alpha1::ArrowMsg::decode(message) else {
+        return true;
+    };
+    msg.compression == Compression::None as i32
+        || msg.uncompressed_size <= (msg.payload.len() as u64 + 64) * LZ4_MAX_RATIO
 }
 
 /// The chunk manifest of the recording (not the blueprint) in a finished
