@@ -892,3 +892,34 @@ fn lengths_claiming_more_than_the_file_are_refused_before_allocating() {
         );
     }
 }
+
+/// Files found by the fuzz targets on which a third-party decoder panics
+/// (arrow's IPC reader slicing a buffer at a damaged offset; the `mcap`
+/// crate parsing a record whose fields overrun it): the panic is caught
+/// (`archive::guarded`) and reported as an error about the file, and no
+/// panic message reaches the user.
+#[test]
+fn a_decoder_panic_on_a_damaged_file_is_an_error_about_the_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (name, decoder) in [
+        ("rrd-arrow-buffer.rrd", "rerun's decoder failed on it"),
+        (
+            "mcap-record-body.mcap",
+            "the mcap crate's reader failed on it",
+        ),
+    ] {
+        let path = common::fixture(&format!("damaged/{name}"));
+        let out = run_within(
+            dir.path(),
+            &["inspect", path.to_str().expect("utf-8")],
+            Duration::from_secs(30),
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert!(err.contains(decoder), "{name}: {err}");
+        assert!(err.contains(name), "{name}: {err}");
+        let e = archive::open(&path).expect_err("an error");
+        assert!(e.to_string().contains(decoder), "{name}: {e}");
+    }
+}
