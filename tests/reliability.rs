@@ -868,14 +868,21 @@ fn a_footer_pointing_outside_the_file_is_an_error_not_a_crash() {
 }
 
 /// Files found by the `rrd` and `mcap` fuzz targets whose damaged length
-/// fields claim gigabytes (a message of the `.rrd` stream, a record inside
-/// an MCAP chunk): both decoders reserved the claimed size before reading
-/// and the process aborted. Now each length is checked against the file
+/// fields claim gigabytes or point outside the data (a message of the
+/// `.rrd` stream, the body of an Arrow IPC message inside a chunk, a buffer
+/// of a record batch, a record inside an MCAP chunk): the decoders
+/// (rerun's, arrow's, the `mcap` crate's) reserved the claimed size before
+/// reading and the process aborted, or sliced outside and panicked. Now each length is checked against the file
 /// first and the file is reported as cut short there.
 #[test]
 fn lengths_claiming_more_than_the_file_are_refused_before_allocating() {
     let dir = tempfile::tempdir().expect("tempdir");
-    for name in ["rrd-message-length.rrd", "mcap-record-length.mcap"] {
+    for name in [
+        "rrd-message-length.rrd",
+        "rrd-arrow-ipc-body-length.rrd",
+        "rrd-arrow-buffer.rrd",
+        "mcap-record-length.mcap",
+    ] {
         let path = common::fixture(&format!("damaged/{name}"));
         let out = run_within(
             dir.path(),
@@ -893,21 +900,19 @@ fn lengths_claiming_more_than_the_file_are_refused_before_allocating() {
     }
 }
 
-/// Files found by the fuzz targets on which a third-party decoder panics
-/// (arrow's IPC reader slicing a buffer at a damaged offset; the `mcap`
-/// crate parsing a record whose fields overrun it): the panic is caught
+/// A file found by the `mcap` fuzz target on which a third-party decoder
+/// panics (the `mcap` crate parsing a record whose fields overrun it; the
+/// `.rrd` counterpart, arrow slicing a buffer at a damaged offset, is now
+/// refused by the framing checks before): the panic is caught
 /// (`archive::guarded`) and reported as an error about the file, and no
 /// panic message reaches the user.
 #[test]
 fn a_decoder_panic_on_a_damaged_file_is_an_error_about_the_file() {
     let dir = tempfile::tempdir().expect("tempdir");
-    for (name, decoder) in [
-        ("rrd-arrow-buffer.rrd", "rerun's decoder failed on it"),
-        (
-            "mcap-record-body.mcap",
-            "the mcap crate's reader failed on it",
-        ),
-    ] {
+    for (name, decoder) in [(
+        "mcap-record-body.mcap",
+        "the mcap crate's reader failed on it",
+    )] {
         let path = common::fixture(&format!("damaged/{name}"));
         let out = run_within(
             dir.path(),

@@ -116,19 +116,19 @@ pub(crate) fn tensor_column(
     Ok(SerializedComponentColumn::new(list, one.descriptor))
 }
 
-/// Whether `bytes` end in a stream footer that rerun's footer reader can
-/// be given: `RRF2`, `FOOT`, one entry, and that entry's span inside the
+/// The span of the footer message, when `bytes` end in a stream footer
+/// that rerun's footer reader can be given: `RRF2`, `FOOT`, one entry, and that entry's span inside the
 /// file before the footer. rerun 0.36's reader indexes the file with the
 /// span as found (and expects exactly one entry), so a damaged or foreign
 /// file must be kept from it.
-fn footer_is_sound(bytes: &[u8]) -> bool {
+fn footer_span(bytes: &[u8]) -> Option<std::ops::Range<usize>> {
     // The stream footer: one entry (start u64, length u64, CRC u32), then
     // the FourCC, the identifier and the entry count (u32), little-endian.
     const ENTRY: usize = 20;
     const FIXED: usize = 12;
     let n = bytes.len();
     if n < ENTRY + FIXED {
-        return false;
+        return None;
     }
     let fixed = &bytes[n - FIXED..];
     let u64_at = |b: &[u8], at: usize| {
@@ -138,13 +138,12 @@ fn footer_is_sound(bytes: &[u8]) -> bool {
     };
     let count = u32::from_le_bytes([fixed[8], fixed[9], fixed[10], fixed[11]]);
     if &fixed[0..4] != b"RRF2" || &fixed[4..8] != b"FOOT" || count != 1 {
-        return false;
+        return None;
     }
     let entry = &bytes[n - FIXED - ENTRY..n - FIXED];
     let (start, len) = (u64_at(entry, 0), u64_at(entry, 8));
-    start
-        .checked_add(len)
-        .is_some_and(|end| end <= (n - FIXED - ENTRY) as u64)
+    let end = start.checked_add(len)?;
+    (end <= (n - FIXED - ENTRY) as u64).then(|| start as usize..end as usize)
 }
 
 /// What the framing of an `.rrd` stream holds, as rerun 0.36's decoder
@@ -230,22 +229,125 @@ pub(crate) fn scan_frames(bytes: &bytes::Bytes) -> Frames {
     frames
 }
 
-/// Whether an Arrow message's decompressed size is one its payload can
-/// decompress to. A message that does not decode is left to rerun's
-/// decoder, which reports it without allocating.
+/// Whether an Arrow message can be given to rerun's decoder: its claimed
+/// decompressed size is one its payload can decompress to, and the Arrow
+/// IPC stream inside fits (see [`ipc_is_sound`]). A message that does not
+/// decode is left to rerun's decoder, which reports it without allocating.
 fn arrow_payload_is_sound(message: bytes::Bytes) -> bool {
-    use re_protos::common::v1alpha1::Compression;
     let Ok(msg) = re_protos::log_msg::v1alpha1::ArrowMsg::decode(message) else {
         return true;
     };
-    msg.compression == Compression::None as i32
-        || msg.uncompressed_size <= (msg.payload.len() as u64 + 64) * LZ4_MAX_RATIO
+    dataframe_is_sound(&msg.payload, msg.compression, msg.uncompressed_size)
+}
+
+/// Whether an Arrow IPC stream stored with `compression` (the protobuf
+/// enum: LZ4 or not) and the claimed `uncompressed_size` can be given to
+/// rerun's decoder, which sizes its LZ4 buffer to the claim.
+fn dataframe_is_sound(payload: &[u8], compression: i32, uncompressed_size: u64) -> bool {
+    use re_protos::common::v1alpha1::Compression;
+    if compression != Compression::Lz4 as i32 {
+        return ipc_is_sound(payload);
+    }
+    if uncompressed_size > (payload.len() as u64 + 64) * LZ4_MAX_RATIO {
+        return false;
+    }
+    let mut out = vec![0u8; uncompressed_size as usize];
+    match lz4_flex::block::decompress_into(payload, &mut out) {
+        Ok(n) => ipc_is_sound(&out[..n]),
+        // rerun's decoder fails on it the same way, without allocating more.
+        Err(_) => true,
+    }
+}
+
+/// Whether the messages of an Arrow IPC stream fit in `data`, walked as
+/// arrow's stream reader walks them: an optional continuation marker, the
+/// metadata length, the metadata (a flatbuffer `Message`), its body. The
+/// reader allocates the metadata length and then the body length it finds
+/// there before reading either, so a damaged length must not reach it. A
+/// stream that ends or does not parse is left to the reader, which reports
+/// it.
+fn ipc_is_sound(data: &[u8]) -> bool {
+    const CONTINUATION: [u8; 4] = [0xff; 4];
+    let word = |at: usize| [data[at], data[at + 1], data[at + 2], data[at + 3]];
+    let mut pos = 0usize;
+    loop {
+        if data.len() - pos < 4 {
+            return true;
+        }
+        let mut len = word(pos);
+        pos += 4;
+        if len == CONTINUATION {
+            if data.len() - pos < 4 {
+                return true;
+            }
+            len = word(pos);
+            pos += 4;
+        }
+        let Ok(meta_len) = usize::try_from(i32::from_le_bytes(len)) else {
+            return true;
+        };
+        if meta_len == 0 {
+            return true;
+        }
+        if meta_len > data.len() - pos {
+            return false;
+        }
+        let Ok(message) = rerun::external::arrow::ipc::root_as_message(&data[pos..pos + meta_len])
+        else {
+            return true;
+        };
+        pos += meta_len;
+        let body = match usize::try_from(message.bodyLength()) {
+            Ok(body) if body <= data.len() - pos => body,
+            _ => return false,
+        };
+        // Every buffer of a record or dictionary batch lies in the body
+        // (arrow slices the body with them, and panics outside it).
+        let batch = message
+            .header_as_record_batch()
+            .or_else(|| message.header_as_dictionary_batch().and_then(|d| d.data()));
+        let inside = |b: &rerun::external::arrow::ipc::Buffer| {
+            u64::try_from(b.offset())
+                .ok()
+                .zip(u64::try_from(b.length()).ok())
+                .and_then(|(o, l)| o.checked_add(l))
+                .is_some_and(|end| end <= body as u64)
+        };
+        if let Some(buffers) = batch.and_then(|b| b.buffers()) {
+            if !buffers.iter().all(|b| inside(&b)) {
+                return false;
+            }
+        }
+        pos += body;
+    }
+}
+
+/// Whether every manifest in the footer message `footer` can be given to
+/// rerun's manifest reader: its schema and its data, both Arrow IPC.
+fn footer_manifests_are_sound(footer: &[u8]) -> bool {
+    let Ok(footer) = re_protos::log_msg::v1alpha1::RrdFooter::decode(footer) else {
+        return true;
+    };
+    footer.manifests.iter().all(|m| {
+        let schema = m
+            .sorbet_schema
+            .as_ref()
+            .and_then(|s| s.arrow_schema.as_ref())
+            .is_none_or(|b| ipc_is_sound(b));
+        let data = m.data.as_ref().is_none_or(|d| {
+            d.payload
+                .as_ref()
+                .is_none_or(|p| dataframe_is_sound(p, d.compression, d.uncompressed_size))
+        });
+        schema && data
+    })
 }
 
 /// The chunk manifest of the recording (not the blueprint) in a finished
 /// file's footer.
 pub(crate) fn recording_manifest(bytes: &[u8]) -> Option<RrdManifest> {
-    if !footer_is_sound(bytes) {
+    let footer = footer_span(bytes)?;
+    if !footer_manifests_are_sound(&bytes[footer]) {
         return None;
     }
     RawRrdManifest::from_rrd_bytes(bytes)
