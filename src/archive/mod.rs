@@ -187,7 +187,7 @@ pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, ArchiveError> {
 /// which [`guarded`] turns into an error, and a panic hook may stay quiet.
 static DECODING: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
-/// Whether a third-party decoder is running under [`guarded`] (for a panic
+/// Whether a third-party decoder is running under `guarded` (for a panic
 /// hook: its panic is reported as an error about the file instead).
 pub fn decoding() -> bool {
     DECODING.load(std::sync::atomic::Ordering::SeqCst) > 0
