@@ -435,10 +435,10 @@ mod tests {
     #[test]
     fn a_decoder_panic_becomes_an_error_naming_the_file_and_the_decoder() {
         let path = Path::new("damaged.rrd");
-        let err = guarded::<()>(path, "a decoder", || {
+        let err = guarded::<u8>(path, "a decoder", || {
             let index: usize = "7".parse().unwrap_or(0);
             let v = [1u8, 2];
-            Ok(println!("{}", v[index]))
+            Ok(v[index])
         })
         .expect_err("the panic is an error");
         let text = err.to_string();

@@ -143,7 +143,7 @@ fn footer_span(bytes: &[u8]) -> Option<std::ops::Range<usize>> {
     let entry = &bytes[n - FIXED - ENTRY..n - FIXED];
     let (start, len) = (u64_at(entry, 0), u64_at(entry, 8));
     let end = start.checked_add(len)?;
-    (end <= (n - FIXED - ENTRY) as u64).then(|| start as usize..end as usize)
+    (end <= (n - FIXED - ENTRY) as u64).then_some(start as usize..end as usize)
 }
 
 /// What the framing of an `.rrd` stream holds, as rerun 0.36's decoder
@@ -314,7 +314,7 @@ fn ipc_is_sound(data: &[u8]) -> bool {
                 .is_some_and(|end| end <= body as u64)
         };
         if let Some(buffers) = batch.and_then(|b| b.buffers()) {
-            if !buffers.iter().all(|b| inside(&b)) {
+            if !buffers.iter().all(|b| inside(b)) {
                 return false;
             }
         }
