@@ -314,7 +314,7 @@ fn ipc_is_sound(data: &[u8]) -> bool {
                 .is_some_and(|end| end <= body as u64)
         };
         if let Some(buffers) = batch.and_then(|b| b.buffers()) {
-            if !buffers.iter().all(|b| inside(b)) {
+            if !buffers.iter().all(inside) {
                 return false;
             }
         }
