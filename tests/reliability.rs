@@ -909,22 +909,21 @@ fn lengths_claiming_more_than_the_file_are_refused_before_allocating() {
 #[test]
 fn a_decoder_panic_on_a_damaged_file_is_an_error_about_the_file() {
     let dir = tempfile::tempdir().expect("tempdir");
-    for (name, decoder) in [(
+    let (name, decoder) = (
         "mcap-record-body.mcap",
         "the mcap crate's reader failed on it",
-    )] {
-        let path = common::fixture(&format!("damaged/{name}"));
-        let out = run_within(
-            dir.path(),
-            &["inspect", path.to_str().expect("utf-8")],
-            Duration::from_secs(30),
-        );
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
-        assert!(!err.contains("panicked"), "{name}: {err}");
-        assert!(err.contains(decoder), "{name}: {err}");
-        assert!(err.contains(name), "{name}: {err}");
-        let e = archive::open(&path).expect_err("an error");
-        assert!(e.to_string().contains(decoder), "{name}: {e}");
-    }
+    );
+    let path = common::fixture(&format!("damaged/{name}"));
+    let out = run_within(
+        dir.path(),
+        &["inspect", path.to_str().expect("utf-8")],
+        Duration::from_secs(30),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains(decoder), "{err}");
+    assert!(err.contains(name), "{err}");
+    let e = archive::open(&path).expect_err("an error");
+    assert!(e.to_string().contains(decoder), "{e}");
 }
