@@ -8,7 +8,15 @@
 # binary. Stops the daemons it started, whatever happens.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-slurm_local=${SLURM_LOCAL:-../shared/tools/slurm-local}
+# slurm-local: $SLURM_LOCAL, else beside the checkout (../shared), else on
+# the PATH.
+slurm_local=${SLURM_LOCAL:-}
+if [ -z "$slurm_local" ]; then
+  for c in ../shared/tools/slurm-local "$(command -v slurm-local || true)"; do
+    if [ -n "$c" ] && [ -x "$c" ]; then slurm_local=$c; break; fi
+  done
+fi
+[ -n "$slurm_local" ] || { echo "slurm-local not found: set SLURM_LOCAL to ../shared/tools/slurm-local" >&2; exit 1; }
 study=${1:-configs/studies/misalignment-tolerance.toml}
 tasks=${2:-3}
 bin=$PWD/target/release/gearbounce
