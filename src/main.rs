@@ -45,12 +45,7 @@ fn main() -> ExitCode {
     // A panic inside another crate's decoder of a damaged file is turned
     // into an error about that file (`archive::guarded`): it is not printed
     // as a crash.
-    let report = std::panic::take_hook();
-    std::panic::set_hook(Box::new(move |info| {
-        if !gearbounce::archive::decoding() {
-            report(info);
-        }
-    }));
+    gearbounce::archive::silence_decoder_panics();
     let args = cli::Cli::parse();
     cli::install_signal_handlers();
     match cli::dispatch(args) {

@@ -852,15 +852,11 @@ fn a_footer_pointing_outside_the_file_is_an_error_not_a_crash() {
             Ok(a) => assert!(a.truncated(), "{what}: read as whole"),
             Err(e) => assert!(!e.to_string().is_empty()),
         }
-        let out = run_within(
+        let err = refused(
             d,
             &["inspect", path.to_str().expect("utf-8"), "--sizes"],
-            Duration::from_secs(30),
+            &[&format!("{what}.rrd")],
         );
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!err.contains("panicked"), "{what}: {err}");
-        assert_eq!(out.status.code(), Some(1), "{what}: {err}");
-        assert!(err.contains(&format!("{what}.rrd")), "{what}: {err}");
         // Refused by the footer check, before rerun's reader could fail
         // (which `archive::guarded` would also turn into an error).
         assert!(!err.contains("failed on it"), "{what}: {err}");
@@ -872,8 +868,9 @@ fn a_footer_pointing_outside_the_file_is_an_error_not_a_crash() {
 /// `.rrd` stream, the body of an Arrow IPC message inside a chunk, a buffer
 /// of a record batch, a record inside an MCAP chunk): the decoders
 /// (rerun's, arrow's, the `mcap` crate's) reserved the claimed size before
-/// reading and the process aborted, or sliced outside and panicked. Now each length is checked against the file
-/// first and the file is reported as cut short there.
+/// reading and the process aborted, or sliced outside and panicked. Now
+/// each length is checked against the file first and the file is reported
+/// as cut short there.
 #[test]
 fn lengths_claiming_more_than_the_file_are_refused_before_allocating() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -884,15 +881,11 @@ fn lengths_claiming_more_than_the_file_are_refused_before_allocating() {
         "mcap-record-length.mcap",
     ] {
         let path = common::fixture(&format!("damaged/{name}"));
-        let out = run_within(
+        refused(
             dir.path(),
             &["inspect", path.to_str().expect("utf-8")],
-            Duration::from_secs(30),
+            &["truncated"],
         );
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
-        assert!(!err.contains("panicked"), "{name}: {err}");
-        assert!(err.contains("truncated"), "{name}: {err}");
         assert!(
             archive::open(&path).is_err_and(|e| e.to_string().contains("truncated")),
             "{name}"
@@ -914,16 +907,11 @@ fn a_decoder_panic_on_a_damaged_file_is_an_error_about_the_file() {
         "the mcap crate's reader failed on it",
     );
     let path = common::fixture(&format!("damaged/{name}"));
-    let out = run_within(
+    refused(
         dir.path(),
         &["inspect", path.to_str().expect("utf-8")],
-        Duration::from_secs(30),
+        &[decoder, name],
     );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(err.contains(decoder), "{err}");
-    assert!(err.contains(name), "{err}");
     let e = archive::open(&path).expect_err("an error");
     assert!(e.to_string().contains(decoder), "{e}");
 }

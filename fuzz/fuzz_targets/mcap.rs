@@ -5,22 +5,11 @@
 use gearbounce::archive::{mcap, ReadOptions};
 use libfuzzer_sys::fuzz_target;
 
-/// A panic inside another crate's decoder, which `archive::guarded` turns
-/// into an error about the file (as the binary reports it), is not a crash
-/// of ours; any other panic still aborts as libFuzzer's hook makes it.
-fn tolerate_guarded_panics() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        let abort = std::panic::take_hook();
-        std::panic::set_hook(Box::new(move |info| {
-            if !gearbounce::archive::decoding() {
-                abort(info);
-            }
-        }));
-    });
-}
-
 fuzz_target!(|data: &[u8]| {
-    tolerate_guarded_panics();
+    // A panic inside another crate's decoder, which `archive::guarded`
+    // turns into an error about the file as the binary reports it, is not
+    // a crash of ours; any other panic still aborts, as libFuzzer's hook
+    // makes it.
+    gearbounce::archive::silence_decoder_panics();
     let _ = mcap::read_bytes(data, std::path::Path::new("fuzz.mcap"), ReadOptions::ALL);
 });

@@ -193,6 +193,22 @@ pub fn decoding() -> bool {
     DECODING.load(std::sync::atomic::Ordering::SeqCst) > 0
 }
 
+/// Wraps the panic hook in place so that it stays silent while a decoder
+/// runs under `guarded` (whose panic becomes an error about the file) and
+/// reports every other panic as before. Wraps it once, however often it is
+/// called (the binary calls it at start, a fuzz target on every input).
+pub fn silence_decoder_panics() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let report = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !decoding() {
+                report(info);
+            }
+        }));
+    });
+}
+
 /// Runs `f`, which drives another crate's decoder over the untrusted file
 /// `path`: a panic inside it (a decoder's own bug on damaged input) becomes
 /// an error naming the file and `what` decoded it, instead of ending the

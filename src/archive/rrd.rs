@@ -81,7 +81,8 @@ impl Source {
         // what a frame claims before reading it.
         let frames = scan_frames(&bytes);
         let sound = &bytes[..frames.sound_len];
-        let manifest = recording_manifest(&bytes).filter(|_| frames.sound_len == bytes.len());
+        let whole = frames.sound_len == bytes.len();
+        let manifest = whole.then(|| recording_manifest(&bytes)).flatten();
         let Some(manifest) = manifest else {
             return Ok((Source::Chunks(decode_stream(sound, path, wanted)?), true));
         };

@@ -116,34 +116,38 @@ pub(crate) fn tensor_column(
     Ok(SerializedComponentColumn::new(list, one.descriptor))
 }
 
+/// The stream footer: one entry (start u64, length u64, CRC u32), then the
+/// FourCC, the identifier and the entry count (u32), little-endian.
+const FOOTER_ENTRY: usize = 20;
+const FOOTER_FIXED: usize = 12;
+const STREAM_FOOTER: usize = FOOTER_ENTRY + FOOTER_FIXED;
+
+/// The little-endian u64 at `at` (the caller has checked the bounds).
+fn le_u64(bytes: &[u8], at: usize) -> u64 {
+    let mut a = [0u8; 8];
+    a.copy_from_slice(&bytes[at..at + 8]);
+    u64::from_le_bytes(a)
+}
+
 /// The span of the footer message, when `bytes` end in a stream footer
-/// that rerun's footer reader can be given: `RRF2`, `FOOT`, one entry, and that entry's span inside the
-/// file before the footer. rerun 0.36's reader indexes the file with the
-/// span as found (and expects exactly one entry), so a damaged or foreign
-/// file must be kept from it.
+/// that rerun's footer reader can be given: `RRF2`, `FOOT`, one entry, and
+/// that entry's span inside the file before the footer. rerun 0.36's
+/// reader indexes the file with the span as found (and expects exactly one
+/// entry), so a damaged or foreign file must be kept from it.
 fn footer_span(bytes: &[u8]) -> Option<std::ops::Range<usize>> {
-    // The stream footer: one entry (start u64, length u64, CRC u32), then
-    // the FourCC, the identifier and the entry count (u32), little-endian.
-    const ENTRY: usize = 20;
-    const FIXED: usize = 12;
     let n = bytes.len();
-    if n < ENTRY + FIXED {
+    if n < STREAM_FOOTER {
         return None;
     }
-    let fixed = &bytes[n - FIXED..];
-    let u64_at = |b: &[u8], at: usize| {
-        let mut a = [0u8; 8];
-        a.copy_from_slice(&b[at..at + 8]);
-        u64::from_le_bytes(a)
-    };
+    let fixed = &bytes[n - FOOTER_FIXED..];
     let count = u32::from_le_bytes([fixed[8], fixed[9], fixed[10], fixed[11]]);
     if &fixed[0..4] != b"RRF2" || &fixed[4..8] != b"FOOT" || count != 1 {
         return None;
     }
-    let entry = &bytes[n - FIXED - ENTRY..n - FIXED];
-    let (start, len) = (u64_at(entry, 0), u64_at(entry, 8));
+    let entry = n - STREAM_FOOTER;
+    let (start, len) = (le_u64(bytes, entry), le_u64(bytes, entry + 8));
     let end = start.checked_add(len)?;
-    (end <= (n - FIXED - ENTRY) as u64).then_some(start as usize..end as usize)
+    (end <= entry as u64).then_some(start as usize..end as usize)
 }
 
 /// What the framing of an `.rrd` stream holds, as rerun 0.36's decoder
@@ -164,8 +168,6 @@ pub(crate) struct Frames {
 const STREAM_HEADER: usize = 12;
 /// A message header: kind (u64), payload length (u64).
 const MESSAGE_HEADER: usize = 16;
-/// The stream footer after an end message: one entry and the fixed part.
-const STREAM_FOOTER: usize = 32;
 /// The message kinds rerun 0.36 knows; any other number makes its decoder
 /// look for a new stream header at that place.
 const KIND_END: u64 = 0;
@@ -182,11 +184,6 @@ const LZ4_MAX_RATIO: u64 = 255;
 /// decompressed size, before checking it against the data).
 pub(crate) fn scan_frames(bytes: &bytes::Bytes) -> Frames {
     let n = bytes.len();
-    let u64_at = |at: usize| {
-        let mut a = [0u8; 8];
-        a.copy_from_slice(&bytes[at..at + 8]);
-        u64::from_le_bytes(a)
-    };
     let mut frames = Frames::default();
     let mut pos = 0usize;
     'streams: while pos < n {
@@ -196,7 +193,7 @@ pub(crate) fn scan_frames(bytes: &bytes::Bytes) -> Frames {
         pos += STREAM_HEADER;
         frames.sound_len = pos;
         while n - pos >= MESSAGE_HEADER {
-            let (kind, len) = (u64_at(pos), u64_at(pos + 8));
+            let (kind, len) = (le_u64(bytes, pos), le_u64(bytes, pos + 8));
             if kind > KIND_LAST {
                 // The decoder reads a stream header here.
                 continue 'streams;
@@ -206,10 +203,10 @@ pub(crate) fn scan_frames(bytes: &bytes::Bytes) -> Frames {
                 return frames;
             }
             let end = start + len as usize;
-            if kind == KIND_ARROW && !arrow_payload_is_sound(bytes.slice(start..end)) {
-                return frames;
-            }
             if kind == KIND_ARROW {
+                if !arrow_payload_is_sound(bytes.slice(start..end)) {
+                    return frames;
+                }
                 frames.arrow_payloads.insert((start as u64, len));
             }
             pos = end;
