@@ -210,6 +210,8 @@ pub struct McapRecorder {
     block: Block,
     slices: usize,
     line_state: Vec<Option<bool>>,
+    /// Whether the writer thread has been told the run ended.
+    ended: bool,
 }
 
 impl McapRecorder {
@@ -278,6 +280,7 @@ impl McapRecorder {
             block: Block::default(),
             slices,
             line_state: vec![None; lines],
+            ended: false,
         })
     }
 
@@ -368,7 +371,11 @@ impl Observer for McapRecorder {
         Ok(())
     }
 
-    fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
+    fn end(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
+        if self.ended {
+            return Ok(());
+        }
+        self.ended = true;
         self.send_block()?;
         // Events in time order: loss (WARN), return (INFO).
         let events = crate::schema::events::event_log(summary)
@@ -390,6 +397,11 @@ impl Observer for McapRecorder {
             summary_json,
             end_ns,
         })?;
+        Ok(())
+    }
+
+    fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
+        self.end(t, summary)?;
         Ok(self.worker_result()?)
     }
 }

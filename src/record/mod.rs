@@ -10,6 +10,7 @@ pub mod mcap;
 pub(crate) mod mcap_file;
 pub mod memory;
 pub mod rrd;
+pub(crate) mod rrd_encoder;
 pub(crate) mod rrd_stream;
 
 pub use mcap_file::McapFile;

@@ -113,6 +113,8 @@ pub struct RrdRecorder {
     plane_every: u64,
     line_state: Vec<Option<bool>>,
     line_changes: Vec<LineChange>,
+    /// Whether the writer thread has been told the run ended.
+    ended: bool,
 }
 
 /// The default layout: the force with its events, each displacement on its
@@ -793,6 +795,7 @@ impl RrdRecorder {
             plane_every: 1,
             line_state: vec![None; lines],
             line_changes: Vec::new(),
+            ended: false,
         })
     }
 
@@ -898,7 +901,11 @@ impl Observer for RrdRecorder {
         Ok(())
     }
 
-    fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
+    fn end(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
+        if self.ended {
+            return Ok(());
+        }
+        self.ended = true;
         self.send_block()?;
         let line_changes = std::mem::take(&mut self.line_changes);
         self.send(Job::Finish {
@@ -906,6 +913,11 @@ impl Observer for RrdRecorder {
             summary: Box::new(summary.clone()),
             line_changes,
         })?;
+        Ok(())
+    }
+
+    fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
+        self.end(t, summary)?;
         Ok(self.worker_result()?)
     }
 }

@@ -8,7 +8,7 @@
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::Arc;
 use std::time::Duration;
 
 use rerun::blueprint::Blueprint;
@@ -18,62 +18,30 @@ use rerun::external::arrow::array::{
 use rerun::external::arrow::buffer::OffsetBuffer;
 use rerun::external::arrow::datatypes::{DataType, Field};
 use rerun::external::re_build_info::CrateVersion;
-use rerun::external::re_log_encoding::{EncodeError, Encoder, EncodingOptions};
+use rerun::external::re_log_encoding::{EncodeError, EncodingOptions};
 use rerun::log::LogMsg;
 use rerun::sink::{LogSink, SinkFlushError};
 use rerun::Loggable as _;
 use rerun::{RecordingStream, Scalars, SerializedComponentColumn, TimeColumn};
 
+use super::rrd_encoder::{EncoderInput, RrdEncoder};
 use super::RecordError;
 use crate::schema::{INTERFERENCE, SCALAR_TRACES};
 
-/// The encoder and the first error it met.
-struct SinkState {
-    encoder: Option<Encoder<BufWriter<File>>>,
-    /// The first error, until a writer takes it to report it.
-    error: Option<EncodeError>,
-    /// Set by the first error and never cleared: nothing more is written.
-    failed: bool,
-}
-
-/// Locks the state, whatever a panicking thread left in it.
-fn lock(state: &Mutex<SinkState>) -> MutexGuard<'_, SinkState> {
-    state
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-}
-
-/// The stream's sink: encodes each message into the file on the stream's
-/// own thread. After the first error it drops everything sent to it.
+/// The stream's sink: hands each message to the encoder, from the stream's
+/// own thread. After the first error the encoder drops what it is sent.
 struct FileSink {
-    state: Arc<Mutex<SinkState>>,
+    input: EncoderInput,
 }
 
 impl LogSink for FileSink {
     fn send(&self, msg: LogMsg) {
-        let mut s = lock(&self.state);
-        if s.failed {
-            return;
-        }
-        if let Some(encoder) = s.encoder.as_mut() {
-            if let Err(e) = encoder.append(&msg) {
-                s.error = Some(e);
-                s.failed = true;
-            }
-        }
+        self.input.append(msg);
     }
 
     fn flush_blocking(&self, _timeout: Duration) -> Result<(), SinkFlushError> {
-        let mut s = lock(&self.state);
-        if !s.failed {
-            if let Some(encoder) = s.encoder.as_mut() {
-                if let Err(e) = encoder.flush_blocking() {
-                    s.error = Some(e);
-                    s.failed = true;
-                }
-            }
-        }
-        if s.failed {
+        self.input.flush();
+        if self.input.failed() {
             Err(SinkFlushError::failed("an earlier write failed"))
         } else {
             Ok(())
@@ -92,12 +60,11 @@ fn encode_error(path: &Path, e: EncodeError) -> RecordError {
     }
 }
 
-/// The sink's first error, if any, taken out of the state.
-fn first_error(state: &Mutex<SinkState>, path: &Path) -> Result<(), RecordError> {
-    let mut s = lock(state);
-    match s.error.take() {
+/// The encoder's first error, if any, taken out of it.
+fn first_error(input: &EncoderInput, path: &Path) -> Result<(), RecordError> {
+    match input.take_error() {
         Some(e) => Err(encode_error(path, e)),
-        None if s.failed => Err(RecordError::rerun(path, "an earlier write failed")),
+        None if input.failed() => Err(RecordError::rerun(path, "an earlier write failed")),
         None => Ok(()),
     }
 }
@@ -105,7 +72,7 @@ fn first_error(state: &Mutex<SinkState>, path: &Path) -> Result<(), RecordError>
 /// An `.rrd` being written into a file opened by the caller.
 pub struct RrdStream {
     rec: RecordingStream,
-    state: Arc<Mutex<SinkState>>,
+    encoder: RrdEncoder<BufWriter<File>>,
     path: PathBuf,
 }
 
@@ -119,17 +86,14 @@ impl RrdStream {
         name: String,
         blueprint: Blueprint,
     ) -> Result<RrdStream, RecordError> {
-        let encoder = Encoder::new_eager(
+        let threads = std::thread::available_parallelism().map_or(2, |n| n.get().clamp(2, 4));
+        let encoder = RrdEncoder::new(
             CrateVersion::LOCAL,
             EncodingOptions::PROTOBUF_COMPRESSED,
             BufWriter::with_capacity(1 << 20, file),
+            threads,
         )
         .map_err(|e| encode_error(path, e))?;
-        let state = Arc::new(Mutex::new(SinkState {
-            encoder: Some(encoder),
-            error: None,
-            failed: false,
-        }));
         let rec = rerun::RecordingStreamBuilder::new("gearbounce")
             .recording_name(name)
             .enabled(true)
@@ -137,12 +101,12 @@ impl RrdStream {
             .buffered()
             .map_err(|e| RecordError::rerun(path, e))?;
         rec.set_sink(Box::new(FileSink {
-            state: state.clone(),
+            input: encoder.input().clone(),
         }));
         rec.set_log_time_enabled(false);
         Ok(RrdStream {
             rec,
-            state,
+            encoder,
             path: path.to_path_buf(),
         })
     }
@@ -160,27 +124,21 @@ impl RrdStream {
     /// The first write error so far, if any; a writer checks this after
     /// each block so that a full disk stops the run at once.
     pub(crate) fn check(&self) -> Result<(), RecordError> {
-        first_error(&self.state, &self.path)
+        first_error(self.encoder.input(), &self.path)
     }
 
     /// Sends everything logged, writes the footer with the chunk manifest
     /// and flushes and syncs the file. Only then is the file whole (the
     /// caller renames it).
     pub(crate) fn close(self) -> Result<(), RecordError> {
-        let RrdStream { rec, state, path } = self;
+        let RrdStream { rec, encoder, path } = self;
         let flushed = rec.flush_blocking();
         // The last handle: dropping it sends what is left to the sink and
         // joins the stream's threads.
         drop(rec);
-        first_error(&state, &path)?;
+        first_error(encoder.input(), &path)?;
         flushed.map_err(|e| RecordError::rerun(&path, e))?;
-        let mut s = lock(&state);
-        let mut encoder = s
-            .encoder
-            .take()
-            .ok_or_else(|| RecordError::rerun(&path, "the stream was already closed"))?;
-        encoder.finish().map_err(|e| encode_error(&path, e))?;
-        let writer = encoder.into_inner().map_err(|e| encode_error(&path, e))?;
+        let writer = encoder.finish().map_err(|e| encode_error(&path, e))?;
         let file = writer.into_inner().map_err(|e| RecordError::Io {
             path: path.clone(),
             cause: e.into_error(),

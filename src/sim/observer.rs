@@ -100,6 +100,18 @@ pub trait Observer {
     fn sample(&mut self, _sample: &Sample<'_>) -> Result<(), ObserverError> {
         Ok(())
     }
+    /// Called once at the end, whatever the termination, before
+    /// [`Observer::finish`]: an observer that writes on threads of its own
+    /// hands them the end of the run here and returns without waiting, so
+    /// that the observers of a run close their files side by side rather
+    /// than one after another. `finish` then waits. By default nothing.
+    fn end(
+        &mut self,
+        _termination: Termination,
+        _summary: &RunSummary,
+    ) -> Result<(), ObserverError> {
+        Ok(())
+    }
     /// Called once at the end, whatever the termination.
     fn finish(
         &mut self,
@@ -133,9 +145,20 @@ impl Observer for Fanout<'_> {
     fn sample(&mut self, sample: &Sample<'_>) -> Result<(), ObserverError> {
         self.observers.iter_mut().try_for_each(|o| o.sample(sample))
     }
-    fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
-        // Finish every observer even if one fails, so files get closed.
+    fn end(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
+        // End every observer even if one fails, so files get closed.
         let mut first_err = None;
+        for o in self.observers.iter_mut() {
+            if let Err(e) = o.end(t, summary) {
+                first_err.get_or_insert(e);
+            }
+        }
+        first_err.map_or(Ok(()), Err)
+    }
+    fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
+        // Every observer's writers are told first, then each is waited on;
+        // all are finished even if one fails, so files get closed.
+        let mut first_err = self.end(t, summary).err();
         for o in self.observers.iter_mut() {
             if let Err(e) = o.finish(t, summary) {
                 first_err.get_or_insert(e);
