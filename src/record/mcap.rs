@@ -35,7 +35,7 @@ use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Terminati
 /// Instants per block handed to the writer thread.
 const BLOCK: usize = 4096;
 /// Blocks in flight between the run and the writer thread.
-const BLOCKS_IN_FLIGHT: usize = 8;
+const BLOCKS_IN_FLIGHT: usize = 2;
 
 /// The channel ids of a run's topics.
 struct Channels {

@@ -51,7 +51,7 @@ const CHUNK_SIZE: usize = 1 << 20;
 /// compression, the largest cost of the file, takes about half the time.
 const ZSTD_LEVEL: i32 = -3;
 /// Chunks queued for compression.
-const CHUNKS_IN_FLIGHT: usize = 8;
+const CHUNKS_IN_FLIGHT: usize = 4;
 /// Threads compressing chunks side by side. Compression is most of the
 /// file's cost, and with a single thread it is the longest stage of a run
 /// that writes both an `.rrd` and an `.mcap`.

@@ -52,7 +52,7 @@ use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Terminati
 /// Instants per block handed to the writer thread.
 const BLOCK: usize = 4096;
 /// Blocks in flight between the run and the writer thread.
-const BLOCKS_IN_FLIGHT: usize = 8;
+const BLOCKS_IN_FLIGHT: usize = 2;
 /// Most contact-pattern frames written; longer runs write every n-th
 /// instant (the viewer shows the latest frame at or before the time).
 const MAX_PLANE_FRAMES: u64 = 10_000;

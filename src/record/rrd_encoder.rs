@@ -33,7 +33,7 @@ use rerun::external::re_log_types::{LogMsg, StoreId};
 /// writer: enough to keep the pool busy while the writer waits on the
 /// oldest, few enough to bound the memory (a message is one chunk, at most
 /// a few MB).
-const IN_FLIGHT: usize = 16;
+const IN_FLIGHT: usize = 8;
 
 /// One message, encoded by a pool thread.
 struct Encoded {

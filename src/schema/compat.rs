@@ -183,15 +183,59 @@ const LZ4_MAX_RATIO: u64 = 255;
 /// (the decoder would allocate a message's length, or an Arrow payload's
 /// decompressed size, before checking it against the data).
 pub(crate) fn scan_frames(bytes: &bytes::Bytes) -> Frames {
+    use rayon::prelude::*;
+    let framed = walk_frames(bytes);
+    // The Arrow payloads' checks (each decompressed and its IPC walked) are
+    // most of the work, and independent: side by side, then cut at the
+    // first one that fails, as a walk that checked each in turn would.
+    let first_bad = framed.arrow.par_iter().position_first(|&(start, len, _)| {
+        !arrow_payload_is_sound(bytes.slice(start..start + len as usize))
+    });
+    match first_bad {
+        None => Frames {
+            sound_len: framed.sound_len,
+            arrow_payloads: framed
+                .arrow
+                .iter()
+                .map(|&(start, len, _)| (start as u64, len))
+                .collect(),
+        },
+        Some(bad) => Frames {
+            sound_len: framed.arrow[bad].2,
+            arrow_payloads: framed.arrow[..bad]
+                .iter()
+                .map(|&(start, len, _)| (start as u64, len))
+                .collect(),
+        },
+    }
+}
+
+/// The framing alone, before any payload is looked into.
+struct Framing {
+    /// Bytes from the start whose messages fit in the file.
+    sound_len: usize,
+    /// Each Arrow message: payload start, payload length, and the sound
+    /// length before it (where the file stops framing soundly if this
+    /// payload is bad).
+    arrow: Vec<(usize, u64, usize)>,
+}
+
+/// Walks the message frames of `bytes` as rerun's stream decoder will,
+/// stopping at the first one that is cut short or claims more than the file
+/// holds.
+fn walk_frames(bytes: &[u8]) -> Framing {
     let n = bytes.len();
-    let mut frames = Frames::default();
+    let mut framed = Framing {
+        sound_len: 0,
+        arrow: Vec::new(),
+    };
     let mut pos = 0usize;
     'streams: while pos < n {
         if n - pos < STREAM_HEADER || &bytes[pos..pos + 4] != b"RRF2" {
             break;
         }
         pos += STREAM_HEADER;
-        frames.sound_len = pos;
+        framed.sound_len = pos;
         while n - pos >= MESSAGE_HEADER {
             let (kind, len) = (le_u64(bytes, pos), le_u64(bytes, pos + 8));
             if kind > KIND_LAST {
@@ -200,30 +244,27 @@ pub(crate) fn scan_frames(bytes: &bytes::Bytes) -> Frames {
             }
             let start = pos + MESSAGE_HEADER;
             if len > (n - start) as u64 {
-                return frames;
+                return framed;
             }
             let end = start + len as usize;
             if kind == KIND_ARROW {
-                if !arrow_payload_is_sound(bytes.slice(start..end)) {
-                    return frames;
-                }
-                frames.arrow_payloads.insert((start as u64, len));
+                framed.arrow.push((start, len, framed.sound_len));
             }
             pos = end;
             if kind == KIND_END {
                 // The stream footer follows the end message.
                 if n - pos < STREAM_FOOTER {
-                    return frames;
+                    return framed;
                 }
                 pos += STREAM_FOOTER;
-                frames.sound_len = pos;
+                framed.sound_len = pos;
                 continue 'streams;
             }
-            frames.sound_len = pos;
+            framed.sound_len = pos;
         }
         break;
     }
-    frames
+    framed
 }
 
 /// Whether an Arrow message can be given to rerun's decoder: its claimed
