@@ -55,15 +55,17 @@ struct Block {
     times_ns: Vec<u64>,
     /// The scalar traces of each instant, in trace units.
     scalars: Vec<[f64; 8]>,
-    /// Interference of every instant (µm, lines × slices each).
-    interference_um: Vec<f32>,
+    /// Interference of every instant (µm, lines × slices each), as the
+    /// little-endian `float32` bytes the messages carry.
+    interference_um: Vec<u8>,
     /// Instants (index in this block) where a line's contact state
     /// changed, with every line's state there.
     line_states: Vec<(usize, Vec<bool>)>,
     /// Back-flank force of each instant (N), with backlash.
     back_force_n: Vec<f64>,
-    /// Back-flank interference of every instant (µm), with backlash.
-    back_interference_um: Vec<f32>,
+    /// Back-flank interference of every instant (µm, little-endian
+    /// `float32` bytes), with backlash.
+    back_interference_um: Vec<u8>,
 }
 
 impl Block {
@@ -99,13 +101,12 @@ struct Worker {
     slices: usize,
     /// One message, reused.
     cdr: Cdr,
-    /// A scalar trace's message, encoded once; only its last 8 bytes (the
-    /// value) change.
-    scalar: Vec<u8>,
-    /// An interference message's layout, encoded once; its data follow.
-    interference: Cdr,
-    /// Length of that layout (bytes).
-    interference_head: usize,
+    /// A scalar trace's message up to its value, encoded once: the value's
+    /// 8 bytes follow.
+    scalar_head: Vec<u8>,
+    /// An interference message up to its data (the layout and the array
+    /// length), encoded once: the `float32` bytes follow.
+    interference_head: Vec<u8>,
 }
 
 impl Worker {
@@ -114,33 +115,38 @@ impl Worker {
     }
 
     /// Writes a block's messages in instant order: the scalars, the
-    /// interference array, then the line states where they changed.
+    /// interference array, then the line states where they changed. Each
+    /// message goes straight into the chunk: its encoded head, then the
+    /// value or the array bytes of the block.
     fn write_block(&mut self, b: &Block) -> Result<(), RecordError> {
-        let per = self.lines * self.slices;
+        let bytes_per = 4 * self.lines * self.slices;
         let mut changes = b.line_states.iter().peekable();
-        let value_at = self.scalar.len() - 8;
         for (i, (&ns, values)) in b.times_ns.iter().zip(&b.scalars).enumerate() {
             for (&channel, &v) in self.channels.scalars.iter().zip(values) {
-                self.scalar[value_at..].copy_from_slice(&v.to_le_bytes());
-                self.file.write(channel, ns, &self.scalar)?;
-            }
-            if let Some(um) = b.interference_um.get(i * per..(i + 1) * per) {
-                self.interference.truncate(self.interference_head);
-                self.interference.f32s(um);
                 self.file
-                    .write(self.channels.interference, ns, self.interference.bytes())?;
+                    .write_parts(channel, ns, &self.scalar_head, &v.to_le_bytes())?;
+            }
+            let at = i * bytes_per..(i + 1) * bytes_per;
+            if let Some(um) = b.interference_um.get(at.clone()) {
+                self.file.write_parts(
+                    self.channels.interference,
+                    ns,
+                    &self.interference_head,
+                    um,
+                )?;
             }
             if let Some((force_channel, pattern_channel)) = self.channels.back {
-                if let (Some(&f), Some(um)) = (
-                    b.back_force_n.get(i),
-                    b.back_interference_um.get(i * per..(i + 1) * per),
-                ) {
-                    self.scalar[value_at..].copy_from_slice(&f.to_le_bytes());
-                    self.file.write(force_channel, ns, &self.scalar)?;
-                    self.interference.truncate(self.interference_head);
-                    self.interference.f32s(um);
+                if let (Some(&f), Some(um)) =
+                    (b.back_force_n.get(i), b.back_interference_um.get(at))
+                {
+                    self.file.write_parts(
+                        force_channel,
+                        ns,
+                        &self.scalar_head,
+                        &f.to_le_bytes(),
+                    )?;
                     self.file
-                        .write(pattern_channel, ns, self.interference.bytes())?;
+                        .write_parts(pattern_channel, ns, &self.interference_head, um)?;
                 }
             }
             if let Some((_, states)) = changes.next_if(|(at, _)| *at == i) {
@@ -252,18 +258,19 @@ impl McapRecorder {
         let mut one = Cdr::new();
         one.layout(&[]);
         one.f64s(&[0.0]);
-        let scalar = one.bytes().to_vec();
+        let scalar_head = one.bytes()[..one.len() - 8].to_vec();
         let mut interference = Cdr::new();
         interference.layout(&[("line", lines as u32), ("slice", slices as u32)]);
-        let interference_head = interference.len();
+        // A `float32[]` is its length, then its values.
+        interference.u32((lines * slices) as u32);
+        let interference_head = interference.bytes().to_vec();
         let worker = Worker {
             file: w,
             channels,
             lines,
             slices,
             cdr: Cdr::new(),
-            scalar,
-            interference,
+            scalar_head,
             interference_head,
         };
         let (jobs, inbox) = sync_channel(BLOCKS_IN_FLIGHT);
@@ -333,7 +340,7 @@ impl Observer for McapRecorder {
         let per = info.slices * info.contact_lines;
         self.block.times_ns.reserve(BLOCK);
         self.block.scalars.reserve(BLOCK);
-        self.block.interference_um.reserve(BLOCK * per);
+        self.block.interference_um.reserve(4 * BLOCK * per);
         Ok(())
     }
 
@@ -344,7 +351,8 @@ impl Observer for McapRecorder {
         b.scalars
             .push(TraceRow::from_sample(s).scalars_in_trace_units());
         if let Some(delta) = s.interference_m {
-            b.interference_um.extend(interference_um(delta));
+            b.interference_um
+                .extend(interference_um(delta).flat_map(f32::to_le_bytes));
             let mut changed = false;
             for (state, touching) in self
                 .line_state
@@ -363,7 +371,8 @@ impl Observer for McapRecorder {
         }
         if let Some(back) = s.back_interference_m {
             b.back_force_n.push(s.back_contact.force_n);
-            b.back_interference_um.extend(interference_um(back));
+            b.back_interference_um
+                .extend(interference_um(back).flat_map(f32::to_le_bytes));
         }
         if self.block.times_ns.len() >= BLOCK {
             self.send_block()?;

@@ -532,6 +532,18 @@ impl McapFile {
         time_ns: u64,
         data: &[u8],
     ) -> Result<(), RecordError> {
+        self.write_parts(channel, time_ns, data, &[])
+    }
+
+    /// Writes one message whose data are `head` then `tail`, each copied
+    /// once, straight into the chunk.
+    pub(crate) fn write_parts(
+        &mut self,
+        channel: u16,
+        time_ns: u64,
+        head: &[u8],
+        tail: &[u8],
+    ) -> Result<(), RecordError> {
         let (Some(info), Some(index)) = (
             self.channels.get_mut(usize::from(channel)),
             self.chunk_indexes.get_mut(usize::from(channel)),
@@ -546,15 +558,17 @@ impl McapFile {
         let offset = self.chunk.len() as u64;
         // The record's head in one copy: opcode, length, channel,
         // sequence, log time, publish time.
-        let mut head = [0u8; 31];
-        head[0] = op::MESSAGE;
-        head[1..9].copy_from_slice(&((2 + 4 + 8 + 8 + data.len()) as u64).to_le_bytes());
-        head[9..11].copy_from_slice(&channel.to_le_bytes());
-        head[11..15].copy_from_slice(&self.sequence.to_le_bytes());
-        head[15..23].copy_from_slice(&time_ns.to_le_bytes());
-        head[23..31].copy_from_slice(&time_ns.to_le_bytes());
-        self.chunk.extend_from_slice(&head);
-        self.chunk.extend_from_slice(data);
+        let mut record = [0u8; 31];
+        record[0] = op::MESSAGE;
+        let len = 2 + 4 + 8 + 8 + head.len() + tail.len();
+        record[1..9].copy_from_slice(&(len as u64).to_le_bytes());
+        record[9..11].copy_from_slice(&channel.to_le_bytes());
+        record[11..15].copy_from_slice(&self.sequence.to_le_bytes());
+        record[15..23].copy_from_slice(&time_ns.to_le_bytes());
+        record[23..31].copy_from_slice(&time_ns.to_le_bytes());
+        self.chunk.extend_from_slice(&record);
+        self.chunk.extend_from_slice(head);
+        self.chunk.extend_from_slice(tail);
         index.push((time_ns, offset));
         let widen = |b: Option<(u64, u64)>| match b {
             None => (time_ns, time_ns),

@@ -65,11 +65,6 @@ impl Cdr {
     pub fn len(&self) -> usize {
         self.buf.len()
     }
-    /// Cuts the message back to its first `len` bytes (never below the
-    /// header): a prefix encoded once, refilled per message.
-    pub fn truncate(&mut self, len: usize) {
-        self.buf.truncate(len.max(4));
-    }
     fn align(&mut self, n: usize) {
         while (self.buf.len() - 4) % n != 0 {
             self.buf.push(0);
