@@ -16,14 +16,19 @@
 //!   never a mix), then each directory synced. A run that did not complete
 //!   renames its files to `NAME.interrupted.EXT` or `NAME.failed.EXT`, so
 //!   a file under the name asked for is always complete.
+//! - **Sent to the disk as written** ([`WriteBehind`]): the recordings
+//!   start the writeback of their data as they go, so the sync at commit
+//!   has little left to wait for.
 //! - **Nothing left behind**: temporary files of a command that fails are
 //!   removed, and [`emergency_cleanup`] removes them from a signal handler
 //!   when the process must end at once.
 
 mod cleanup;
 mod lock;
+mod write_behind;
 
 pub use cleanup::emergency_cleanup;
+pub use write_behind::WriteBehind;
 
 use std::fs::File;
 use std::path::{Path, PathBuf};

@@ -24,6 +24,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use super::RecordError;
+use crate::output::WriteBehind;
 use crate::schema::cdr::{self, multi_array_schema};
 use crate::schema::{key, MCAP_CONFIG_ATTACHMENT, MCAP_DESIGN_METADATA};
 
@@ -184,7 +185,7 @@ enum Piece {
 
 /// What the writing thread knows when it is done.
 struct Written {
-    out: BufWriter<File>,
+    out: BufWriter<WriteBehind>,
     position: u64,
     data_crc: crc32fast::Hasher,
     chunk_indexes: Vec<Vec<u8>>,
@@ -196,7 +197,7 @@ struct Written {
 /// compressing thread is done with it), keeping the data section's CRC and
 /// the chunk indexes.
 fn write_pieces(
-    out: BufWriter<File>,
+    out: BufWriter<WriteBehind>,
     start: &[u8],
     pieces: Receiver<Piece>,
 ) -> std::io::Result<Written> {
@@ -346,7 +347,7 @@ impl McapFile {
                 .map_err(|e| RecordError::io(path, e))?;
             compressors.push(handle);
         }
-        let out = BufWriter::with_capacity(1 << 20, file);
+        let out = BufWriter::with_capacity(1 << 20, WriteBehind::new(file));
         let writer = std::thread::Builder::new()
             .name("mcap-chunks".into())
             .spawn(move || write_pieces(out, &start, inbox))
@@ -744,7 +745,10 @@ impl McapFile {
         out.write_all(&tail).map_err(io)?;
         position += tail.len() as u64;
         let _ = position;
-        let file = out.into_inner().map_err(|e| io(e.into_error()))?;
+        let file = out
+            .into_inner()
+            .map_err(|e| io(e.into_error()))?
+            .into_file();
         // Synced here, on the writer's thread, while other writers may
         // still be working: the commit's own sync then finds nothing left.
         file.sync_all().map_err(io)?;

@@ -26,6 +26,7 @@ use rerun::{RecordingStream, Scalars, SerializedComponentColumn, TimeColumn};
 
 use super::rrd_encoder::{EncoderInput, RrdEncoder};
 use super::RecordError;
+use crate::output::WriteBehind;
 use crate::schema::{INTERFERENCE, SCALAR_TRACES};
 
 /// The stream's sink: hands each message to the encoder, from the stream's
@@ -72,7 +73,7 @@ fn first_error(input: &EncoderInput, path: &Path) -> Result<(), RecordError> {
 /// An `.rrd` being written into a file opened by the caller.
 pub struct RrdStream {
     rec: RecordingStream,
-    encoder: RrdEncoder<BufWriter<File>>,
+    encoder: RrdEncoder<BufWriter<WriteBehind>>,
     path: PathBuf,
 }
 
@@ -90,7 +91,7 @@ impl RrdStream {
         let encoder = RrdEncoder::new(
             CrateVersion::LOCAL,
             EncodingOptions::PROTOBUF_COMPRESSED,
-            BufWriter::with_capacity(1 << 20, file),
+            BufWriter::with_capacity(1 << 20, WriteBehind::new(file)),
             threads,
         )
         .map_err(|e| encode_error(path, e))?;
@@ -139,10 +140,13 @@ impl RrdStream {
         first_error(encoder.input(), &path)?;
         flushed.map_err(|e| RecordError::rerun(&path, e))?;
         let writer = encoder.finish().map_err(|e| encode_error(&path, e))?;
-        let file = writer.into_inner().map_err(|e| RecordError::Io {
-            path: path.clone(),
-            cause: e.into_error(),
-        })?;
+        let file = writer
+            .into_inner()
+            .map_err(|e| RecordError::Io {
+                path: path.clone(),
+                cause: e.into_error(),
+            })?
+            .into_file();
         // Synced here, on the writer's thread, while other writers may
         // still be working: the commit's own sync then finds nothing left.
         file.sync_all()
