@@ -11,9 +11,12 @@
 //! of threads; one writer thread puts the results in the file in the order
 //! the messages came and builds the manifests. In a run recording that
 //! work was the longest stage: the stream's thread was busy from start to
-//! end while the other core waited. The bytes are those rerun's encoder
-//! writes for the same messages (the unit test below compares them), so
-//! every rerun reader and `rerun rrd verify` read the files as before.
+//! end while the other core waited. The messages are byte for byte those
+//! rerun's encoder writes, and the footer holds the same manifests (rerun
+//! itself lists a manifest schema's fields in hash-map order, so two
+//! encoders' footers differ in that order only); the unit tests below check
+//! both, and every rerun reader and `rerun rrd verify` read the files as
+//! before.
 
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -1,9 +1,10 @@
 //! A rerun `.rrd` file being written, shared by the run recorder and the
-//! derived products: a recording stream whose sink encodes straight into a
-//! file this crate owns, so that a write error (a full disk, a lost
-//! network share) is caught at once with the operating system's reason,
-//! stops the writer, and is returned rather than waited on; and the
-//! column helpers the writers build their data with.
+//! derived products: a recording stream whose sink hands each message to
+//! this crate's encoder ([`super::rrd_encoder`], its work on threads of its
+//! own), writing into a file this crate owns, so that a write error (a full
+//! disk, a lost network share) is caught at once with the operating
+//! system's reason, stops the writer, and is returned rather than waited
+//! on; and the column helpers the writers build their data with.
 
 use std::fs::File;
 use std::io::BufWriter;
