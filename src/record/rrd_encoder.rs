@@ -72,12 +72,16 @@ struct Failure {
 }
 
 impl Failure {
+    /// The slot of the first error, whatever a panicking thread left in it.
+    fn error(&self) -> std::sync::MutexGuard<'_, Option<EncodeError>> {
+        self.error
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
     fn set(&self, e: EncodeError) {
         if !self.failed.swap(true, Ordering::SeqCst) {
-            *self
-                .error
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(e);
+            *self.error() = Some(e);
         }
     }
 }
@@ -122,11 +126,7 @@ impl EncoderInput {
 
     /// The first error, if it has not been taken yet.
     pub(crate) fn take_error(&self) -> Option<EncodeError> {
-        self.failure
-            .error
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .take()
+        self.failure.error().take()
     }
 }
 
@@ -161,9 +161,9 @@ impl<W: Write + Send + 'static> RrdEncoder<W> {
         let failure = Arc::new(Failure::default());
         let (jobs, job_queue) = sync_channel::<Job>(IN_FLIGHT);
         let job_queue = Arc::new(Mutex::new(job_queue));
+        let compression = options.compression;
         for _ in 0..threads.max(1) {
             let queue = job_queue.clone();
-            let compression = options.compression;
             std::thread::Builder::new()
                 .name("rrd-encode".into())
                 .spawn(move || encode_jobs(&queue, compression))?;
@@ -287,11 +287,11 @@ impl<W: Write> Writer<W> {
             len: footer.encoded_len() as u64,
         }
         .to_rrd_bytes(&mut bytes)?;
-        let footer_at = self.position + bytes.len() as u64;
-        let mut footer_bytes = Vec::new();
-        footer.to_rrd_bytes(&mut footer_bytes)?;
-        bytes.extend_from_slice(&footer_bytes);
-        StreamFooter::from_rrd_footer_bytes(footer_at, &footer_bytes).to_rrd_bytes(&mut bytes)?;
+        let footer_from = bytes.len();
+        footer.to_rrd_bytes(&mut bytes)?;
+        let footer_at = self.position + footer_from as u64;
+        StreamFooter::from_rrd_footer_bytes(footer_at, &bytes[footer_from..])
+            .to_rrd_bytes(&mut bytes)?;
         self.out.write_all(&bytes)?;
         self.out.flush()?;
         Ok(self.out)

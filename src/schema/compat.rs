@@ -191,22 +191,13 @@ pub(crate) fn scan_frames(bytes: &bytes::Bytes) -> Frames {
     let first_bad = framed.arrow.par_iter().position_first(|&(start, len, _)| {
         !arrow_payload_is_sound(bytes.slice(start..start + len as usize))
     });
-    match first_bad {
-        None => Frames {
-            sound_len: framed.sound_len,
-            arrow_payloads: framed
-                .arrow
-                .iter()
-                .map(|&(start, len, _)| (start as u64, len))
-                .collect(),
-        },
-        Some(bad) => Frames {
-            sound_len: framed.arrow[bad].2,
-            arrow_payloads: framed.arrow[..bad]
-                .iter()
-                .map(|&(start, len, _)| (start as u64, len))
-                .collect(),
-        },
+    let cut = first_bad.unwrap_or(framed.arrow.len());
+    Frames {
+        sound_len: first_bad.map_or(framed.sound_len, |bad| framed.arrow[bad].2),
+        arrow_payloads: framed.arrow[..cut]
+            .iter()
+            .map(|&(start, len, _)| (start as u64, len))
+            .collect(),
     }
 }
 
