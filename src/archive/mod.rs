@@ -126,7 +126,6 @@ impl ArchiveError {
 /// Refuses anything but an existing regular file (following symbolic
 /// links), without opening it: a FIFO or a device would block or never end.
 pub fn check_regular(path: &Path) -> Result<u64, ArchiveError> {
-    use std::os::unix::fs::FileTypeExt as _;
     let m = match std::fs::metadata(path) {
         Ok(m) => m,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -139,22 +138,10 @@ pub fn check_regular(path: &Path) -> Result<u64, ArchiveError> {
             })
         }
     };
-    let t = m.file_type();
-    let what = if t.is_file() {
+    if m.is_file() {
         return Ok(m.len());
-    } else if t.is_dir() {
-        "a directory"
-    } else if t.is_fifo() {
-        "a FIFO"
-    } else if t.is_char_device() {
-        "a character device"
-    } else if t.is_block_device() {
-        "a block device"
-    } else if t.is_socket() {
-        "a socket"
-    } else {
-        "a special file"
-    };
+    }
+    let what = crate::output::file_kind(m.file_type());
     Err(ArchiveError::NotRegular {
         path: path.to_path_buf(),
         what,

@@ -211,31 +211,34 @@ pub struct OutputPlan {
     outputs: Vec<Wanted>,
 }
 
+/// What kind of file `t` is, as error messages name it ("a directory",
+/// "a FIFO", …).
+pub fn file_kind(t: std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt as _;
+    if t.is_file() {
+        "a regular file"
+    } else if t.is_dir() {
+        "a directory"
+    } else if t.is_symlink() {
+        "a symbolic link"
+    } else if t.is_fifo() {
+        "a FIFO"
+    } else if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "a special file"
+    }
+}
+
 /// What is at a path, without following a final symbolic link and without
 /// opening it (so a FIFO never blocks).
 fn kind_at(path: &Path) -> Result<Option<&'static str>, OutputError> {
-    use std::os::unix::fs::FileTypeExt as _;
     match std::fs::symlink_metadata(path) {
-        Ok(m) => {
-            let t = m.file_type();
-            Ok(Some(if t.is_file() {
-                "a regular file"
-            } else if t.is_dir() {
-                "a directory"
-            } else if t.is_symlink() {
-                "a symbolic link"
-            } else if t.is_fifo() {
-                "a FIFO"
-            } else if t.is_char_device() {
-                "a character device"
-            } else if t.is_block_device() {
-                "a block device"
-            } else if t.is_socket() {
-                "a socket"
-            } else {
-                "a special file"
-            }))
-        }
+        Ok(m) => Ok(Some(file_kind(m.file_type()))),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
         Err(e) => Err(OutputError::io(path, e)),
     }

@@ -17,11 +17,10 @@
 //! run writing both an `.rrd` and an `.mcap` uses both cores.
 
 use std::fs::File;
-use std::path::{Path, PathBuf};
-use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
-use std::thread::JoinHandle;
+use std::path::Path;
 
 use super::mcap_file::{McapFile, Schema};
+use super::writer::{self, BlockWriter, WriterThread};
 use super::{RecordError, RecordingMeta};
 use crate::model::ContactModel;
 use crate::schema::cdr::Cdr;
@@ -34,8 +33,6 @@ use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Terminati
 
 /// Instants per block handed to the writer thread.
 const BLOCK: usize = 4096;
-/// Blocks in flight between the run and the writer thread.
-const BLOCKS_IN_FLIGHT: usize = 2;
 
 /// The channel ids of a run's topics.
 struct Channels {
@@ -68,7 +65,11 @@ struct Block {
     back_interference_um: Vec<u8>,
 }
 
-impl Block {
+impl writer::Block for Block {
+    fn is_empty(&self) -> bool {
+        self.times_ns.is_empty()
+    }
+
     fn clear(&mut self) {
         self.times_ns.clear();
         self.scalars.clear();
@@ -79,18 +80,14 @@ impl Block {
     }
 }
 
-/// What the writer thread is told.
-enum Job {
-    /// Write these instants; send the block back to be refilled.
-    Block(Block),
-    /// Write the event log and the summary, and close the file.
-    Finish {
-        /// Events: (time s, level, text).
-        events: Vec<(f64, u8, String)>,
-        /// The summary message (JSON) and its log time (ns).
-        summary_json: String,
-        end_ns: u64,
-    },
+/// What the writer thread is handed at the end of the run: the event log
+/// and the summary, after which it closes the file.
+struct RunEnd {
+    /// Events: (time s, level, text).
+    events: Vec<(f64, u8, String)>,
+    /// The summary message (JSON) and its log time (ns).
+    summary_json: String,
+    end_ns: u64,
 }
 
 /// The writer thread's state.
@@ -118,7 +115,7 @@ impl Worker {
     /// interference array, then the line states where they changed. Each
     /// message goes straight into the chunk: its encoded head, then the
     /// value or the array bytes of the block.
-    fn write_block(&mut self, b: &Block) -> Result<(), RecordError> {
+    fn write_instants(&mut self, b: &Block) -> Result<(), RecordError> {
         let bytes_per = 4 * self.lines * self.slices;
         let mut changes = b.line_states.iter().peekable();
         for (i, (&ns, values)) in b.times_ns.iter().zip(&b.scalars).enumerate() {
@@ -160,12 +157,12 @@ impl Worker {
         Ok(())
     }
 
-    fn finish(
-        mut self,
-        events: Vec<(f64, u8, String)>,
-        summary_json: String,
-        end_ns: u64,
-    ) -> Result<(), RecordError> {
+    fn close(mut self, end: RunEnd) -> Result<(), RecordError> {
+        let RunEnd {
+            events,
+            summary_json,
+            end_ns,
+        } = end;
         for (time_s, log_level, text) in events {
             let ns = (time_s * 1e9).round() as u64;
             self.cdr.clear();
@@ -184,40 +181,29 @@ impl Worker {
         self.put(self.channels.summary, end_ns)?;
         self.file.close()
     }
+}
 
-    /// Serves jobs until the run finishes or a write fails.
-    fn serve(mut self, jobs: Receiver<Job>, spare: SyncSender<Block>) -> Result<(), RecordError> {
-        while let Ok(job) = jobs.recv() {
-            match job {
-                Job::Block(mut b) => {
-                    self.write_block(&b)?;
-                    b.clear();
-                    // The run may already have enough blocks: then this one goes.
-                    let _ = spare.try_send(b);
-                }
-                Job::Finish {
-                    events,
-                    summary_json,
-                    end_ns,
-                } => return self.finish(events, summary_json, end_ns),
-            }
-        }
-        // The run ended without finishing (it failed): the file is dropped.
-        Ok(())
+impl BlockWriter for Worker {
+    type Block = Block;
+    type Last = RunEnd;
+
+    fn write_block(&mut self, b: &Block) -> Result<(), RecordError> {
+        self.write_instants(b)
+    }
+
+    fn finish(self, end: RunEnd) -> Result<(), RecordError> {
+        self.close(end)
     }
 }
 
 /// Writes a run to an MCAP file.
 pub struct McapRecorder {
-    path: PathBuf,
-    jobs: Option<SyncSender<Job>>,
-    spare: Receiver<Block>,
-    worker: Option<JoinHandle<Result<(), RecordError>>>,
+    /// The recording's final path, for messages.
+    path: std::path::PathBuf,
+    writer: WriterThread<Worker>,
     block: Block,
     slices: usize,
     line_state: Vec<Option<bool>>,
-    /// Whether the writer thread has been told the run ended.
-    ended: bool,
 }
 
 impl McapRecorder {
@@ -273,61 +259,13 @@ impl McapRecorder {
             scalar_head,
             interference_head,
         };
-        let (jobs, inbox) = sync_channel(BLOCKS_IN_FLIGHT);
-        let (spare_tx, spare) = sync_channel(BLOCKS_IN_FLIGHT + 1);
-        let worker = std::thread::Builder::new()
-            .name("mcap-writer".into())
-            .spawn(move || worker.serve(inbox, spare_tx))
-            .map_err(|x| RecordError::io(path, x))?;
         Ok(McapRecorder {
             path: path.to_path_buf(),
-            jobs: Some(jobs),
-            spare,
-            worker: Some(worker),
+            writer: WriterThread::start("mcap-writer", "MCAP", path, worker)?,
             block: Block::default(),
             slices,
             line_state: vec![None; lines],
-            ended: false,
         })
-    }
-
-    /// The writer thread's error, once it has stopped.
-    fn worker_result(&mut self) -> Result<(), RecordError> {
-        self.jobs = None;
-        match self.worker.take().map(JoinHandle::join) {
-            Some(Ok(result)) => result,
-            Some(Err(_)) => Err(RecordError::io(
-                &self.path,
-                std::io::Error::other("the MCAP writer thread panicked"),
-            )),
-            None => Ok(()),
-        }
-    }
-
-    /// Hands `job` to the writer thread; if it has stopped, returns why.
-    fn send(&mut self, job: Job) -> Result<(), RecordError> {
-        let sent = match self.jobs.as_ref() {
-            Some(jobs) => jobs.send(job).is_ok(),
-            None => false,
-        };
-        if sent {
-            Ok(())
-        } else {
-            self.worker_result()?;
-            Err(RecordError::io(
-                &self.path,
-                std::io::Error::other("the MCAP writer stopped"),
-            ))
-        }
-    }
-
-    fn send_block(&mut self) -> Result<(), RecordError> {
-        if self.block.times_ns.is_empty() {
-            return Ok(());
-        }
-        let mut next = self.spare.try_recv().unwrap_or_default();
-        std::mem::swap(&mut next, &mut self.block);
-        self.send(Job::Block(next))
     }
 }
 
@@ -375,17 +313,16 @@ impl Observer for McapRecorder {
                 .extend(interference_um(back).flat_map(f32::to_le_bytes));
         }
         if self.block.times_ns.len() >= BLOCK {
-            self.send_block()?;
+            self.writer.hand_block(&mut self.block)?;
         }
         Ok(())
     }
 
     fn end(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
-        if self.ended {
+        if self.writer.ended() {
             return Ok(());
         }
-        self.ended = true;
-        self.send_block()?;
+        self.writer.hand_block(&mut self.block)?;
         // Events in time order: loss (WARN), return (INFO).
         let events = crate::schema::events::event_log(summary)
             .into_iter()
@@ -401,7 +338,7 @@ impl Observer for McapRecorder {
         );
         let summary_json = serde_json::Value::Object(json).to_string();
         let end_ns = (summary.steps as f64 * summary.time_step_s * 1e9).round() as u64;
-        self.send(Job::Finish {
+        self.writer.end(RunEnd {
             events,
             summary_json,
             end_ns,
@@ -411,17 +348,6 @@ impl Observer for McapRecorder {
 
     fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
         self.end(t, summary)?;
-        Ok(self.worker_result()?)
-    }
-}
-
-impl Drop for McapRecorder {
-    /// A recorder dropped before it finished (the run failed) stops its
-    /// writer thread before the file goes.
-    fn drop(&mut self) {
-        self.jobs = None;
-        if let Some(worker) = self.worker.take() {
-            let _ = worker.join();
-        }
+        Ok(self.writer.join()?)
     }
 }

@@ -12,6 +12,7 @@ pub mod memory;
 pub mod rrd;
 pub(crate) mod rrd_encoder;
 pub(crate) mod rrd_stream;
+pub(crate) mod writer;
 
 pub use mcap_file::McapFile;
 pub use memory::MemoryRecorder;

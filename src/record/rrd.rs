@@ -19,10 +19,8 @@
 //! run copies each instant into a block and carries on.
 
 use std::fs::File;
-use std::path::{Path, PathBuf};
-use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::path::Path;
 use std::sync::Arc;
-use std::thread::JoinHandle;
 
 use rerun::blueprint::{
     Blueprint, Grid, Horizontal, Spatial2DView, Spatial3DView, StateTimelineView, Tabs, TensorView,
@@ -38,6 +36,7 @@ use rerun::{
 };
 
 use super::rrd_stream::{list_column, send_traces, time_columns, vec2_array, RrdStream};
+use super::writer::{self, BlockWriter, WriterThread};
 use super::{RecordError, RecordingMeta};
 use crate::model::ContactModel;
 use crate::schema::events::EventKind;
@@ -51,8 +50,6 @@ use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Terminati
 
 /// Instants per block handed to the writer thread.
 const BLOCK: usize = 4096;
-/// Blocks in flight between the run and the writer thread.
-const BLOCKS_IN_FLIGHT: usize = 2;
 /// Most contact-pattern frames written; longer runs write every n-th
 /// instant (the viewer shows the latest frame at or before the time).
 const MAX_PLANE_FRAMES: u64 = 10_000;
@@ -73,7 +70,11 @@ struct Block {
     frames: Vec<(usize, f64, f64)>,
 }
 
-impl Block {
+impl writer::Block for Block {
+    fn is_empty(&self) -> bool {
+        self.steps.is_empty()
+    }
+
     fn clear(&mut self) {
         self.steps.clear();
         self.times_s.clear();
@@ -90,31 +91,23 @@ impl Block {
 /// A change of one line's contact state: (line, step, time s, touching).
 type LineChange = (usize, i64, f64, bool);
 
-/// What the writer thread is told.
-enum Job {
-    Block(Box<Block>),
-    Finish {
-        status: &'static str,
-        summary: Box<RunSummary>,
-        line_changes: Vec<LineChange>,
-    },
+/// What the writer thread is handed at the end of the run.
+struct RunEnd {
+    /// How the run ended (`Termination::as_str`).
+    status: &'static str,
+    summary: Box<RunSummary>,
+    /// Every change of a line's contact state, in time order.
+    line_changes: Vec<LineChange>,
 }
 
 /// Writes a run to an `.rrd` file.
 pub struct RrdRecorder {
-    path: PathBuf,
-    jobs: Option<SyncSender<Job>>,
-    spare: Receiver<Block>,
-    worker: Option<JoinHandle<Result<(), RecordError>>>,
-    /// The worker, until `begin` starts it.
-    waiting: Option<Worker>,
+    writer: WriterThread<Worker>,
     block: Block,
     slices: usize,
     plane_every: u64,
     line_state: Vec<Option<bool>>,
     line_changes: Vec<LineChange>,
-    /// Whether the writer thread has been told the run ended.
-    ended: bool,
 }
 
 /// The default layout: the force with its events, each displacement on its
@@ -339,7 +332,7 @@ impl Worker {
         Ok(())
     }
 
-    fn write_block(&mut self, b: &Block) -> Result<(), RecordError> {
+    fn write_instants(&mut self, b: &Block) -> Result<(), RecordError> {
         let c = &self.contact;
         let (lines, slices) = (c.lines, c.slices);
         let per = lines * slices;
@@ -577,12 +570,13 @@ impl Worker {
         self.stream.check()
     }
 
-    fn finish(
-        self,
-        status: &str,
-        summary: &RunSummary,
-        line_changes: Vec<LineChange>,
-    ) -> Result<(), RecordError> {
+    fn close(self, end: RunEnd) -> Result<(), RecordError> {
+        let RunEnd {
+            status,
+            summary,
+            line_changes,
+        } = end;
+        let summary = &*summary;
         let rec = self.stream.rec();
         let p = self.stream.path().to_path_buf();
         let e = |x: rerun::RecordingStreamError| RecordError::rerun(&p, x);
@@ -737,26 +731,22 @@ impl Worker {
         let _ = EventKind::LossOfContact;
         self.stream.close()
     }
+}
 
-    /// Serves jobs until the run finishes or a write fails.
-    fn serve(mut self, jobs: Receiver<Job>, spare: SyncSender<Block>) -> Result<(), RecordError> {
-        self.log_statics()?;
-        while let Ok(job) = jobs.recv() {
-            match job {
-                Job::Block(mut b) => {
-                    self.write_block(&b)?;
-                    b.clear();
-                    let _ = spare.try_send(*b);
-                }
-                Job::Finish {
-                    status,
-                    summary,
-                    line_changes,
-                } => return self.finish(status, &summary, line_changes),
-            }
-        }
-        // The run ended without finishing (it failed): the file is dropped.
-        Ok(())
+impl BlockWriter for Worker {
+    type Block = Block;
+    type Last = RunEnd;
+
+    fn start(&mut self) -> Result<(), RecordError> {
+        self.log_statics()
+    }
+
+    fn write_block(&mut self, b: &Block) -> Result<(), RecordError> {
+        self.write_instants(b)
+    }
+
+    fn finish(self, end: RunEnd) -> Result<(), RecordError> {
+        self.close(end)
     }
 }
 
@@ -778,61 +768,20 @@ impl RrdRecorder {
         let backlash = contact.backlash_m.is_some();
         let stream = RrdStream::open(file, path, name, run_blueprint(backlash))?;
         let (lines, slices) = (contact.lines, contact.slices);
-        let (_, spare) = sync_channel(0);
+        let worker = Worker {
+            stream,
+            meta,
+            contact,
+            backlash,
+        };
         Ok(RrdRecorder {
-            path: path.to_path_buf(),
-            jobs: None,
-            spare,
-            worker: None,
-            waiting: Some(Worker {
-                stream,
-                meta,
-                contact,
-                backlash,
-            }),
+            writer: WriterThread::start("rrd-writer", ".rrd", path, worker)?,
             block: Block::default(),
             slices,
             plane_every: 1,
             line_state: vec![None; lines],
             line_changes: Vec::new(),
-            ended: false,
         })
-    }
-
-    /// The writer thread's error, once it has stopped.
-    fn worker_result(&mut self) -> Result<(), RecordError> {
-        self.jobs = None;
-        match self.worker.take().map(JoinHandle::join) {
-            Some(Ok(result)) => result,
-            Some(Err(_)) => Err(RecordError::io(
-                &self.path,
-                std::io::Error::other("the .rrd writer thread panicked"),
-            )),
-            None => Ok(()),
-        }
-    }
-
-    /// Hands `job` to the writer thread; if it has stopped, returns why.
-    fn send(&mut self, job: Job) -> Result<(), RecordError> {
-        let sent = self.jobs.as_ref().is_some_and(|j| j.send(job).is_ok());
-        if sent {
-            Ok(())
-        } else {
-            self.worker_result()?;
-            Err(RecordError::io(
-                &self.path,
-                std::io::Error::other("the .rrd writer stopped"),
-            ))
-        }
-    }
-
-    fn send_block(&mut self) -> Result<(), RecordError> {
-        if self.block.steps.is_empty() {
-            return Ok(());
-        }
-        let mut next = self.spare.try_recv().unwrap_or_default();
-        std::mem::swap(&mut next, &mut self.block);
-        self.send(Job::Block(Box::new(next)))
     }
 }
 
@@ -851,17 +800,6 @@ impl Observer for RrdRecorder {
             s.reserve(BLOCK);
         }
         b.interference_um.reserve(BLOCK * per);
-        if let Some(worker) = self.waiting.take() {
-            let (jobs, inbox) = sync_channel(BLOCKS_IN_FLIGHT);
-            let (spare_tx, spare) = sync_channel(BLOCKS_IN_FLIGHT + 1);
-            let handle = std::thread::Builder::new()
-                .name("rrd-writer".into())
-                .spawn(move || worker.serve(inbox, spare_tx))
-                .map_err(|x| RecordError::io(&self.path, x))?;
-            self.jobs = Some(jobs);
-            self.spare = spare;
-            self.worker = Some(handle);
-        }
         Ok(())
     }
 
@@ -896,39 +834,26 @@ impl Observer for RrdRecorder {
             b.back_interference_um.extend(interference_um(back));
         }
         if self.block.steps.len() >= BLOCK {
-            self.send_block()?;
+            self.writer.hand_block(&mut self.block)?;
         }
         Ok(())
     }
 
     fn end(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
-        if self.ended {
+        if self.writer.ended() {
             return Ok(());
         }
-        self.ended = true;
-        self.send_block()?;
-        let line_changes = std::mem::take(&mut self.line_changes);
-        self.send(Job::Finish {
+        self.writer.hand_block(&mut self.block)?;
+        self.writer.end(RunEnd {
             status: t.as_str(),
             summary: Box::new(summary.clone()),
-            line_changes,
+            line_changes: std::mem::take(&mut self.line_changes),
         })?;
         Ok(())
     }
 
     fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
         self.end(t, summary)?;
-        Ok(self.worker_result()?)
-    }
-}
-
-impl Drop for RrdRecorder {
-    /// A recorder dropped before it finished (the run failed) stops its
-    /// writer thread before the file goes.
-    fn drop(&mut self) {
-        self.jobs = None;
-        if let Some(worker) = self.worker.take() {
-            let _ = worker.join();
-        }
+        Ok(self.writer.join()?)
     }
 }
