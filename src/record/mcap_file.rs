@@ -20,9 +20,9 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
-use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
+use super::pool::{Pool, Ticket};
 use super::RecordError;
 use crate::output::WriteBehind;
 use crate::schema::cdr::{self, multi_array_schema};
@@ -124,7 +124,7 @@ fn record(out: &mut Vec<u8>, opcode: u8, content: &[u8]) {
 /// A full chunk, handed to the writing thread; its records go to a
 /// compressing thread, which sends them back compressed through `records`.
 struct FullChunk {
-    records: Receiver<std::io::Result<Compressed>>,
+    records: Ticket<std::io::Result<Compressed>>,
     start_ns: u64,
     end_ns: u64,
     /// (channel, [(log time, offset in the records)]) in channel order.
@@ -141,38 +141,31 @@ struct Compressed {
     crc: u32,
 }
 
-/// Work for a compressing thread: a chunk's records, and where to send
-/// them compressed.
-type CompressJob = (Vec<u8>, SyncSender<std::io::Result<Compressed>>);
+/// The compressing threads: a chunk's records in, compressed out.
+type Compressors = Pool<Vec<u8>, std::io::Result<Compressed>>;
 
-/// A compressing thread: takes chunks from the shared queue until it
-/// closes, hands each back compressed, and returns the emptied buffer.
-fn compress_chunks(jobs: Arc<Mutex<Receiver<CompressJob>>>, spare: SyncSender<Vec<u8>>) {
-    let mut compressor = zstd::bulk::Compressor::new(ZSTD_LEVEL);
-    loop {
-        let job = match jobs.lock() {
-            Ok(queue) => queue.recv(),
-            Err(_) => return,
-        };
-        let Ok((mut records, done)) = job else {
-            return;
-        };
-        let result = match compressor.as_mut() {
-            Ok(c) => {
-                let mut bytes = Vec::with_capacity(zstd::zstd_safe::compress_bound(records.len()));
-                c.compress_to_buffer(&records, &mut bytes)
-                    .map(|_| Compressed {
-                        bytes,
-                        uncompressed_len: records.len() as u64,
-                        crc: crc32fast::hash(&records),
-                    })
-            }
-            Err(e) => Err(std::io::Error::new(e.kind(), e.to_string())),
-        };
-        let _ = done.send(result);
-        records.clear();
-        let _ = spare.try_send(records);
-    }
+/// Compresses one chunk's records with `compressor`, then returns the
+/// emptied buffer through `spare` for a later chunk.
+fn compress_chunk(
+    compressor: &mut std::io::Result<zstd::bulk::Compressor<'static>>,
+    mut records: Vec<u8>,
+    spare: &SyncSender<Vec<u8>>,
+) -> std::io::Result<Compressed> {
+    let result = match compressor.as_mut() {
+        Ok(c) => {
+            let mut bytes = Vec::with_capacity(zstd::zstd_safe::compress_bound(records.len()));
+            c.compress_to_buffer(&records, &mut bytes)
+                .map(|_| Compressed {
+                    bytes,
+                    uncompressed_len: records.len() as u64,
+                    crc: crc32fast::hash(&records),
+                })
+        }
+        Err(e) => Err(std::io::Error::new(e.kind(), e.to_string())),
+    };
+    records.clear();
+    let _ = spare.try_send(records);
+    result
 }
 
 /// What the writing thread is told, in file order.
@@ -319,9 +312,8 @@ pub struct McapFile {
     pieces_handed: usize,
     message_bounds: Option<(u64, u64)>,
     pieces: Option<SyncSender<Piece>>,
-    /// The compressing threads' queue.
-    compress: Option<SyncSender<CompressJob>>,
-    compressors: Vec<JoinHandle<()>>,
+    /// The compressing threads, until the file is closed.
+    compressors: Option<Compressors>,
     spare: Receiver<Vec<u8>>,
     writer: Option<JoinHandle<std::io::Result<Written>>>,
 }
@@ -336,17 +328,14 @@ impl McapFile {
         record(&mut start, op::HEADER, &header);
         let (pieces, inbox) = sync_channel(CHUNKS_IN_FLIGHT);
         let (spare_tx, spare) = sync_channel(CHUNKS_IN_FLIGHT + 1);
-        let (compress, jobs) = sync_channel::<CompressJob>(CHUNKS_IN_FLIGHT);
-        let jobs = Arc::new(Mutex::new(jobs));
-        let mut compressors = Vec::with_capacity(COMPRESSORS);
-        for _ in 0..COMPRESSORS {
-            let (jobs, spare) = (Arc::clone(&jobs), spare_tx.clone());
-            let handle = std::thread::Builder::new()
-                .name("mcap-zstd".into())
-                .spawn(move || compress_chunks(jobs, spare))
-                .map_err(|e| RecordError::io(path, e))?;
-            compressors.push(handle);
-        }
+        let compressors = Pool::start(
+            "mcap-zstd",
+            COMPRESSORS,
+            CHUNKS_IN_FLIGHT,
+            || zstd::bulk::Compressor::new(ZSTD_LEVEL),
+            move |compressor, records| compress_chunk(compressor, records, &spare_tx),
+        )
+        .map_err(|e| RecordError::io(path, e))?;
         let out = BufWriter::with_capacity(1 << 20, WriteBehind::new(file));
         let writer = std::thread::Builder::new()
             .name("mcap-chunks".into())
@@ -365,8 +354,7 @@ impl McapFile {
             pieces_handed: 0,
             message_bounds: None,
             pieces: Some(pieces),
-            compress: Some(compress),
-            compressors,
+            compressors: Some(compressors),
             spare,
             writer: Some(writer),
         })
@@ -598,17 +586,12 @@ impl McapFile {
             .filter(|(_, entries)| !entries.is_empty())
             .map(|(id, entries)| (id as u16, std::mem::take(entries)))
             .collect();
-        let (done, compressed) = sync_channel(1);
-        let queued = self
-            .compress
-            .as_ref()
-            .is_some_and(|c| c.send((records, done)).is_ok());
-        if !queued {
+        let Some(compressed) = self.compressors.as_ref().and_then(|c| c.submit(records)) else {
             return Err(RecordError::io(
                 &self.path,
                 std::io::Error::other("the MCAP compressing threads stopped"),
             ));
-        }
+        };
         self.hand(Piece::Chunk(FullChunk {
             records: compressed,
             start_ns,
@@ -622,10 +605,7 @@ impl McapFile {
     pub(crate) fn close(mut self) -> Result<(), RecordError> {
         self.finish_chunk()?;
         self.pieces = None;
-        self.compress = None;
-        for c in std::mem::take(&mut self.compressors) {
-            let _ = c.join();
-        }
+        self.compressors = None;
         let written = match self.writer.take().map(JoinHandle::join) {
             Some(Ok(Ok(w))) => w,
             Some(Ok(Err(e))) => return Err(RecordError::io(&self.path, e)),
@@ -761,10 +741,7 @@ impl Drop for McapFile {
     /// writing thread first.
     fn drop(&mut self) {
         self.pieces = None;
-        self.compress = None;
-        for c in std::mem::take(&mut self.compressors) {
-            let _ = c.join();
-        }
+        self.compressors = None;
         if let Some(w) = self.writer.take() {
             let _ = w.join();
         }

@@ -9,6 +9,7 @@ pub mod csv;
 pub mod mcap;
 pub(crate) mod mcap_file;
 pub mod memory;
+pub(crate) mod pool;
 pub mod rrd;
 pub(crate) mod rrd_encoder;
 pub(crate) mod rrd_stream;

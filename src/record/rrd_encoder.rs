@@ -24,6 +24,8 @@ use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
+use super::pool::{Pool, Ticket};
+
 use prost::Message as _;
 use rerun::external::re_build_info::CrateVersion;
 use rerun::external::re_log_encoding::{
@@ -48,13 +50,13 @@ struct Encoded {
     chunk: Option<(StoreId, re_sorbet::ChunkBatch)>,
 }
 
-/// Work for a pool thread: a message, and where its encoding goes.
-type Job = (LogMsg, SyncSender<Result<Encoded, EncodeError>>);
+/// The encoding threads.
+type Encoders = Pool<LogMsg, Result<Encoded, EncodeError>>;
 
 /// What the writer thread is handed, in file order.
 enum Piece {
-    /// A message being encoded; its bytes come through the receiver.
-    Message(Receiver<Result<Encoded, EncodeError>>),
+    /// A message being encoded; its bytes come through the ticket.
+    Message(Ticket<Result<Encoded, EncodeError>>),
     /// Flush everything before this and answer.
     Flush(SyncSender<()>),
     /// Write the footer, flush, and hand the output back.
@@ -90,7 +92,7 @@ impl Failure {
 /// stream's sink and the stream's owner can each hold one.
 #[derive(Clone)]
 pub(crate) struct EncoderInput {
-    jobs: SyncSender<Job>,
+    encoders: Arc<Encoders>,
     pieces: SyncSender<Piece>,
     failure: Arc<Failure>,
 }
@@ -103,10 +105,11 @@ impl EncoderInput {
         if self.failure.failed.load(Ordering::SeqCst) {
             return;
         }
-        let (done, encoded) = sync_channel(1);
-        if self.pieces.send(Piece::Message(encoded)).is_err()
-            || self.jobs.send((msg, done)).is_err()
-        {
+        let queued = self
+            .encoders
+            .submit(msg)
+            .is_some_and(|ticket| self.pieces.send(Piece::Message(ticket)).is_ok());
+        if !queued {
             self.failure.set(stopped());
         }
     }
@@ -159,15 +162,14 @@ impl<W: Write + Send + 'static> RrdEncoder<W> {
         .to_rrd_bytes(&mut header)?;
         out.write_all(&header)?;
         let failure = Arc::new(Failure::default());
-        let (jobs, job_queue) = sync_channel::<Job>(IN_FLIGHT);
-        let job_queue = Arc::new(Mutex::new(job_queue));
         let compression = options.compression;
-        for _ in 0..threads.max(1) {
-            let queue = job_queue.clone();
-            std::thread::Builder::new()
-                .name("rrd-encode".into())
-                .spawn(move || encode_jobs(&queue, compression))?;
-        }
+        let encoders = Pool::start(
+            "rrd-encode",
+            threads,
+            IN_FLIGHT,
+            || (),
+            move |(), msg: LogMsg| encode(&msg, compression),
+        )?;
         let (pieces, piece_queue) = sync_channel(IN_FLIGHT);
         let writer_failure = failure.clone();
         let start = header.len() as u64;
@@ -176,7 +178,7 @@ impl<W: Write + Send + 'static> RrdEncoder<W> {
             .spawn(move || write_pieces(out, start, &piece_queue, &writer_failure))?;
         Ok(RrdEncoder {
             input: EncoderInput {
-                jobs,
+                encoders: Arc::new(encoders),
                 pieces,
                 failure,
             },
@@ -206,18 +208,6 @@ impl<W: Write + Send + 'static> RrdEncoder<W> {
             return Err(stopped());
         }
         written
-    }
-}
-
-/// A pool thread: encodes messages until the queue closes.
-fn encode_jobs(queue: &Mutex<Receiver<Job>>, compression: Compression) {
-    loop {
-        let job = match queue.lock() {
-            Ok(q) => q.recv(),
-            Err(_) => return,
-        };
-        let Ok((msg, done)) = job else { return };
-        let _ = done.send(encode(&msg, compression));
     }
 }
 
