@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 
-use gearbounce::archive::compare::{compare, load, Comparison};
+use gearbounce::archive::compare::{compare, load, Comparison, EventMatch};
 use gearbounce::archive::{self, Archived, ArchivedRun, ReadOptions, DEFAULT_MAX_FILE_BYTES};
 use gearbounce::output::{Completion, Format, OutputPlan};
 use gearbounce::products::overlay::OverlayProduct;
@@ -478,42 +478,16 @@ fn print_comparison(c: &Comparison) {
     for f in &c.different_time_base {
         println!("  {f}: not on the first file's time base (step or length differs); traces not compared");
     }
-    if !c.events.is_empty() {
-        println!(
-            "\nloss-of-contact events matched by order (start ms / peak force after impact N):"
-        );
-        let show = |v: Option<f64>, scale: f64| {
-            v.map_or("—".to_string(), |x| format!("{:.3}", x * scale))
-        };
-        for e in &c.events {
-            println!(
-                "  {:<24} #{:<3} [1] {} / {}   this {} / {}",
-                e.label,
-                e.event,
-                show(e.first_start_s, 1e3),
-                show(e.first_peak_force_n, 1.0),
-                show(e.start_s, 1e3),
-                show(e.peak_force_n, 1.0)
-            );
-        }
-    }
-    if !c.back_events.is_empty() {
-        println!("\nback-flank impacts matched by order (impact ms / peak back-flank force N):");
-        let show = |v: Option<f64>, scale: f64| {
-            v.map_or("—".to_string(), |x| format!("{:.3}", x * scale))
-        };
-        for e in &c.back_events {
-            println!(
-                "  {:<24} B{:<3} [1] {} / {}   this {} / {}",
-                e.label,
-                e.event,
-                show(e.first_start_s, 1e3),
-                show(e.first_peak_force_n, 1.0),
-                show(e.start_s, 1e3),
-                show(e.peak_force_n, 1.0)
-            );
-        }
-    }
+    print_event_matches(
+        "loss-of-contact events matched by order (start ms / peak force after impact N)",
+        "#",
+        &c.events,
+    );
+    print_event_matches(
+        "back-flank impacts matched by order (impact ms / peak back-flank force N)",
+        "B",
+        &c.back_events,
+    );
     if !c.study_rows.is_empty() {
         println!("\ndesigns matched by factor values (rank; objective):");
         for r in &c.study_rows {
@@ -565,6 +539,29 @@ fn print_comparison(c: &Comparison) {
                 b.to_hz
             );
         }
+    }
+}
+
+/// Prints events of each file matched to the first file's by order, under
+/// `title`, each numbered after `marker` (`#3`, `B3`); nothing when there
+/// are none.
+fn print_event_matches(title: &str, marker: &str, events: &[EventMatch]) {
+    if events.is_empty() {
+        return;
+    }
+    println!("\n{title}:");
+    let show =
+        |v: Option<f64>, scale: f64| v.map_or("—".to_string(), |x| format!("{:.3}", x * scale));
+    for e in events {
+        println!(
+            "  {:<24} {marker}{:<3} [1] {} / {}   this {} / {}",
+            e.label,
+            e.event,
+            show(e.first_start_s, 1e3),
+            show(e.first_peak_force_n, 1.0),
+            show(e.start_s, 1e3),
+            show(e.peak_force_n, 1.0)
+        );
     }
 }
 
