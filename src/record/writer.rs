@@ -245,8 +245,10 @@ mod tests {
         let mut block = Numbers(vec![1, 2, 3]);
         w.hand_block(&mut block)
             .expect("the first hand-over is queued");
+        // The thread stops at once; a hand-over queued before it did still
+        // succeeds, so keep handing for up to two seconds.
         let mut error = None;
-        for n in 0..10 {
+        for n in 0..400 {
             block.0.push(n + 10);
             if let Err(e) = w.hand_block(&mut block) {
                 error = Some(e.to_string());
