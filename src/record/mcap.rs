@@ -17,7 +17,7 @@
 //! run writing both an `.rrd` and an `.mcap` uses both cores.
 
 use std::fs::File;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::mcap_file::{McapFile, Schema};
 use super::writer::{self, BlockWriter, WriterThread};
@@ -110,12 +110,17 @@ impl Worker {
     fn put(&mut self, channel: u16, time_ns: u64) -> Result<(), RecordError> {
         self.file.write(channel, time_ns, self.cdr.bytes())
     }
+}
+
+impl BlockWriter for Worker {
+    type Block = Block;
+    type Last = RunEnd;
 
     /// Writes a block's messages in instant order: the scalars, the
     /// interference array, then the line states where they changed. Each
     /// message goes straight into the chunk: its encoded head, then the
     /// value or the array bytes of the block.
-    fn write_instants(&mut self, b: &Block) -> Result<(), RecordError> {
+    fn write_block(&mut self, b: &Block) -> Result<(), RecordError> {
         let bytes_per = 4 * self.lines * self.slices;
         let mut changes = b.line_states.iter().peekable();
         for (i, (&ns, values)) in b.times_ns.iter().zip(&b.scalars).enumerate() {
@@ -157,12 +162,14 @@ impl Worker {
         Ok(())
     }
 
-    fn close(mut self, end: RunEnd) -> Result<(), RecordError> {
-        let RunEnd {
+    fn finish(
+        mut self,
+        RunEnd {
             events,
             summary_json,
             end_ns,
-        } = end;
+        }: RunEnd,
+    ) -> Result<(), RecordError> {
         for (time_s, log_level, text) in events {
             let ns = (time_s * 1e9).round() as u64;
             self.cdr.clear();
@@ -183,23 +190,10 @@ impl Worker {
     }
 }
 
-impl BlockWriter for Worker {
-    type Block = Block;
-    type Last = RunEnd;
-
-    fn write_block(&mut self, b: &Block) -> Result<(), RecordError> {
-        self.write_instants(b)
-    }
-
-    fn finish(self, end: RunEnd) -> Result<(), RecordError> {
-        self.close(end)
-    }
-}
-
 /// Writes a run to an MCAP file.
 pub struct McapRecorder {
     /// The recording's final path, for messages.
-    path: std::path::PathBuf,
+    path: PathBuf,
     writer: WriterThread<Worker>,
     block: Block,
     slices: usize,

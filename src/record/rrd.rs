@@ -39,7 +39,6 @@ use super::rrd_stream::{list_column, send_traces, time_columns, vec2_array, RrdS
 use super::writer::{self, BlockWriter, WriterThread};
 use super::{RecordError, RecordingMeta};
 use crate::model::ContactModel;
-use crate::schema::events::EventKind;
 use crate::schema::trace::{interference_um, lines_in_contact};
 use crate::schema::{
     key, TraceRow, BACK_FORCE, BACK_INTERFERENCE, CONFIG_ENTITY, EVENTS, INTERFERENCE, LINE_STATE,
@@ -203,8 +202,14 @@ fn load_colour(load_n: f64) -> u32 {
      .0
 }
 
-impl Worker {
-    fn log_statics(&self) -> Result<(), RecordError> {
+impl BlockWriter for Worker {
+    type Block = Block;
+    type Last = RunEnd;
+
+    /// The records that do not change over the run: each trace's and
+    /// marker's style, the outline of the plane of action (the face, the
+    /// relief zones, the labels) and the interference tensors' value range.
+    fn start(&mut self) -> Result<(), RecordError> {
         let rec = self.stream.rec();
         let p = self.stream.path().to_path_buf();
         let e = |x: rerun::RecordingStreamError| RecordError::rerun(&p, x);
@@ -332,7 +337,7 @@ impl Worker {
         Ok(())
     }
 
-    fn write_instants(&mut self, b: &Block) -> Result<(), RecordError> {
+    fn write_block(&mut self, b: &Block) -> Result<(), RecordError> {
         let c = &self.contact;
         let (lines, slices) = (c.lines, c.slices);
         let per = lines * slices;
@@ -570,12 +575,14 @@ impl Worker {
         self.stream.check()
     }
 
-    fn close(self, end: RunEnd) -> Result<(), RecordError> {
-        let RunEnd {
+    fn finish(
+        self,
+        RunEnd {
             status,
             summary,
             line_changes,
-        } = end;
+        }: RunEnd,
+    ) -> Result<(), RecordError> {
         let summary = &*summary;
         let rec = self.stream.rec();
         let p = self.stream.path().to_path_buf();
@@ -728,25 +735,7 @@ impl Worker {
                 );
         }
         rec.send_property(PROPERTY_SUMMARY, &figures).map_err(e)?;
-        let _ = EventKind::LossOfContact;
         self.stream.close()
-    }
-}
-
-impl BlockWriter for Worker {
-    type Block = Block;
-    type Last = RunEnd;
-
-    fn start(&mut self) -> Result<(), RecordError> {
-        self.log_statics()
-    }
-
-    fn write_block(&mut self, b: &Block) -> Result<(), RecordError> {
-        self.write_instants(b)
-    }
-
-    fn finish(self, end: RunEnd) -> Result<(), RecordError> {
-        self.close(end)
     }
 }
 

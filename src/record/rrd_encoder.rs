@@ -24,8 +24,6 @@ use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
-use super::pool::{Pool, Ticket};
-
 use prost::Message as _;
 use rerun::external::re_build_info::CrateVersion;
 use rerun::external::re_log_encoding::{
@@ -33,6 +31,8 @@ use rerun::external::re_log_encoding::{
     RrdManifestBuilder, StreamFooter, StreamHeader, ToTransport as _, RRD_FOURCC,
 };
 use rerun::external::re_log_types::{LogMsg, StoreId};
+
+use super::pool::{Pool, Ticket};
 
 /// Messages queued for encoding, and encoded messages waiting for the
 /// writer: enough to keep the pool busy while the writer waits on the

@@ -146,21 +146,26 @@ impl Observer for Fanout<'_> {
         self.observers.iter_mut().try_for_each(|o| o.sample(sample))
     }
     fn end(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
-        // End every observer even if one fails, so files get closed.
-        let mut first_err = None;
-        for o in self.observers.iter_mut() {
-            if let Err(e) = o.end(t, summary) {
-                first_err.get_or_insert(e);
-            }
-        }
-        first_err.map_or(Ok(()), Err)
+        self.every(|o| o.end(t, summary))
     }
     fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
-        // Every observer's writers are told first, then each is waited on;
-        // all are finished even if one fails, so files get closed.
-        let mut first_err = self.end(t, summary).err();
+        // Every observer's writers are told first, then each is waited on.
+        let ended = self.end(t, summary);
+        let finished = self.every(|o| o.finish(t, summary));
+        ended.and(finished)
+    }
+}
+
+impl Fanout<'_> {
+    /// Calls `f` on every observer even if one fails, so that files get
+    /// closed; returns the first error.
+    fn every(
+        &mut self,
+        mut f: impl FnMut(&mut dyn Observer) -> Result<(), ObserverError>,
+    ) -> Result<(), ObserverError> {
+        let mut first_err = None;
         for o in self.observers.iter_mut() {
-            if let Err(e) = o.finish(t, summary) {
+            if let Err(e) = f(&mut **o) {
                 first_err.get_or_insert(e);
             }
         }
