@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates the Octave reference fixtures in tests/fixtures from the book's
+# Regenerates the Octave reference fixtures in crates/gearbounce-core/tests/fixtures from the book's
 # two listings in ../shared/reference. The book case is run as printed; the
 # other cases edit the listing's constants (load, frequency, geometry, slice
 # and line counts, time step) with sed before running it. Needs GNU Octave:
@@ -8,7 +8,7 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 ref=${GEARBOUNCE_REFERENCE:-$here/../shared/reference}
-out=$here/tests/fixtures
+out=$here/crates/gearbounce-core/tests/fixtures
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 mkdir -p "$out"

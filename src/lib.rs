@@ -1,67 +1,34 @@
 //! gearbounce: time-marching dynamics of a gear pair whose teeth can lose
-//! contact, after J. D. Smith's *Gear Noise and Vibration*, chapter 5.
+//! contact, after J. D. Smith's *Gear Noise and Vibration*, chapter 5,
+//! recorded to rerun `.rrd` and MCAP files.
 //!
-//! The flow of data is the order of the modules, each using only those
-//! before it (see `ARCHITECTURE.md`): [`config`] (TOML files, `--set`,
-//! checks) → [`model`] (the pair and the sliced contact) → [`linear`]
-//! (modes, receptances, the step policy) → [`sim`] (semi-implicit Euler
-//! stepping, summary figures, observers) → [`schema`] (the names, units and
-//! encodings of every file) → [`output`] (checked, locked, atomically
-//! committed files) → [`record`] (per-step writers of one run) →
-//! [`sweep`] (frequency and load sweeps) → [`products`] (recordings and
-//! tables of derived results) → [`archive`] (reading recordings back,
-//! inspect and compare).
-//!
-//! From a config file to the figures of a run, in a few lines:
+//! The physics is [`gearbounce_core`], re-exported here under the same
+//! names ([`config`], [`model`], [`linear`], [`sim`], [`schema`],
+//! [`sweep`], [`study`]). This crate adds what touches files, each layer
+//! using only those before it (see `ARCHITECTURE.md`): [`output`]
+//! (checked, locked, atomically committed files) → [`format`] (every
+//! container: the `.rrd` stream, the MCAP writer, the CDR codec, and the
+//! readers' framing checks) → [`record`] (per-step writers of one run) →
+//! [`products`] (recordings and tables of derived results) → [`archive`]
+//! (reading recordings back, inspect and compare).
 //!
 //! ```
 //! use gearbounce::config;
 //! use gearbounce::sim::{NoObserver, Simulation};
 //!
 //! let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
-//! // The book's pair at 3 kN and 800 Hz, 40 meshes instead of 20.
-//! let design = config::load(&path, &["run.meshes=40".parse()?])?;
+//! let design = config::load(&path, &[])?;
 //! let outcome = Simulation::new(&design).run(&mut NoObserver, None)?;
-//! let s = &outcome.summary;
-//! println!(
-//!     "peak {:.0} N, dynamic factor {:.2}, {:.0} % of the time out of contact",
-//!     s.max_contact_force_n,
-//!     s.dynamic_factor,
-//!     100.0 * s.loss_of_contact_fraction
-//! );
-//! assert!(s.loss_of_contact_events > 0, "the book's case bounces");
-//! # Ok::<(), Box<dyn std::error::Error>>(())
-//! ```
-//!
-//! A design is only ever made by the checks of [`config`], and changed only
-//! into another checked design:
-//!
-//! ```
-//! # let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
-//! # let design = gearbounce::config::load(&path, &[])?;
-//! let faster = design.with(3000.0, 1200.0)?; // 3 kN, 1200 Hz: checked again
-//! assert!(design.with(3000.0, f64::NAN).is_err()); // refused, with the key and the range
-//! # let _ = faster;
+//! assert!(outcome.summary.loss_of_contact_events > 0, "the book's case bounces");
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
+
+pub use gearbounce_core::{config, input, linear, model, schema, sim, study, sweep, VERSION};
+
 pub mod archive;
-pub mod config;
-pub mod linear;
-pub mod model;
+pub mod format;
 pub mod output;
 pub mod products;
 pub mod record;
-pub mod schema;
-pub mod sim;
-pub mod study;
-pub mod sweep;
-
-/// Version of this crate, stored in every recording.
-pub const VERSION: &str = env!("CARGO_PKG_VERSION");
-
-/// Internals the criterion benchmarks measure; not part of the API.
-#[doc(hidden)]
-pub mod __bench {
-    pub use crate::sim::spectrum::{bearing_force_pp_n, spectrum_peak};
-}

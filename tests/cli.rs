@@ -46,7 +46,7 @@ fn print_pattern_gives_the_books_step_30_check() {
         .skip_while(|l| !l.starts_with('#'))
         .skip(1)
         .collect();
-    let want = std::fs::read_to_string(common::fixture("book_3000N_800Hz_pattern30.csv"))
+    let want = std::fs::read_to_string(common::octave_fixture("book_3000N_800Hz_pattern30.csv"))
         .expect("fixture");
     assert_eq!(rows, want.lines().collect::<Vec<_>>());
 }

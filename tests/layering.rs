@@ -1,20 +1,23 @@
-//! The layering of `ARCHITECTURE.md` holds in the code: every `crate::`
-//! path in a library module names that module or one listed before it,
-//! every module of the library is listed, and the files within each module
-//! use each other without a cycle.
+//! The layering of `ARCHITECTURE.md` holds in the code, where the compiler
+//! does not hold it already (it keeps `gearbounce-core` from using the
+//! recording crate, which it does not depend on): within each crate, every
+//! `crate::` path in a library module names that module or one listed
+//! before it, every module of each library is listed, and the files within
+//! each module use each other without a cycle.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 mod common;
 
-/// The layer list of ARCHITECTURE.md, lowest first.
-fn stated_layers() -> Vec<String> {
+/// A layer list of ARCHITECTURE.md, lowest first: the line that starts
+/// with `heading`.
+fn stated_layers(heading: &str) -> Vec<String> {
     let text = std::fs::read_to_string(common::root().join("ARCHITECTURE.md")).expect("page");
     let line = text
         .lines()
-        .find(|l| l.starts_with("Layers, lowest first:"))
-        .expect("ARCHITECTURE.md states the layers");
+        .find(|l| l.starts_with(heading))
+        .unwrap_or_else(|| panic!("ARCHITECTURE.md states the layers: {heading}"));
     line.split('`')
         .skip(1)
         .step_by(2)
@@ -85,15 +88,51 @@ fn module_of(src: &Path, file: &Path) -> (String, String) {
     }
 }
 
+/// One crate: its source folder, the layers its modules are ranked by
+/// (lowest first), and those that are its own modules.
+struct Crate {
+    src: PathBuf,
+    ranked: Vec<String>,
+    own: Vec<String>,
+}
+
+/// The two crates: the core with its own layers, and the recording crate,
+/// whose layers sit above every core module (it re-exports them under the
+/// same names).
+fn crates() -> Vec<Crate> {
+    let core = stated_layers("Core layers, lowest first:");
+    let recording = stated_layers("Recording layers, lowest first:");
+    let mut ranked = core.clone();
+    ranked.extend(recording.iter().cloned());
+    vec![
+        Crate {
+            src: common::root().join("crates/gearbounce-core/src"),
+            ranked: core.clone(),
+            own: core,
+        },
+        Crate {
+            src: common::root().join("src"),
+            ranked,
+            own: recording,
+        },
+    ]
+}
+
 #[test]
 fn no_module_uses_one_above_it() {
-    let layers = stated_layers();
+    for c in crates() {
+        check_layers(&c);
+    }
+}
+
+fn check_layers(c: &Crate) {
+    let (src, layers) = (&c.src, &c.ranked);
     let rank: BTreeMap<&str, usize> = layers
         .iter()
         .enumerate()
         .map(|(i, m)| (m.as_str(), i))
         .collect();
-    let src = common::root().join("src");
+    let src = src.to_path_buf();
     let mut files = Vec::new();
     rust_files(&src, &mut files);
     let mut modules = BTreeSet::new();
@@ -105,6 +144,9 @@ fn no_module_uses_one_above_it() {
         }
         modules.insert(top.clone());
         let Some(&own) = rank.get(top.as_str()) else {
+            if top == "mod" {
+                continue;
+            }
             violations.push(format!(
                 "{}: module `{top}` is not in ARCHITECTURE.md",
                 file.display()
@@ -145,10 +187,11 @@ fn no_module_uses_one_above_it() {
             );
         }
     }
-    for layer in &layers {
+    for layer in &c.own {
         assert!(
             modules.contains(layer),
-            "ARCHITECTURE.md states `{layer}`, which src/ does not have"
+            "ARCHITECTURE.md states `{layer}`, which {} does not have",
+            src.display()
         );
     }
     assert!(violations.is_empty(), "{}", violations.join("\n"));
@@ -156,7 +199,13 @@ fn no_module_uses_one_above_it() {
 
 #[test]
 fn files_within_a_module_use_each_other_without_a_cycle() {
-    let src = common::root().join("src");
+    for c in crates() {
+        check_cycles(&c.src);
+    }
+}
+
+fn check_cycles(src: &Path) {
+    let src = src.to_path_buf();
     let mut files = Vec::new();
     rust_files(&src, &mut files);
     // Edges between second-level modules of the same top-level module.

@@ -15,7 +15,7 @@ use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
-use crate::schema::cdr::{level, CdrReader};
+use crate::format::cdr::{level, CdrReader};
 use crate::schema::{
     key, TraceRow, BACK_INTERFERENCE, EVENTS, INTERFERENCE, MCAP_CONFIG_ATTACHMENT,
     MCAP_DESIGN_METADATA, SCALAR_TRACES, SUMMARY_TOPIC,

@@ -29,7 +29,7 @@ use rerun::external::arrow::datatypes::Float64Type;
 use rerun::external::arrow::record_batch::RecordBatch;
 
 use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
-use crate::schema::compat::{recording_manifest, scan_frames, tensor_at};
+use crate::format::rrd::{recording_manifest, scan_frames, tensor_at};
 use crate::schema::{
     key, property_entity, TraceRow, BACK_INTERFERENCE, CONFIG_ENTITY, EVENTS, INTERFERENCE,
     PROPERTY_DESIGN, PROPERTY_GEARBOUNCE, SCALAR_TRACES,

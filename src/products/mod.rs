@@ -17,8 +17,8 @@ use std::path::Path;
 
 use rerun::blueprint::Blueprint;
 
-use crate::record::mcap_file::McapFile;
-use crate::record::rrd_stream::RrdStream;
+use crate::format::mcap::McapFile;
+use crate::format::rrd::RrdStream;
 use crate::record::RecordError;
 
 /// A recording made from computed results.

@@ -25,10 +25,10 @@ use rerun::{AnyValues, Color, Scalars, SeriesLines, TextDocument, TimeColumn};
 use super::map::{Colouring, LabelledMap};
 use super::plot::{Plot, Series};
 use super::Product;
-use crate::record::mcap_file::{McapFile, Schema};
-use crate::record::rrd_stream::RrdStream;
+use crate::format::cdr::Cdr;
+use crate::format::mcap::{McapFile, Schema};
+use crate::format::rrd::RrdStream;
 use crate::record::RecordError;
-use crate::schema::cdr::Cdr;
 use crate::schema::csv::Num;
 use crate::schema::{key, CONFIG_ENTITY, PALETTE, PROPERTY_GEARBOUNCE, SUMMARY_TOPIC};
 use crate::study::{

@@ -26,10 +26,10 @@ use rerun::{AnyValues, Color, Scalars, SeriesLines, TextDocument, TimeColumn};
 
 use super::map::{Colouring, LabelledMap};
 use super::Product;
-use crate::record::mcap_file::{McapFile, Schema};
-use crate::record::rrd_stream::{send_traces, RrdStream};
+use crate::format::cdr::Cdr;
+use crate::format::mcap::{McapFile, Schema};
+use crate::format::rrd::{send_traces, RrdStream};
 use crate::record::RecordError;
-use crate::schema::cdr::Cdr;
 use crate::schema::{
     detail_prefix, key, sweep_curve_entity, sweep_topic, CONFIG_ENTITY, PALETTE,
     PROPERTY_GEARBOUNCE, SUMMARY_TOPIC,

@@ -19,11 +19,11 @@
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-use super::mcap_file::{McapFile, Schema};
 use super::writer::{self, BlockWriter, WriterThread};
 use super::{RecordError, RecordingMeta};
+use crate::format::cdr::Cdr;
+use crate::format::mcap::{McapFile, Schema};
 use crate::model::ContactModel;
-use crate::schema::cdr::Cdr;
 use crate::schema::trace::{interference_um, lines_in_contact};
 use crate::schema::{
     key, TraceRow, BACK_FORCE, BACK_INTERFERENCE, EVENTS, INTERFERENCE, LINE_STATE, SCALAR_TRACES,
@@ -320,7 +320,13 @@ impl Observer for McapRecorder {
         // Events in time order: loss (WARN), return (INFO).
         let events = crate::schema::events::event_log(summary)
             .into_iter()
-            .map(|entry| (entry.time_s, entry.kind.ros_level(), entry.text))
+            .map(|entry| {
+                (
+                    entry.time_s,
+                    crate::format::cdr::ros_level(entry.kind),
+                    entry.text,
+                )
+            })
             .collect();
         let mut json = serde_json::Map::new();
         json.insert(key::KIND.into(), "run".into());

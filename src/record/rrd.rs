@@ -35,15 +35,16 @@ use rerun::{
     StateChange, Tensor, TextDocument, TextLog,
 };
 
-use super::rrd_stream::{list_column, send_traces, time_columns, vec2_array, RrdStream};
 use super::writer::{self, BlockWriter, WriterThread};
 use super::{RecordError, RecordingMeta};
+use crate::format::rrd::RERUN_VERSION;
+use crate::format::rrd::{list_column, send_traces, time_columns, vec2_array, RrdStream};
 use crate::model::ContactModel;
 use crate::schema::trace::{interference_um, lines_in_contact};
 use crate::schema::{
     key, TraceRow, BACK_FORCE, BACK_INTERFERENCE, CONFIG_ENTITY, EVENTS, INTERFERENCE, LINE_STATE,
     LOAD_3D, MARKERS_BACK_IMPACT, MARKERS_IMPACT, MARKERS_LOSS, PLANE, PROPERTY_DESIGN,
-    PROPERTY_GEARBOUNCE, PROPERTY_SUMMARY, RERUN_VERSION, SCALAR_TRACES,
+    PROPERTY_GEARBOUNCE, PROPERTY_SUMMARY, SCALAR_TRACES,
 };
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
@@ -365,7 +366,7 @@ impl BlockWriter for Worker {
             )
             .map_err(e)?;
             if b.back_interference_um.len() == b.steps.len() * per {
-                let column = crate::schema::compat::tensor_column(
+                let column = crate::format::rrd::tensor_column(
                     lines,
                     slices,
                     b.back_interference_um.clone(),

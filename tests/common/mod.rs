@@ -11,9 +11,16 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// A fixture file under tests/fixtures.
+/// A fixture file under tests/fixtures (archived and damaged recordings).
 pub fn fixture(name: &str) -> PathBuf {
     root().join("tests/fixtures").join(name)
+}
+
+/// One of the Octave outputs the core's parity tests read.
+pub fn octave_fixture(name: &str) -> PathBuf {
+    root()
+        .join("crates/gearbounce-core/tests/fixtures")
+        .join(name)
 }
 
 /// The book's config with `--set` style overrides.

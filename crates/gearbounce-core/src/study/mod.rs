@@ -221,10 +221,7 @@ pub fn study_hash(study_text: &str, base_text: &str) -> String {
 impl Study {
     /// Reads the study file at `path` and its base config.
     pub fn load(path: &std::path::Path) -> Result<Study, StudyError> {
-        let study_text = std::fs::read_to_string(path).map_err(|cause| StudyError::Read {
-            path: path.to_path_buf(),
-            cause,
-        })?;
+        let study_text = crate::input::read_text(path, "study file")?;
         let origin = path.display().to_string();
         let stem = path
             .file_stem()
@@ -232,13 +229,13 @@ impl Study {
             .unwrap_or_else(|| "study".to_string());
         let file = StudyFile::parse(&study_text, &origin, &stem)?;
         let base_path = file.base_path(path);
-        let base_text = std::fs::read_to_string(&base_path).map_err(|cause| StudyError::Base {
-            origin: origin.clone(),
-            cause: ConfigError::Read {
-                path: base_path.clone(),
-                cause,
-            },
-        })?;
+        let base_text =
+            crate::input::read_text(&base_path, "base config file").map_err(|cause| {
+                StudyError::Base {
+                    origin: origin.clone(),
+                    cause: ConfigError::Read(cause),
+                }
+            })?;
         Study::from_texts(
             &study_text,
             &base_text,

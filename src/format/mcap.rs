@@ -22,10 +22,10 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
-use super::pool::{Pool, Ticket};
-use super::RecordError;
+use crate::format::cdr::{self, multi_array_schema};
+use crate::format::pool::{Pool, Ticket};
+use crate::format::RecordError;
 use crate::output::WriteBehind;
-use crate::schema::cdr::{self, multi_array_schema};
 use crate::schema::{key, MCAP_CONFIG_ATTACHMENT, MCAP_DESIGN_METADATA};
 
 /// The ROS 2 message types gearbounce's `.mcap` files use.
@@ -766,12 +766,10 @@ mod tests {
     }
 
     fn content(bytes: &[u8]) -> Content {
-        use mcap::read::Options;
-        // Every message, every chunk's CRC checked.
+        // Every message, every chunk's CRC checked (the mcap crate always
+        // checks them).
         let mut messages = Vec::new();
-        for m in mcap::MessageStream::new_with_options(bytes, Options::ValidateChunkCrcs.into())
-            .expect("stream")
-        {
+        for m in mcap::MessageStream::new(bytes).expect("stream") {
             let m = m.expect("message");
             let schema = m
                 .channel

@@ -10,7 +10,7 @@
 
 mod common;
 
-use gearbounce::__bench::{bearing_force_pp_n, spectrum_peak};
+use gearbounce_core::__bench::{bearing_force_pp_n, spectrum_peak};
 use proptest::prelude::*;
 
 /// `max_{1≤m<n} |X_m|` by the definition of the DFT, in O(n²).
@@ -115,7 +115,7 @@ proptest! {
         prop_assert_eq!(design.mesh().misalignment_m().to_bits(), misalignment.to_bits());
         prop_assert_eq!(design.mesh().slices(), slices as usize);
         // Written back as TOML and read again: the same design.
-        let again = gearbounce::config::parse(&design.config_toml(), "round trip", &[])
+        let again = gearbounce_core::config::parse(&design.config_toml(), "round trip", &[])
             .map_err(|e| TestCaseError::fail(e.to_string()))?;
         prop_assert_eq!(again.config_toml(), design.config_toml());
         prop_assert_eq!(again.numeric_values(), design.numeric_values());

@@ -6,13 +6,13 @@
 mod common;
 
 use common::{design, design_from};
-use gearbounce::linear::receptance::{
+use gearbounce_core::linear::receptance::{
     force_per_te, mean_stiffness_and_te_harmonic, static_transmission_error,
 };
-use gearbounce::linear::{semi_implicit_euler_limit_s, LinearSystem};
-use gearbounce::model::{Pair, State};
-use gearbounce::record::MemoryRecorder;
-use gearbounce::sim::Simulation;
+use gearbounce_core::linear::{semi_implicit_euler_limit_s, LinearSystem};
+use gearbounce_core::model::{Pair, State};
+use gearbounce_core::schema::MemoryRecorder;
+use gearbounce_core::sim::Simulation;
 use nalgebra::{Matrix4, SymmetricEigen};
 
 #[test]
@@ -143,8 +143,8 @@ fn undamped_stability_limit_is_two_over_the_highest_frequency() {
 #[test]
 fn the_books_step_is_within_its_rule_and_the_stability_limit() {
     let d = design(&[]);
-    let rule = gearbounce::linear::book_rule_step_s(&d).expect("rule");
-    let limit = gearbounce::linear::stable_step_limit_s(&d).expect("limit");
+    let rule = gearbounce_core::linear::book_rule_step_s(&d).expect("rule");
+    let limit = gearbounce_core::linear::stable_step_limit_s(&d).expect("limit");
     assert!(
         d.run().time_step_s() < rule && rule < limit,
         "{rule} {limit}"

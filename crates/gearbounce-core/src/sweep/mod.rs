@@ -21,7 +21,7 @@
 //! [`SweepPlan::new`], which checks it:
 //!
 //! ```compile_fail
-//! use gearbounce::sweep::{Direction, Start, SweepPlan};
+//! use gearbounce_core::sweep::{Direction, Start, SweepPlan};
 //! let plan = SweepPlan {
 //!     frequencies_hz: vec![0.0],
 //!     loads_n: vec![3000.0],
@@ -31,7 +31,7 @@
 //! ```
 //!
 //! ```
-//! use gearbounce::sweep::{Direction, PlanError, Start, SweepPlan};
+//! use gearbounce_core::sweep::{Direction, PlanError, Start, SweepPlan};
 //! let refused = SweepPlan::new(vec![0.0], vec![3000.0], vec![Direction::Up], Start::Static);
 //! assert_eq!(refused, Err(PlanError::Frequency { value: 0.0 }));
 //! ```

@@ -5,11 +5,11 @@
 //!
 //! ```compile_fail
 //! // The parts of a design cannot be assembled by hand...
-//! let d = gearbounce::config::Design { name: String::new() };
+//! let d = gearbounce_core::config::Design { name: String::new() };
 //! ```
 //!
 //! ```compile_fail
-//! # fn f(design: &mut gearbounce::config::Design) {
+//! # fn f(design: &mut gearbounce_core::config::Design) {
 //! // ...nor changed afterwards.
 //! design.run.mean_load_n = f64::NAN;
 //! # }
@@ -30,7 +30,7 @@ pub use file::{BodyFile, ConfigFile, MeshFile, RunFile};
 pub use limits::{LimitError, Limits, Work};
 pub use overrides::Override;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Why a configuration could not be used. Every message names where the
 /// value came from (file or option), the key, the value and what is
@@ -38,14 +38,10 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ConfigError {
-    /// The file could not be read.
-    #[error("cannot read config file {path}: {cause}")]
-    Read {
-        /// File that was asked for.
-        path: PathBuf,
-        /// The operating system's error.
-        cause: std::io::Error,
-    },
+    /// The file could not be read (missing, not a regular file, too
+    /// large, not text).
+    #[error("cannot read the config file {0}")]
+    Read(crate::input::InputError),
     /// The file is not valid TOML.
     #[error("{origin}: not valid TOML: {message}")]
     Syntax {
@@ -228,10 +224,7 @@ pub const MAX_STATIC_DEFLECTION_M: f64 = 0.1;
 
 /// Reads a config file, applies overrides in order, and checks it.
 pub fn load(path: &Path, overrides: &[Override]) -> Result<Design, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|cause| ConfigError::Read {
-        path: path.to_path_buf(),
-        cause,
-    })?;
+    let text = crate::input::read_text(path, "config file")?;
     parse(&text, &path.display().to_string(), overrides)
 }
 
@@ -838,4 +831,10 @@ pub fn numeric_values(file: &ConfigFile) -> Vec<(String, f64)> {
         }
     }
     out
+}
+
+impl From<crate::input::InputError> for ConfigError {
+    fn from(e: crate::input::InputError) -> ConfigError {
+        ConfigError::Read(e)
+    }
 }

@@ -1,28 +1,19 @@
-//! The recording contract: every entity and topic name, unit, label and
-//! colour that the writers ([`crate::record`], [`crate::products`]) put into
-//! `.rrd`, `.mcap` and CSV files and that the readers ([`crate::archive`])
-//! look for, with the trace row, the CDR codec, the CSV number format and
-//! the property and metadata keys. Writers and readers both depend on this
-//! module and never on each other, so a name changes in one place.
-//!
-//! The parts that depend on the rerun SDK's own encodings (half-float
-//! tensors, the chunk manifest in the footer) are in [`compat`], the one
-//! file to revisit when rerun is upgraded.
+//! The recording contract, as far as it does not depend on a container:
+//! every entity and topic name, unit, label and colour that the writers put
+//! into `.rrd`, `.mcap` and CSV files and that the readers look for, with
+//! the trace row, the event log wording, the CSV number format and the
+//! property and metadata keys. Writers and readers (in the `gearbounce`
+//! crate) both follow this module and never each other, so a name changes
+//! in one place; how a value is laid out in a container is the `format`
+//! layer's business.
 
-pub mod cdr;
-pub mod compat;
 pub mod csv;
 pub mod events;
+pub mod memory;
 pub mod trace;
 
+pub use memory::MemoryRecorder;
 pub use trace::{ScalarTrace, TraceRow, SCALAR_TRACES};
-
-/// The rerun SDK version this build writes with.
-pub const RERUN_VERSION: &str = "0.36.3";
-
-/// The rerun viewer versions whose `rerun rrd verify` this build's
-/// recordings are checked with (CI, `scripts/check-mcap.sh`).
-pub const VIEWER_VERSIONS_CHECKED: [&str; 2] = ["0.36.3", "0.41.0"];
 
 /// Signed local interference of every slice, lines × slices per instant
 /// (µm; negative is a gap): the `.rrd` entity and the MCAP topic.
@@ -135,8 +126,9 @@ pub fn detail_prefix(load_n: f64, direction: &str, frequency_hz: f64) -> String 
 
 /// Which recordings this build reads: those written by gearbounce of the
 /// same major.minor version, and those of the versions listed here, whose
-/// schema is a subset of today's (0.1: no back flank, no study kind).
-pub const READABLE_OLDER_VERSIONS: [&str; 1] = ["0.1"];
+/// schema is a subset of today's (0.1: no back flank, no study kind; 0.2:
+/// no tooth numbers, no flank pattern, no run-ups).
+pub const READABLE_OLDER_VERSIONS: [&str; 2] = ["0.1", "0.2"];
 
 /// Whether a recording written by gearbounce `found` can be read.
 pub fn is_readable_version(found: &str) -> bool {

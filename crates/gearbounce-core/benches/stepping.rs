@@ -5,9 +5,9 @@
 //! sweep itself and the 200-frequency × 20-load map (in process).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use gearbounce::config::{self, Override};
-use gearbounce::sim::{NoObserver, Simulation};
-use gearbounce::sweep::{run_sweep, Direction, Start, SweepPlan};
+use gearbounce_core::config::{self, Override};
+use gearbounce_core::sim::{NoObserver, Simulation};
+use gearbounce_core::sweep::{run_sweep, Direction, Start, SweepPlan};
 use std::hint::black_box;
 use std::path::Path;
 
@@ -16,7 +16,7 @@ fn book(overrides: &[&str]) -> Simulation {
         .iter()
         .map(|s| s.parse().expect("override"))
         .collect();
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/smith-helical.toml");
     let design = config::load(&path, &o).expect("book config");
     Simulation::new(&design)
 }
@@ -91,7 +91,7 @@ fn spectra(c: &mut Criterion) {
         b.iter(|| {
             windows
                 .iter()
-                .map(|x| gearbounce::__bench::bearing_force_pp_n(x, 20.0, &tones))
+                .map(|x| gearbounce_core::__bench::bearing_force_pp_n(x, 20.0, &tones))
                 .sum::<f64>()
         })
     });
@@ -99,14 +99,14 @@ fn spectra(c: &mut Criterion) {
         b.iter(|| {
             windows
                 .iter()
-                .map(|x| gearbounce::__bench::spectrum_peak(x))
+                .map(|x| gearbounce_core::__bench::spectrum_peak(x))
                 .sum::<f64>()
         })
     });
 }
 
 fn sweep(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/smith-helical.toml");
     let o: Vec<Override> = vec!["run.phase=book".parse().expect("override")];
     let design = config::load(&path, &o).expect("book config");
     let plan = book_sweep_plan();
@@ -118,7 +118,7 @@ fn sweep(c: &mut Criterion) {
 /// The load × frequency map: 10 to 2000 Hz by 10 at 1 to 20 kN by 1 kN,
 /// exact phase, each point settled (4000 points).
 fn map(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/smith-helical.toml");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/smith-helical.toml");
     let o: Vec<Override> = vec!["run.phase=exact".parse().expect("override")];
     let design = config::load(&path, &o).expect("book config");
     let plan = SweepPlan::new(

@@ -32,7 +32,7 @@ use rerun::external::re_log_encoding::{
 };
 use rerun::external::re_log_types::{LogMsg, StoreId};
 
-use super::pool::{Pool, Ticket};
+use crate::format::pool::{Pool, Ticket};
 
 /// Messages queued for encoding, and encoded messages waiting for the
 /// writer: enough to keep the pool busy while the writer waits on the

@@ -6,9 +6,9 @@
 mod common;
 
 use common::{design, fixture, numbers_csv, octave_trace};
-use gearbounce::config::Design;
-use gearbounce::record::MemoryRecorder;
-use gearbounce::sim::Simulation;
+use gearbounce_core::config::Design;
+use gearbounce_core::schema::MemoryRecorder;
+use gearbounce_core::sim::Simulation;
 
 /// Runs a design and checks every step against an Octave trace: force
 /// within `1e-9 ×` the peak force, pinion displacement within `1e-9 ×` its

@@ -16,14 +16,10 @@ pub const MAX_SAMPLES: u64 = 1_000_000;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum StudyError {
-    /// The file could not be read.
-    #[error("cannot read study file {path}: {cause}")]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        cause: std::io::Error,
-    },
+    /// The file could not be read (missing, not a regular file, too
+    /// large, not text).
+    #[error("cannot read the study file {0}")]
+    Read(crate::input::InputError),
     /// Not valid TOML.
     #[error("{origin}: not valid TOML: {message}")]
     Syntax {
@@ -734,5 +730,11 @@ impl StudyFile {
     /// Designs in the study: grid designs × samples.
     pub fn designs(&self) -> usize {
         self.grid_designs() * self.samples as usize
+    }
+}
+
+impl From<crate::input::InputError> for StudyError {
+    fn from(e: crate::input::InputError) -> StudyError {
+        StudyError::Read(e)
     }
 }

@@ -27,6 +27,19 @@ pub mod level {
     pub const ERROR: u8 = 40;
 }
 
+/// The `rcl_interfaces/msg/Log` level of an event log entry in the MCAP
+/// log: a loss of contact warns, a back-flank impact is an error, the
+/// returns are information and debug.
+pub fn ros_level(kind: crate::schema::events::EventKind) -> u8 {
+    use crate::schema::events::EventKind;
+    match kind {
+        EventKind::LossOfContact => level::WARN,
+        EventKind::BackFlankImpact => level::ERROR,
+        EventKind::BackFlankRelease => level::DEBUG,
+        _ => level::INFO,
+    }
+}
+
 const SEPARATOR: &str =
     "================================================================================\n";
 

@@ -591,7 +591,7 @@ mod tests {
         .map(|o| o.parse().expect("override"))
         .collect();
         crate::config::parse(
-            include_str!("../../configs/smith-helical.toml"),
+            include_str!("../../../../configs/smith-helical.toml"),
             "smith-helical.toml",
             &overrides,
         )

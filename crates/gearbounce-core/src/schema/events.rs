@@ -43,17 +43,6 @@ impl EventKind {
         }
     }
 
-    /// The `rcl_interfaces/msg/Log` level of the MCAP log.
-    pub fn ros_level(self) -> u8 {
-        use crate::schema::cdr::level;
-        match self {
-            EventKind::LossOfContact => level::WARN,
-            EventKind::ContactReturns => level::INFO,
-            EventKind::BackFlankImpact => level::ERROR,
-            EventKind::BackFlankRelease => level::DEBUG,
-        }
-    }
-
     /// The kind a level read back from a file stands for.
     pub fn from_level(level: &str) -> EventKind {
         match level {

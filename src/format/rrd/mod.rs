@@ -1,6 +1,7 @@
-//! A rerun `.rrd` file being written, shared by the run recorder and the
-//! derived products: a recording stream whose sink hands each message to
-//! this crate's encoder ([`super::rrd_encoder`], its work on threads of its
+//! Everything tied to rerun's own encodings. Writing: a rerun `.rrd` file
+//! being written, shared by the run recorder and the derived products: a
+//! recording stream whose sink hands each message to the encoder
+//! ([`encoder`], its work on threads of its
 //! own), writing into a file this crate owns, so that a write error (a full
 //! disk, a lost network share) is caught at once with the operating
 //! system's reason, stops the writer, and is returned rather than waited
@@ -25,8 +26,19 @@ use rerun::sink::{LogSink, SinkFlushError};
 use rerun::Loggable as _;
 use rerun::{RecordingStream, Scalars, SerializedComponentColumn, TimeColumn};
 
-use super::rrd_encoder::{EncoderInput, RrdEncoder};
-use super::RecordError;
+mod encoder;
+mod guard;
+
+use encoder::{EncoderInput, RrdEncoder};
+pub(crate) use guard::{recording_manifest, scan_frames, tensor_at, tensor_column};
+
+/// The rerun SDK version this build writes with.
+pub const RERUN_VERSION: &str = "0.36.3";
+
+/// The rerun viewer versions whose `rerun rrd verify` this build's
+/// recordings are checked with (CI, `scripts/check-mcap.sh`).
+pub const VIEWER_VERSIONS_CHECKED: [&str; 2] = ["0.36.3", "0.46.1"];
+use crate::format::RecordError;
 use crate::output::WriteBehind;
 use crate::schema::{INTERFERENCE, SCALAR_TRACES};
 
@@ -214,8 +226,8 @@ pub(crate) fn send_traces(
     }
     if let Some((lines, slices, values)) = interference_um {
         if lines * slices > 0 && values.len() == n * lines * slices {
-            let column = crate::schema::compat::tensor_column(lines, slices, values, n)
-                .map_err(|x| RecordError::rerun(path, x))?;
+            let column =
+                tensor_column(lines, slices, values, n).map_err(|x| RecordError::rerun(path, x))?;
             rec.send_columns(format!("{prefix}{INTERFERENCE}"), times, [column])
                 .map_err(|x| RecordError::rerun(path, x))?;
         }
