@@ -310,7 +310,7 @@ pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
                 "# equivalent interference (µm) used by step {}: one row per contact line, one column per slice",
                 p.step
             );
-            for line in values.chunks(contact.slices) {
+            for line in values.chunks(contact.slices()) {
                 let row: Vec<String> = line.iter().map(|v| v.to_string()).collect();
                 println!("{}", row.join(","));
             }

@@ -210,7 +210,7 @@ impl McapRecorder {
         meta: &RecordingMeta,
         contact: &ContactModel,
     ) -> Result<Self, RecordError> {
-        let (lines, slices) = (contact.lines, contact.slices);
+        let (lines, slices) = (contact.lines(), contact.slices());
         let mut w = McapFile::open(file, path)?;
         let f64_schema = w.add_schema(Schema::Float64MultiArray)?;
         let f32_schema = w.add_schema(Schema::Float32MultiArray)?;
@@ -226,7 +226,7 @@ impl McapRecorder {
             line_state: w.add_channel(f64_schema, LINE_STATE, None)?,
             events: w.add_channel(log_schema, EVENTS, None)?,
             summary: w.add_channel(string_schema, SUMMARY_TOPIC, None)?,
-            back: match contact.backlash_m {
+            back: match contact.backlash_m() {
                 Some(_) => Some((
                     w.add_channel(f64_schema, BACK_FORCE.path, Some(BACK_FORCE.label))?,
                     w.add_channel(f32_schema, BACK_INTERFERENCE, None)?,

@@ -266,10 +266,10 @@ impl BlockWriter for Worker {
         // The plane of action: face width across (mm), path of contact up;
         // the labels to the right of the face, each at its own height.
         let c = &self.contact;
-        let half_face = (c.slices as f64 * c.slice_width_m / 2.0 * 1e3) as f32;
-        let pb = c.base_pitch_m;
-        let reach = (((c.lines as f64) / 2.0).ceil() * pb * 1e3) as f32;
-        let start = (c.relief_start_m * 1e3) as f32;
+        let half_face = (c.slices() as f64 * c.slice_width_m() / 2.0 * 1e3) as f32;
+        let pb = c.base_pitch_m();
+        let reach = (((c.lines() as f64) / 2.0).ceil() * pb * 1e3) as f32;
+        let start = (c.relief_start_m() * 1e3) as f32;
         let grey = Color::from_rgb(170, 170, 170);
         rec.log_static(
             format!("{PLANE}/face"),
@@ -284,7 +284,7 @@ impl BlockWriter for Worker {
             .with_radii([0.1]),
         )
         .map_err(e)?;
-        if c.tip_relief_m > 0.0 {
+        if c.tip_relief_m() > 0.0 {
             // The relieved bands, shaded by thin lines across the face.
             let bands = 9;
             let shade: Vec<[[f32; 2]; 2]> = (0..bands)
@@ -314,7 +314,7 @@ impl BlockWriter for Worker {
         // Static labels to the left of the face; the lines' loads go right.
         let label_x = -half_face - 1.5;
         let mut labels = vec![((label_x, 0.0), "pitch point".to_string())];
-        if c.tip_relief_m > 0.0 {
+        if c.tip_relief_m() > 0.0 {
             labels.push(((label_x, (start + reach) / 2.0), "tip relief".to_string()));
             labels.push(((label_x, -(start + reach) / 2.0), "tip relief".to_string()));
         }
@@ -340,7 +340,7 @@ impl BlockWriter for Worker {
 
     fn write_block(&mut self, b: &Block) -> Result<(), RecordError> {
         let c = &self.contact;
-        let (lines, slices) = (c.lines, c.slices);
+        let (lines, slices) = (c.lines(), c.slices());
         let per = lines * slices;
         send_traces(
             &self.stream,
@@ -382,8 +382,8 @@ impl BlockWriter for Worker {
         }
         // The contact pattern at the block's frames.
         let frames = b.frames.len();
-        let per_slice_n = c.tooth_stiffness_n_per_m2 * c.slice_width_m;
-        let half_mm = (slices as f64 - 1.0) / 2.0 * c.slice_width_m * 1e3;
+        let per_slice_n = c.tooth_stiffness_n_per_m2() * c.slice_width_m();
+        let half_mm = (slices as f64 - 1.0) / 2.0 * c.slice_width_m() * 1e3;
         let mut steps = Vec::with_capacity(frames);
         let mut times = Vec::with_capacity(frames);
         let mut xy = Vec::with_capacity(2 * frames * per);
@@ -407,7 +407,7 @@ impl BlockWriter for Worker {
                 let mut touching: Option<(usize, usize)> = None;
                 for s in 0..slices {
                     let d = f64::from(values[j * slices + s]) * 1e-6;
-                    let x_mm = c.slice_offset[s] * c.slice_width_m * 1e3;
+                    let x_mm = c.slice_offset()[s] * c.slice_width_m() * 1e3;
                     let y_mm = c.position_m(j, s, shift) * 1e3;
                     xy.extend([x_mm as f32, y_mm as f32]);
                     let load_n = per_slice_n * c.equivalent_interference_m(d, ccpv);
@@ -433,7 +433,7 @@ impl BlockWriter for Worker {
                 if let Some((a, z)) = touching {
                     let ends = |s: usize| {
                         [
-                            (c.slice_offset[s] * c.slice_width_m * 1e3) as f32,
+                            (c.slice_offset()[s] * c.slice_width_m() * 1e3) as f32,
                             (c.position_m(j, s, shift) * 1e3) as f32,
                         ]
                     };
@@ -590,7 +590,7 @@ impl BlockWriter for Worker {
         let e = |x: rerun::RecordingStreamError| RecordError::rerun(&p, x);
         let se = |x: rerun::SerializationError| RecordError::rerun(&p, x);
         // Line states, only where they change.
-        for j in 0..self.contact.lines {
+        for j in 0..self.contact.lines() {
             let (steps, (times, states)): (Vec<i64>, (Vec<f64>, Vec<&str>)) = line_changes
                 .iter()
                 .filter(|c| c.0 == j)
@@ -755,9 +755,9 @@ impl RrdRecorder {
             crate::config::trim_number(meta.mean_load_n),
             crate::config::trim_number(meta.mesh_frequency_hz)
         );
-        let backlash = contact.backlash_m.is_some();
+        let backlash = contact.backlash_m().is_some();
         let stream = RrdStream::open(file, path, name, run_blueprint(backlash))?;
-        let (lines, slices) = (contact.lines, contact.slices);
+        let (lines, slices) = (contact.lines(), contact.slices());
         let worker = Worker {
             stream,
             meta,

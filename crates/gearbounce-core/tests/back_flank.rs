@@ -193,10 +193,10 @@ fn a_backlash_never_taken_up_changes_nothing() {
 /// beyond the backlash at which the undamped back-flank force equals it.
 fn static_back_compression_m(sim: &Simulation, force_n: f64) -> f64 {
     let c = sim.contact();
-    let b = c.backlash_m.expect("a backlash");
-    let n = c.lines * c.slices;
+    let b = c.backlash_m().expect("a backlash");
+    let n = c.lines() * c.slices();
     let (mut relief, mut gaps, mut back_gaps) =
-        (vec![0.0; n], vec![0.0; c.lines], vec![0.0; c.lines]);
+        (vec![0.0; n], vec![0.0; c.lines()], vec![0.0; c.lines()]);
     let mut worst = 0.0f64;
     let positions = sim.steps_per_mesh().ceil() as u64;
     for step in 1..=positions {

@@ -68,7 +68,7 @@ fn matrices_equal_the_derivatives_of_the_stepping_equations() {
             k * s.pitch_interference_m() + c * s.relative_velocity_m_per_s(),
         )
     };
-    let masses = [pair.mp, pair.mw, pair.iprr, pair.iwrr];
+    let masses = [pair.mp(), pair.mw(), pair.iprr(), pair.iwrr()];
     let h = 1e-9;
     let mut kk = Matrix4::zeros();
     let mut cc = Matrix4::zeros();

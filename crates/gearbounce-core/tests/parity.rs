@@ -55,7 +55,7 @@ fn pattern_at(design: &Design, step: u64) -> Vec<Vec<f64>> {
     let i = (step - 1) as usize;
     let v = rec.rows[i].relative_velocity_m_per_s;
     rec.interference_m[i]
-        .chunks(sim.contact().slices)
+        .chunks(sim.contact().slices())
         .map(|line| {
             line.iter()
                 .map(|&d| (sim.contact().equivalent_interference_m(d, v) * 1e6).round())

@@ -1,16 +1,23 @@
-//! Everything tied to rerun's own encodings. Writing: a rerun `.rrd` file
-//! being written, shared by the run recorder and the derived products: a
-//! recording stream whose sink hands each message to the encoder
-//! ([`encoder`], its work on threads of its
-//! own), writing into a file this crate owns, so that a write error (a full
-//! disk, a lost network share) is caught at once with the operating
-//! system's reason, stops the writer, and is returned rather than waited
-//! on; and the column helpers the writers build their data with.
+//! Everything tied to rerun's own encodings, the one module to revisit
+//! when rerun is upgraded.
+//!
+//! Writing: a rerun `.rrd` file being written, shared by the run recorder
+//! and the derived products. Its recording stream hands each message to a
+//! sink of ours that owns rerun's own `Encoder` (its framing, its
+//! manifests, its footer) writing into a file this crate owns, so that a
+//! write error (a full disk, a lost network share) is caught at once with
+//! the operating system's reason, stops the writer, and is returned rather
+//! than logged; and the Arrow columns and layouts the writers build.
+//!
+//! Reading ([`guard`]): the half-float tensors read back, the chunk
+//! manifest of a finished file's footer, and the checks of a file's framing
+//! that keep a damaged file from rerun's decoder, which allocates what the
+//! file claims before reading it.
 
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 
 use rerun::blueprint::Blueprint;
@@ -20,17 +27,19 @@ use rerun::external::arrow::array::{
 use rerun::external::arrow::buffer::OffsetBuffer;
 use rerun::external::arrow::datatypes::{DataType, Field};
 use rerun::external::re_build_info::CrateVersion;
-use rerun::external::re_log_encoding::{EncodeError, EncodingOptions};
+use rerun::external::re_log_encoding::{EncodeError, Encoder, EncodingOptions};
 use rerun::log::LogMsg;
 use rerun::sink::{LogSink, SinkFlushError};
 use rerun::Loggable as _;
 use rerun::{RecordingStream, Scalars, SerializedComponentColumn, TimeColumn};
 
-mod encoder;
 mod guard;
 
-use encoder::{EncoderInput, RrdEncoder};
 pub(crate) use guard::{recording_manifest, scan_frames, tensor_at, tensor_column};
+
+use crate::format::RecordError;
+use crate::output::WriteBehind;
+use crate::schema::{INTERFERENCE, SCALAR_TRACES};
 
 /// The rerun SDK version this build writes with.
 pub const RERUN_VERSION: &str = "0.36.3";
@@ -38,24 +47,65 @@ pub const RERUN_VERSION: &str = "0.36.3";
 /// The rerun viewer versions whose `rerun rrd verify` this build's
 /// recordings are checked with (CI, `scripts/check-mcap.sh`).
 pub const VIEWER_VERSIONS_CHECKED: [&str; 2] = ["0.36.3", "0.46.1"];
-use crate::format::RecordError;
-use crate::output::WriteBehind;
-use crate::schema::{INTERFERENCE, SCALAR_TRACES};
 
-/// The stream's sink: hands each message to the encoder, from the stream's
-/// own thread. After the first error the encoder drops what it is sent.
+/// What the sink writes with: rerun's encoder into the file, and the first
+/// error, after which nothing more is written.
+struct SinkState {
+    encoder: Option<Encoder<BufWriter<WriteBehind>>>,
+    /// Set at the first error and never cleared.
+    failed: bool,
+    /// The first error, until it is reported.
+    error: Option<EncodeError>,
+}
+
+impl SinkState {
+    /// Keeps the first error and stops the writing.
+    fn fail(&mut self, e: EncodeError) {
+        if !self.failed {
+            self.failed = true;
+            self.error = Some(e);
+        }
+    }
+}
+
+/// The sink's state, shared between the sink (which the recording stream
+/// owns) and the [`RrdStream`] that closes the file.
+#[derive(Clone)]
+struct Shared(Arc<Mutex<SinkState>>);
+
+impl Shared {
+    /// The state, whatever a panicking thread left in it.
+    fn lock(&self) -> MutexGuard<'_, SinkState> {
+        self.0.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+/// The stream's sink: encodes each message into the file with rerun's own
+/// encoder, on the stream's thread. After the first error it drops what it
+/// is sent.
 struct FileSink {
-    input: EncoderInput,
+    state: Shared,
 }
 
 impl LogSink for FileSink {
     fn send(&self, msg: LogMsg) {
-        self.input.append(msg);
+        let mut state = self.state.lock();
+        if state.failed {
+            return;
+        }
+        if let Some(e) = state.encoder.as_mut().and_then(|enc| enc.append(&msg).err()) {
+            state.fail(e);
+        }
     }
 
     fn flush_blocking(&self, _timeout: Duration) -> Result<(), SinkFlushError> {
-        self.input.flush();
-        if self.input.failed() {
+        let mut state = self.state.lock();
+        if !state.failed {
+            if let Some(e) = state.encoder.as_mut().and_then(|enc| enc.flush_blocking().err()) {
+                state.fail(e);
+            }
+        }
+        if state.failed {
             Err(SinkFlushError::failed("an earlier write failed"))
         } else {
             Ok(())
@@ -74,19 +124,10 @@ fn encode_error(path: &Path, e: EncodeError) -> RecordError {
     }
 }
 
-/// The encoder's first error, if any, taken out of it.
-fn first_error(input: &EncoderInput, path: &Path) -> Result<(), RecordError> {
-    match input.take_error() {
-        Some(e) => Err(encode_error(path, e)),
-        None if input.failed() => Err(RecordError::rerun(path, "an earlier write failed")),
-        None => Ok(()),
-    }
-}
-
 /// An `.rrd` being written into a file opened by the caller.
 pub struct RrdStream {
     rec: RecordingStream,
-    encoder: RrdEncoder<BufWriter<WriteBehind>>,
+    state: Shared,
     path: PathBuf,
 }
 
@@ -100,14 +141,17 @@ impl RrdStream {
         name: String,
         blueprint: Blueprint,
     ) -> Result<RrdStream, RecordError> {
-        let threads = std::thread::available_parallelism().map_or(2, |n| n.get().clamp(2, 4));
-        let encoder = RrdEncoder::new(
+        let encoder = Encoder::new_eager(
             CrateVersion::LOCAL,
             EncodingOptions::PROTOBUF_COMPRESSED,
             BufWriter::with_capacity(1 << 20, WriteBehind::new(file)),
-            threads,
         )
         .map_err(|e| encode_error(path, e))?;
+        let state = Shared(Arc::new(Mutex::new(SinkState {
+            encoder: Some(encoder),
+            failed: false,
+            error: None,
+        })));
         let rec = rerun::RecordingStreamBuilder::new("gearbounce")
             .recording_name(name)
             .enabled(true)
@@ -115,18 +159,18 @@ impl RrdStream {
             .buffered()
             .map_err(|e| RecordError::rerun(path, e))?;
         rec.set_sink(Box::new(FileSink {
-            input: encoder.input().clone(),
+            state: state.clone(),
         }));
         rec.set_log_time_enabled(false);
         Ok(RrdStream {
             rec,
-            encoder,
+            state,
             path: path.to_path_buf(),
         })
     }
 
     /// The stream to log to.
-    pub fn rec(&self) -> &RecordingStream {
+    pub(crate) fn rec(&self) -> &RecordingStream {
         &self.rec
     }
 
@@ -138,21 +182,36 @@ impl RrdStream {
     /// The first write error so far, if any; a writer checks this after
     /// each block so that a full disk stops the run at once.
     pub(crate) fn check(&self) -> Result<(), RecordError> {
-        first_error(self.encoder.input(), &self.path)
+        // Taken out to be reported once; `failed` keeps the sink stopped.
+        let first = self.state.lock().error.take();
+        first.map_or(Ok(()), |e| Err(encode_error(&self.path, e)))
     }
 
     /// Sends everything logged, writes the footer with the chunk manifest
     /// and flushes and syncs the file. Only then is the file whole (the
     /// caller renames it).
     pub(crate) fn close(self) -> Result<(), RecordError> {
-        let RrdStream { rec, encoder, path } = self;
+        let RrdStream { rec, state, path } = self;
         let flushed = rec.flush_blocking();
         // The last handle: dropping it sends what is left to the sink and
         // joins the stream's threads.
         drop(rec);
-        first_error(encoder.input(), &path)?;
+        let (encoder, failed, error) = {
+            let mut s = state.lock();
+            (s.encoder.take(), s.failed, s.error.take())
+        };
+        if failed {
+            return Err(match error {
+                Some(e) => encode_error(&path, e),
+                None => RecordError::rerun(&path, "an earlier write failed"),
+            });
+        }
         flushed.map_err(|e| RecordError::rerun(&path, e))?;
-        let writer = encoder.finish().map_err(|e| encode_error(&path, e))?;
+        let Some(mut encoder) = encoder else {
+            return Err(RecordError::rerun(&path, "the file was closed twice"));
+        };
+        encoder.finish().map_err(|e| encode_error(&path, e))?;
+        let writer = encoder.into_inner().map_err(|e| encode_error(&path, e))?;
         let file = writer
             .into_inner()
             .map_err(|e| RecordError::Io {

@@ -58,7 +58,7 @@ pub fn step_is_stable(design: &Design, dt_s: f64) -> Result<bool, LinearError> {
 pub fn book_rule_step_s(design: &Design) -> Result<f64, LinearError> {
     let contact = ContactModel::new(design.mesh());
     let k = full_contact_stiffness_n_per_m(design);
-    let c = k / contact.tooth_stiffness_n_per_m2 * contact.tooth_damping_n_s_per_m2;
+    let c = k / contact.tooth_stiffness_n_per_m2() * contact.tooth_damping_n_s_per_m2();
     let top = LinearSystem::new(design, k, c)
         .modes()?
         .last()
@@ -79,11 +79,11 @@ pub fn full_contact_stiffness_n_per_m(design: &Design) -> f64 {
 /// The linear system with every modelled slice in contact.
 pub fn full_contact_system(design: &Design) -> LinearSystem {
     let contact = ContactModel::new(design.mesh());
-    let slices = (contact.slices * contact.lines) as f64;
+    let slices = (contact.slices() * contact.lines()) as f64;
     LinearSystem::new(
         design,
         contact.full_contact_stiffness_n_per_m(),
-        contact.tooth_damping_n_s_per_m2 * contact.slice_width_m * slices,
+        contact.tooth_damping_n_s_per_m2() * contact.slice_width_m() * slices,
     )
 }
 

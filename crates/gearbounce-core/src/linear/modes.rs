@@ -51,10 +51,10 @@ impl LinearSystem {
         let p = Pair::new(design);
         let ones = Matrix4::from_element(1.0);
         LinearSystem {
-            mass_kg: Matrix4::from_diagonal(&Vector4::new(p.mp, p.mw, p.iprr, p.iwrr)),
-            stiffness_n_per_m: Matrix4::from_diagonal(&Vector4::new(p.sp, p.sw, p.kpr, p.kwr))
+            mass_kg: Matrix4::from_diagonal(&Vector4::new(p.mp(), p.mw(), p.iprr(), p.iwrr())),
+            stiffness_n_per_m: Matrix4::from_diagonal(&Vector4::new(p.sp(), p.sw(), p.kpr(), p.kwr()))
                 + ones * mesh_stiffness_n_per_m,
-            damping_n_s_per_m: Matrix4::from_diagonal(&Vector4::new(p.bp, p.bw, p.qpr, p.qwr))
+            damping_n_s_per_m: Matrix4::from_diagonal(&Vector4::new(p.bp(), p.bw(), p.qpr(), p.qwr()))
                 + ones * mesh_damping_n_s_per_m,
             mesh_stiffness_n_per_m,
             mesh_damping_n_s_per_m,
@@ -214,8 +214,8 @@ pub fn semi_implicit_euler_limit_s(system: &LinearSystem) -> Result<f64, LinearE
 pub fn mesh_stiffness_over_cycle(design: &Design, positions: usize) -> Vec<(f64, f64)> {
     let contact = ContactModel::new(design.mesh());
     let load = design.run().mean_load_n();
-    let mut relief = vec![0.0; contact.slices * contact.lines];
-    let mut gap = vec![0.0; contact.lines];
+    let mut relief = vec![0.0; contact.slices() * contact.lines()];
+    let mut gap = vec![0.0; contact.lines()];
     (1..=positions)
         .map(|p| {
             let shift = contact.mesh_shift_m(p as f64, positions as f64);
@@ -225,8 +225,8 @@ pub fn mesh_stiffness_over_cycle(design: &Design, positions: usize) -> Vec<(f64,
             );
             let f = contact.evaluate(ccp, 0.0, &relief, &gap, None);
             (
-                contact.tooth_stiffness_n_per_m2
-                    * contact.slice_width_m
+                contact.tooth_stiffness_n_per_m2()
+                    * contact.slice_width_m()
                     * f.slices_in_contact as f64,
                 ccp,
             )

@@ -18,8 +18,8 @@ use crate::model::{ContactModel, Pair};
 /// it touches), so Newton steps from above the root land on it in a few
 /// iterations; a bracket keeps every step safe and falls back to bisection.
 pub fn static_interference_m(contact: &ContactModel, load_n: f64, mesh_shift_m: f64) -> f64 {
-    let mut relief = vec![0.0; contact.slices * contact.lines];
-    let mut gap = vec![0.0; contact.lines];
+    let mut relief = vec![0.0; contact.slices() * contact.lines()];
+    let mut gap = vec![0.0; contact.lines()];
     contact.relief_pattern(mesh_shift_m, &mut relief, &mut gap);
     static_interference_relieved_m(contact, load_n, &relief, &gap)
 }
@@ -32,7 +32,7 @@ pub fn static_interference_relieved_m(
     relief: &[f64],
     gap: &[f64],
 ) -> f64 {
-    let slice_stiffness_n_per_m = contact.tooth_stiffness_n_per_m2 * contact.slice_width_m;
+    let slice_stiffness_n_per_m = contact.tooth_stiffness_n_per_m2() * contact.slice_width_m();
     let eval = |ccp: f64| contact.evaluate(ccp, 0.0, relief, gap, None);
     let mut lo = -1e-3;
     let mut hi = 1e-6;
@@ -88,16 +88,16 @@ pub struct StaticPoint {
 pub fn static_transmission_error(design: &Design, positions: usize) -> Vec<StaticPoint> {
     let contact = ContactModel::new(design.mesh());
     let load = design.run().mean_load_n();
-    let mut delta = vec![0.0; contact.slices * contact.lines];
-    let mut relief = vec![0.0; contact.slices * contact.lines];
-    let mut gap = vec![0.0; contact.lines];
+    let mut delta = vec![0.0; contact.slices() * contact.lines()];
+    let mut relief = vec![0.0; contact.slices() * contact.lines()];
+    let mut gap = vec![0.0; contact.lines()];
     (1..=positions)
         .map(|p| {
             let shift = contact.mesh_shift_m(p as f64, positions as f64);
             contact.relief_pattern(shift, &mut relief, &mut gap);
             let ccp = static_interference_relieved_m(&contact, load, &relief, &gap);
             let f = contact.evaluate(ccp, 0.0, &relief, &gap, Some(&mut delta));
-            let per_slice = contact.tooth_stiffness_n_per_m2 * contact.slice_width_m;
+            let per_slice = contact.tooth_stiffness_n_per_m2() * contact.slice_width_m();
             StaticPoint {
                 mesh_fraction: p as f64 / positions as f64,
                 transmission_error_m: ccp,
@@ -129,10 +129,10 @@ pub fn receptances(design: &Design, frequency_hz: f64, mesh_k: f64, mesh_c: f64)
     let p = Pair::new(design);
     let w = 2.0 * std::f64::consts::PI * frequency_hz;
     Receptances {
-        bodies_m_per_n: single(p.sp, p.mp, p.bp, w)
-            + single(p.sw, p.mw, p.bw, w)
-            + single(p.kpr, p.iprr, p.qpr, w)
-            + single(p.kwr, p.iwrr, p.qwr, w),
+        bodies_m_per_n: single(p.sp(), p.mp(), p.bp(), w)
+            + single(p.sw(), p.mw(), p.bw(), w)
+            + single(p.kpr(), p.iprr(), p.qpr(), w)
+            + single(p.kwr(), p.iwrr(), p.qwr(), w),
         contact_m_per_n: Complex::new(1.0, 0.0) / Complex::new(mesh_k, w * mesh_c),
     }
 }

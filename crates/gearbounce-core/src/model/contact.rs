@@ -105,39 +105,47 @@ fn active_lines(
     n_active
 }
 
-/// Precomputed per-slice and per-line terms of the contact model.
+/// Precomputed per-slice and per-line terms of the contact model, built
+/// only from a checked design's mesh ([`ContactModel::new`]); its terms are
+/// read through its methods and cannot be changed:
+///
+/// ```compile_fail
+/// # fn f(contact: &mut gearbounce_core::model::ContactModel) {
+/// contact.tip_relief_m = -1.0;
+/// # }
+/// ```
 #[derive(Debug, Clone)]
 pub struct ContactModel {
     /// Number of slices across the face.
-    pub slices: usize,
+    slices: usize,
     /// Number of contact lines.
-    pub lines: usize,
+    lines: usize,
     /// Slice width (m).
-    pub slice_width_m: f64,
+    slice_width_m: f64,
     /// Base pitch (m).
-    pub base_pitch_m: f64,
+    base_pitch_m: f64,
     /// Slice offsets from the face centre in slice widths (–).
-    pub slice_offset: Vec<f64>,
+    slice_offset: Vec<f64>,
     /// Helix term `x_i·w·tanβb` per slice (m along the path of contact).
-    pub helix_shift_m: Vec<f64>,
+    helix_shift_m: Vec<f64>,
     /// Misalignment term `mis·x_i/S` per slice (m of interference).
-    pub misalignment_shift_m: Vec<f64>,
+    misalignment_shift_m: Vec<f64>,
     /// The misalignment term as the back flanks see it, `−mis·x_i/S` (m).
-    pub back_misalignment_shift_m: Vec<f64>,
+    back_misalignment_shift_m: Vec<f64>,
     /// Line offset `o_j·pb` per line (m along the path of contact).
-    pub line_shift_m: Vec<f64>,
+    line_shift_m: Vec<f64>,
     /// Distance from the pitch point where relief starts (m).
-    pub relief_start_m: f64,
+    relief_start_m: f64,
     /// Relief at half a base pitch (m).
-    pub tip_relief_m: f64,
+    tip_relief_m: f64,
     /// Length over which the relief grows to `tip_relief_m`: `(0.5 − s)·pb` (m).
-    pub relief_span_m: f64,
+    relief_span_m: f64,
     /// Contact stiffness per metre of line (N/m²).
-    pub tooth_stiffness_n_per_m2: f64,
+    tooth_stiffness_n_per_m2: f64,
     /// Contact damping per metre of line (N·s/m²).
-    pub tooth_damping_n_s_per_m2: f64,
+    tooth_damping_n_s_per_m2: f64,
     /// Normal backlash (m), when the design has back flanks.
-    pub backlash_m: Option<f64>,
+    backlash_m: Option<f64>,
 }
 
 /// What one evaluation of the contact gives.
@@ -153,6 +161,99 @@ pub struct ContactForce {
 }
 
 impl ContactModel {
+
+    // The terms, read only.
+
+    /// Number of slices across the face.
+    #[inline]
+    pub fn slices(&self) -> usize {
+        self.slices
+    }
+
+    /// Number of contact lines.
+    #[inline]
+    pub fn lines(&self) -> usize {
+        self.lines
+    }
+
+    /// Slice width (m).
+    #[inline]
+    pub fn slice_width_m(&self) -> f64 {
+        self.slice_width_m
+    }
+
+    /// Base pitch (m).
+    #[inline]
+    pub fn base_pitch_m(&self) -> f64 {
+        self.base_pitch_m
+    }
+
+    /// Slice offsets from the face centre in slice widths (–).
+    #[inline]
+    pub fn slice_offset(&self) -> &[f64] {
+        &self.slice_offset
+    }
+
+    /// Helix term `x_i·w·tanβb` per slice (m along the path of contact).
+    #[inline]
+    pub fn helix_shift_m(&self) -> &[f64] {
+        &self.helix_shift_m
+    }
+
+    /// Misalignment term `mis·x_i/S` per slice (m of interference).
+    #[inline]
+    pub fn misalignment_shift_m(&self) -> &[f64] {
+        &self.misalignment_shift_m
+    }
+
+    /// The misalignment term as the back flanks see it, `−mis·x_i/S` (m).
+    #[inline]
+    pub fn back_misalignment_shift_m(&self) -> &[f64] {
+        &self.back_misalignment_shift_m
+    }
+
+    /// Line offset `o_j·pb` per line (m along the path of contact).
+    #[inline]
+    pub fn line_shift_m(&self) -> &[f64] {
+        &self.line_shift_m
+    }
+
+    /// Distance from the pitch point where relief starts (m).
+    #[inline]
+    pub fn relief_start_m(&self) -> f64 {
+        self.relief_start_m
+    }
+
+    /// Relief at half a base pitch (m).
+    #[inline]
+    pub fn tip_relief_m(&self) -> f64 {
+        self.tip_relief_m
+    }
+
+    /// Length over which the relief grows to `tip_relief_m`: `(0.5 − s)·pb` (m).
+    #[inline]
+    pub fn relief_span_m(&self) -> f64 {
+        self.relief_span_m
+    }
+
+    /// Contact stiffness per metre of line (N/m²).
+    #[inline]
+    pub fn tooth_stiffness_n_per_m2(&self) -> f64 {
+        self.tooth_stiffness_n_per_m2
+    }
+
+    /// Contact damping per metre of line (N·s/m²).
+    #[inline]
+    pub fn tooth_damping_n_s_per_m2(&self) -> f64 {
+        self.tooth_damping_n_s_per_m2
+    }
+
+    /// Normal backlash (m), when the design has back flanks.
+    #[inline]
+    pub fn backlash_m(&self) -> Option<f64> {
+        self.backlash_m
+    }
+
     /// Builds the per-slice terms from checked mesh parameters.
     pub fn new(mesh: &Mesh) -> ContactModel {
         let s = mesh.slices();

@@ -64,41 +64,132 @@ impl State {
     }
 }
 
-/// Masses, stiffnesses and damping of the pair, with the mean load.
+/// Masses, stiffnesses and damping of the pair, with the mean load, built
+/// only from a checked design ([`Pair::new`]) and read through its methods:
+///
+/// ```compile_fail
+/// # fn f(pair: &mut gearbounce_core::model::Pair) {
+/// pair.mean_load_n = f64::NAN;
+/// # }
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pair {
     /// Pinion support stiffness `sp` (N/m).
-    pub sp: f64,
+    sp: f64,
     /// Wheel support stiffness `sw` (N/m).
-    pub sw: f64,
+    sw: f64,
     /// Pinion lateral mass `mp` (kg).
-    pub mp: f64,
+    mp: f64,
     /// Wheel lateral mass `mw` (kg).
-    pub mw: f64,
+    mw: f64,
     /// Pinion shaft stiffness at base radius `Kpr` (N/m).
-    pub kpr: f64,
+    kpr: f64,
     /// Wheel shaft stiffness at base radius `Kwr` (N/m).
-    pub kwr: f64,
+    kwr: f64,
     /// Pinion inertia at base radius `Iprr` (kg).
-    pub iprr: f64,
+    iprr: f64,
     /// Wheel inertia at base radius `Iwrr` (kg).
-    pub iwrr: f64,
+    iwrr: f64,
     /// Pinion support damping `bp` (N·s/m).
-    pub bp: f64,
+    bp: f64,
     /// Wheel support damping `bw` (N·s/m).
-    pub bw: f64,
+    bw: f64,
     /// Pinion torsional damping `qpr` (N·s/m).
-    pub qpr: f64,
+    qpr: f64,
     /// Wheel torsional damping `qwr` (N·s/m).
-    pub qwr: f64,
+    qwr: f64,
     /// Mean load `tr` (N).
-    pub mean_load_n: f64,
+    mean_load_n: f64,
     /// Pre-twist of the input shaft's outboard end that carries the mean
     /// load, `tr·(1/Kpr + 1/sp + 1/sw + 1/Kwr)` (m).
-    pub pretwist_m: f64,
+    pretwist_m: f64,
 }
 
 impl Pair {
+    /// Pinion support stiffness `sp` (N/m).
+    #[inline]
+    pub fn sp(&self) -> f64 {
+        self.sp
+    }
+
+    /// Wheel support stiffness `sw` (N/m).
+    #[inline]
+    pub fn sw(&self) -> f64 {
+        self.sw
+    }
+
+    /// Pinion lateral mass `mp` (kg).
+    #[inline]
+    pub fn mp(&self) -> f64 {
+        self.mp
+    }
+
+    /// Wheel lateral mass `mw` (kg).
+    #[inline]
+    pub fn mw(&self) -> f64 {
+        self.mw
+    }
+
+    /// Pinion shaft stiffness at base radius `Kpr` (N/m).
+    #[inline]
+    pub fn kpr(&self) -> f64 {
+        self.kpr
+    }
+
+    /// Wheel shaft stiffness at base radius `Kwr` (N/m).
+    #[inline]
+    pub fn kwr(&self) -> f64 {
+        self.kwr
+    }
+
+    /// Pinion inertia at base radius `Iprr` (kg).
+    #[inline]
+    pub fn iprr(&self) -> f64 {
+        self.iprr
+    }
+
+    /// Wheel inertia at base radius `Iwrr` (kg).
+    #[inline]
+    pub fn iwrr(&self) -> f64 {
+        self.iwrr
+    }
+
+    /// Pinion support damping `bp` (N·s/m).
+    #[inline]
+    pub fn bp(&self) -> f64 {
+        self.bp
+    }
+
+    /// Wheel support damping `bw` (N·s/m).
+    #[inline]
+    pub fn bw(&self) -> f64 {
+        self.bw
+    }
+
+    /// Pinion torsional damping `qpr` (N·s/m).
+    #[inline]
+    pub fn qpr(&self) -> f64 {
+        self.qpr
+    }
+
+    /// Wheel torsional damping `qwr` (N·s/m).
+    #[inline]
+    pub fn qwr(&self) -> f64 {
+        self.qwr
+    }
+
+    /// Mean load `tr` (N).
+    #[inline]
+    pub fn mean_load_n(&self) -> f64 {
+        self.mean_load_n
+    }
+
+    /// Pre-twist of the input shaft's outboard end that carries the mean /// load, `tr·(1/Kpr + 1/sp + 1/sw + 1/Kwr)` (m).
+    #[inline]
+    pub fn pretwist_m(&self) -> f64 {
+        self.pretwist_m
+    }
+
     /// Builds the pair from a checked design.
     pub fn new(design: &Design) -> Pair {
         let p = design.pinion();

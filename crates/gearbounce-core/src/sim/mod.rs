@@ -117,17 +117,17 @@ struct Pattern<'a> {
 
 impl ReliefTable {
     fn new(contact: &ContactModel, steps_per_mesh: f64) -> Option<ReliefTable> {
-        let per_position = contact.slices * contact.lines;
+        let per_position = contact.slices() * contact.lines();
         if steps_per_mesh.fract() != 0.0
             || steps_per_mesh * per_position as f64 > MAX_RELIEF_TABLE as f64
         {
             return None;
         }
         let positions = steps_per_mesh as usize;
-        let lines = contact.lines;
+        let lines = contact.lines();
         let mut relief_m = vec![0.0; positions * per_position];
         let mut line_gap_m = vec![0.0; positions * lines];
-        let back = contact.backlash_m.is_some();
+        let back = contact.backlash_m().is_some();
         let mut back_line_gap_m = vec![0.0; if back { positions * lines } else { 0 }];
         for p in 0..positions {
             let shift = contact.mesh_shift_m((p + 1) as f64, steps_per_mesh);
@@ -255,9 +255,9 @@ impl Simulation {
             total_steps: self.total_steps,
             steps_per_mesh: self.steps_per_mesh,
             simulated_frequency_hz: self.design.simulated_frequency_hz(),
-            slices: self.contact.slices,
-            contact_lines: self.contact.lines,
-            backlash_m: self.contact.backlash_m,
+            slices: self.contact.slices(),
+            contact_lines: self.contact.lines(),
+            backlash_m: self.contact.backlash_m(),
         }
     }
 
@@ -333,7 +333,7 @@ impl Simulation {
         let info = self.info();
         let want_pattern = observer.wants_interference();
         let values = info.slices * info.contact_lines;
-        let back = self.contact.backlash_m;
+        let back = self.contact.backlash_m();
         let mut pattern = vec![0.0; if want_pattern { values } else { 0 }];
         let mut back_pattern = vec![
             0.0;
@@ -356,8 +356,8 @@ impl Simulation {
         let mut summarizer = Summarizer::new(
             dt,
             self.design.settle_steps(),
-            self.pair.sp,
-            self.pair.mean_load_n,
+            self.pair.sp(),
+            self.pair.mean_load_n(),
             info.simulated_frequency_hz,
             n_steps,
             &self.expected_response_hz(),
@@ -390,7 +390,7 @@ impl Simulation {
                 }
             };
             let damping = c.damping_shift_m(ccpv);
-            let mis = &c.misalignment_shift_m;
+            let mis = &c.misalignment_shift_m();
             let (relief, gap) = (step_pattern.relief_m, step_pattern.line_gap_m);
             let contact = if want_pattern {
                 c.evaluate_lanes::<true>(ccp, damping, mis, relief, gap, &mut pattern)
@@ -402,7 +402,7 @@ impl Simulation {
                 None => (ContactForce::default(), contact.force_n),
                 Some(b) => {
                     let (pitch, damping) = (-ccp - b, c.damping_shift_m(-ccpv));
-                    let mis = &c.back_misalignment_shift_m;
+                    let mis = &c.back_misalignment_shift_m();
                     let gap = step_pattern.back_line_gap_m;
                     let f = if want_pattern {
                         c.evaluate_lanes::<true>(
