@@ -88,7 +88,8 @@ pub fn modes(args: &ModesArgs) -> Result<()> {
     let rrd = args.rrd.declare(&mut plan, name);
     let mut outputs = plan.open()?;
     let contact = ContactModel::new(design.mesh());
-    let damping_per_stiffness = contact.tooth_damping_n_s_per_m2() / contact.tooth_stiffness_n_per_m2();
+    let damping_per_stiffness =
+        contact.tooth_damping_n_s_per_m2() / contact.tooth_stiffness_n_per_m2();
     let points = static_transmission_error(&design, positions);
     let (mean_k, te1) = mean_stiffness_and_te_harmonic(&points);
     let max_k = gearbounce::linear::full_contact_stiffness_n_per_m(&design);

@@ -11,6 +11,7 @@
 pub mod cdr;
 pub mod mcap;
 pub(crate) mod pool;
+pub mod read;
 pub mod rrd;
 
 use std::path::{Path, PathBuf};

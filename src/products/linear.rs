@@ -4,10 +4,10 @@
 //! per µm of transmission error against frequency (timeline `frequency_hz`).
 
 use rerun::blueprint::{Blueprint, Horizontal, TensorView, TimeSeriesView, Vertical};
-use rerun::external::re_sdk_types::datatypes::TensorBuffer;
 use rerun::{Scalars, SeriesLines, Tensor, TensorData, TimeColumn};
 
 use super::Product;
+use crate::format::rrd::TensorBuffer;
 use crate::linear::receptance::StaticPoint;
 use crate::record::{RecordError, RrdStream};
 

@@ -683,12 +683,10 @@ impl Product for StudyProduct<'_> {
             Horizontal::new([Tabs::new(maps).into(), Tabs::new(curves).into()]).into(),
         ])
         .with_row_shares([1.0, 1.4, 1.2]);
-        crate::record::rrd::collapsed_panels(Blueprint::new(layout)).with_time_panel(
+        crate::format::rrd::collapsed_panels(Blueprint::new(layout)).with_time_panel(
             rerun::blueprint::TimePanel::new()
                 .with_timeline("mesh_frequency_hz")
-                .with_state(
-                    rerun::external::re_sdk_types::blueprint::components::PanelState::Collapsed,
-                ),
+                .with_state(crate::format::rrd::PanelState::Collapsed),
         )
     }
 

@@ -219,12 +219,10 @@ impl Product for SweepProduct<'_> {
             .map(|i| if i == 2 && self.maps() { 2.0 } else { 1.0 })
             .collect();
         let layout = Vertical::new(rows).with_row_shares(shares);
-        crate::record::rrd::collapsed_panels(Blueprint::new(layout)).with_time_panel(
+        crate::format::rrd::collapsed_panels(Blueprint::new(layout)).with_time_panel(
             rerun::blueprint::TimePanel::new()
                 .with_timeline("mesh_frequency_hz")
-                .with_state(
-                    rerun::external::re_sdk_types::blueprint::components::PanelState::Collapsed,
-                ),
+                .with_state(crate::format::rrd::PanelState::Collapsed),
         )
     }
 

@@ -172,15 +172,7 @@ impl BlockWriter for Worker {
     ) -> Result<(), RecordError> {
         for (time_s, log_level, text) in events {
             let ns = (time_s * 1e9).round() as u64;
-            self.cdr.clear();
-            self.cdr.i32((ns / 1_000_000_000) as i32);
-            self.cdr.u32((ns % 1_000_000_000) as u32);
-            self.cdr.u8(log_level);
-            self.cdr.string("gearbounce");
-            self.cdr.string(&text);
-            self.cdr.string("");
-            self.cdr.string("");
-            self.cdr.u32(0);
+            self.cdr.log(ns, log_level, "gearbounce", &text);
             self.put(self.channels.events, ns)?;
         }
         self.cdr.clear();

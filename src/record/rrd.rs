@@ -22,13 +22,16 @@ use std::fs::File;
 use std::path::Path;
 use std::sync::Arc;
 
+use crate::format::rrd::arrow::array::{
+    FixedSizeListArray, Float32Array, ListArray, StringArray, UInt32Array,
+};
+use crate::format::rrd::arrow::buffer::OffsetBuffer;
+use crate::format::rrd::arrow::datatypes::DataType;
+use crate::format::rrd::collapsed_panels;
 use rerun::blueprint::{
     Blueprint, Grid, Horizontal, Spatial2DView, Spatial3DView, StateTimelineView, Tabs, TensorView,
     TextDocumentView, TextLogView, TimeSeriesView, Vertical,
 };
-use rerun::external::arrow::array::{Float32Array, ListArray, UInt32Array};
-use rerun::external::arrow::buffer::OffsetBuffer;
-use rerun::external::arrow::datatypes::DataType;
 use rerun::Loggable as _;
 use rerun::{
     AnyValues, Color, LineStrips2D, LineStrips3D, Points2D, Scalars, SeriesLines, SeriesPoints,
@@ -170,17 +173,6 @@ pub fn run_blueprint(backlash: bool) -> Blueprint {
         ])
         .into(),
     ])))
-}
-
-/// A layout with the viewer's side panels folded away, so that the views
-/// have the window (the panels open again with one click).
-pub(crate) fn collapsed_panels(blueprint: Blueprint) -> Blueprint {
-    use rerun::blueprint::{BlueprintPanel, SelectionPanel, TimePanel};
-    use rerun::external::re_sdk_types::blueprint::components::PanelState;
-    blueprint
-        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
-        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
-        .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
 }
 
 /// The writer thread's state.
@@ -519,7 +511,7 @@ impl BlockWriter for Worker {
                 )
                 .map_err(bad)?,
                 list_column(
-                    Arc::new(rerun::external::arrow::array::StringArray::from(label_text)),
+                    Arc::new(StringArray::from(label_text)),
                     &labels_per_frame,
                     Points2D::descriptor_labels(),
                 )
@@ -535,13 +527,8 @@ impl BlockWriter for Worker {
         let DataType::FixedSizeList(point, 3) = rerun::datatypes::Vec3D::arrow_datatype() else {
             return Err(bad("Vec3D is not a triple".into()));
         };
-        let points = rerun::external::arrow::array::FixedSizeListArray::try_new(
-            point,
-            3,
-            Arc::new(Float32Array::from(xyz)),
-            None,
-        )
-        .map_err(|x| bad(x.to_string()))?;
+        let points = FixedSizeListArray::try_new(point, 3, Arc::new(Float32Array::from(xyz)), None)
+            .map_err(|x| bad(x.to_string()))?;
         let list = ListArray::try_new(
             item,
             OffsetBuffer::from_lengths(std::iter::repeat_n(slices, frames * lines)),

@@ -20,12 +20,12 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 
-use rerun::blueprint::Blueprint;
-use rerun::external::arrow::array::{
+use arrow::array::{
     Array as _, ArrayRef, FixedSizeListArray, Float32Array, Float64Array, ListArray,
 };
-use rerun::external::arrow::buffer::OffsetBuffer;
-use rerun::external::arrow::datatypes::{DataType, Field};
+use arrow::buffer::OffsetBuffer;
+use arrow::datatypes::{DataType, Field};
+use rerun::blueprint::Blueprint;
 use rerun::external::re_build_info::CrateVersion;
 use rerun::external::re_log_encoding::{EncodeError, Encoder, EncodingOptions};
 use rerun::log::LogMsg;
@@ -34,6 +34,14 @@ use rerun::Loggable as _;
 use rerun::{RecordingStream, Scalars, SerializedComponentColumn, TimeColumn};
 
 mod guard;
+pub mod read;
+
+/// rerun's own Arrow, which the writers build their columns with.
+pub(crate) use rerun::external::arrow;
+/// The folded or open state of a viewer panel.
+pub(crate) use rerun::external::re_sdk_types::blueprint::components::PanelState;
+/// The value buffer of a tensor.
+pub(crate) use rerun::external::re_sdk_types::datatypes::TensorBuffer;
 
 pub(crate) use guard::{recording_manifest, scan_frames, tensor_at, tensor_column};
 
@@ -93,7 +101,11 @@ impl LogSink for FileSink {
         if state.failed {
             return;
         }
-        if let Some(e) = state.encoder.as_mut().and_then(|enc| enc.append(&msg).err()) {
+        if let Some(e) = state
+            .encoder
+            .as_mut()
+            .and_then(|enc| enc.append(&msg).err())
+        {
             state.fail(e);
         }
     }
@@ -101,7 +113,11 @@ impl LogSink for FileSink {
     fn flush_blocking(&self, _timeout: Duration) -> Result<(), SinkFlushError> {
         let mut state = self.state.lock();
         if !state.failed {
-            if let Some(e) = state.encoder.as_mut().and_then(|enc| enc.flush_blocking().err()) {
+            if let Some(e) = state
+                .encoder
+                .as_mut()
+                .and_then(|enc| enc.flush_blocking().err())
+            {
                 state.fail(e);
             }
         }
@@ -225,6 +241,16 @@ impl RrdStream {
             .map_err(|cause| RecordError::Io { path, cause })?;
         Ok(())
     }
+}
+
+/// A layout with the viewer's side panels folded away, so that the views
+/// have the window (the panels open again with one click).
+pub(crate) fn collapsed_panels(blueprint: Blueprint) -> Blueprint {
+    use rerun::blueprint::{BlueprintPanel, SelectionPanel, TimePanel};
+    blueprint
+        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+        .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
 }
 
 /// A component column: `values` cut into one batch per instant by

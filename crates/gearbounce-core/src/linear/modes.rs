@@ -52,10 +52,18 @@ impl LinearSystem {
         let ones = Matrix4::from_element(1.0);
         LinearSystem {
             mass_kg: Matrix4::from_diagonal(&Vector4::new(p.mp(), p.mw(), p.iprr(), p.iwrr())),
-            stiffness_n_per_m: Matrix4::from_diagonal(&Vector4::new(p.sp(), p.sw(), p.kpr(), p.kwr()))
-                + ones * mesh_stiffness_n_per_m,
-            damping_n_s_per_m: Matrix4::from_diagonal(&Vector4::new(p.bp(), p.bw(), p.qpr(), p.qwr()))
-                + ones * mesh_damping_n_s_per_m,
+            stiffness_n_per_m: Matrix4::from_diagonal(&Vector4::new(
+                p.sp(),
+                p.sw(),
+                p.kpr(),
+                p.kwr(),
+            )) + ones * mesh_stiffness_n_per_m,
+            damping_n_s_per_m: Matrix4::from_diagonal(&Vector4::new(
+                p.bp(),
+                p.bw(),
+                p.qpr(),
+                p.qwr(),
+            )) + ones * mesh_damping_n_s_per_m,
             mesh_stiffness_n_per_m,
             mesh_damping_n_s_per_m,
         }

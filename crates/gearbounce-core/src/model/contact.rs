@@ -161,7 +161,6 @@ pub struct ContactForce {
 }
 
 impl ContactModel {
-
     // The terms, read only.
 
     /// Number of slices across the face.

@@ -2,25 +2,33 @@
 //! products'): the ROS 2 profile, zstd chunks of about 1 MiB with message
 //! indexes, a summary section (schemas and channels repeated, statistics,
 //! chunk, attachment and metadata indexes, summary offsets) and every CRC
-//! the format has, as the MCAP specification lays them out.
+//! the format has. Every record is one of the `mcap` crate's record types
+//! (`mcap::records`), under that crate's opcodes, serialised by the
+//! encoding the crate itself reads them with; what this file adds is the
+//! order of the work.
 //!
 //! A run writes about nine messages a step, a million for 100,000 steps, of
-//! a few dozen bytes each. The `mcap` crate's writer, which the readers
-//! here and the tests use, passes each message through several layered
-//! writes into a streaming compressor, about 0.3 µs a message before any
-//! compression (measured: 280 ms for a 100,000-step run with compression
-//! off, three times the whole `.rrd`). So this writer encodes each chunk's
-//! records straight into one buffer; two threads of its own compress the
-//! full chunks, one call each, side by side, and a third writes them out in
-//! order while the next chunks fill. Its files read back through the `mcap` crate record for record as
-//! that crate's own writer's do (`tests/mcap_writer.rs`).
+//! a few dozen bytes each. The `mcap` crate's writer passes each message
+//! through several layered writes into a streaming compressor on the
+//! caller's thread; this writer puts each chunk's records straight into one
+//! buffer, and threads of its own compress the full chunks, one call each,
+//! side by side, while a third writes them out in order and the next chunks
+//! fill. `benches/mcap_writer.rs` measures the two on the same messages,
+//! the same zstd level and the same compressing threads. Its files read
+//! back through the `mcap` crate record for record as that crate's own
+//! writer's do (the unit test below).
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Cursor, Write};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
+
+pub mod read;
+
+use binrw::BinWrite;
+use mcap::records::{self, op};
 
 use crate::format::cdr::{self, multi_array_schema};
 use crate::format::pool::{Pool, Ticket};
@@ -44,81 +52,73 @@ pub(crate) enum Schema {
 }
 
 /// The magic bytes at both ends of an MCAP file.
-const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+const MAGIC: &[u8] = mcap::MAGIC;
 /// Uncompressed chunk size that starts a new chunk (bytes).
 const CHUNK_SIZE: usize = 1 << 20;
 /// zstd level −3, one of zstd's fast levels: on a 100,000-step run the
 /// file is 36.0 MB against 31.7 MB at the default level 3, and the
 /// compression, the largest cost of the file, takes about half the time.
-const ZSTD_LEVEL: i32 = -3;
+pub const ZSTD_LEVEL: i32 = -3;
 /// Chunks queued for compression.
 const CHUNKS_IN_FLIGHT: usize = 4;
 /// Threads compressing chunks side by side. Compression is most of the
 /// file's cost, and with a single thread it is the longest stage of a run
 /// that writes both an `.rrd` and an `.mcap`.
-const COMPRESSORS: usize = 2;
+pub const COMPRESSORS: usize = 2;
+/// The compression the chunks name.
+const ZSTD: &str = "zstd";
+/// Length of a record's opcode and length fields (bytes).
+const RECORD_HEAD: usize = 1 + 8;
+/// Length of a message record's header fields: channel, sequence, log and
+/// publish time (bytes).
+const MESSAGE_HEADER_LEN: usize = 2 + 4 + 8 + 8;
 
-/// Record opcodes of the MCAP format.
-mod op {
-    pub const HEADER: u8 = 0x01;
-    pub const FOOTER: u8 = 0x02;
-    pub const SCHEMA: u8 = 0x03;
-    pub const CHANNEL: u8 = 0x04;
-    pub const MESSAGE: u8 = 0x05;
-    pub const CHUNK: u8 = 0x06;
-    pub const MESSAGE_INDEX: u8 = 0x07;
-    pub const CHUNK_INDEX: u8 = 0x08;
-    pub const ATTACHMENT: u8 = 0x09;
-    pub const ATTACHMENT_INDEX: u8 = 0x0A;
-    pub const STATISTICS: u8 = 0x0B;
-    pub const METADATA: u8 = 0x0C;
-    pub const METADATA_INDEX: u8 = 0x0D;
-    pub const SUMMARY_OFFSET: u8 = 0x0E;
-    pub const DATA_END: u8 = 0x0F;
+/// A record field that does not fit its width (a length over 4 GiB, a
+/// 65,536th channel): refused with what it was, never cast short.
+fn too_large(what: &str, value: usize, max: u64) -> std::io::Error {
+    std::io::Error::new(
+        std::io::ErrorKind::InvalidInput,
+        format!("MCAP {what} of {value} does not fit its field (at most {max})"),
+    )
 }
 
-/// Little-endian encoding of MCAP fields into a byte buffer.
-trait Put {
-    fn u8(&mut self, v: u8);
-    fn u16(&mut self, v: u16);
-    fn u32(&mut self, v: u32);
-    fn u64(&mut self, v: u64);
-    fn string(&mut self, s: &str);
-    fn map(&mut self, entries: &[(String, String)]);
+/// A length as the `u32` the format stores it in.
+fn len_u32(what: &str, len: usize) -> std::io::Result<u32> {
+    u32::try_from(len).map_err(|_| too_large(what, len, u32::MAX.into()))
 }
 
-impl Put for Vec<u8> {
-    fn u8(&mut self, v: u8) {
-        self.push(v);
-    }
-    fn u16(&mut self, v: u16) {
-        self.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u32(&mut self, v: u32) {
-        self.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u64(&mut self, v: u64) {
-        self.extend_from_slice(&v.to_le_bytes());
-    }
-    fn string(&mut self, s: &str) {
-        self.u32(s.len() as u32);
-        self.extend_from_slice(s.as_bytes());
-    }
-    fn map(&mut self, entries: &[(String, String)]) {
-        let len: usize = entries.iter().map(|(k, v)| 8 + k.len() + v.len()).sum();
-        self.u32(len as u32);
-        for (k, v) in entries {
-            self.string(k);
-            self.string(v);
-        }
+/// A record body through the `mcap` crate's own encoding of its type.
+fn body<T>(value: &T) -> std::io::Result<Vec<u8>>
+where
+    T: for<'a> BinWrite<Args<'a> = ()>,
+{
+    let mut out = Cursor::new(Vec::new());
+    value
+        .write_le(&mut out)
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string()))?;
+    Ok(out.into_inner())
+}
+
+/// One record: opcode, length, then the body's parts in order.
+fn record(out: &mut Vec<u8>, opcode: u8, parts: &[&[u8]]) {
+    let len: usize = parts.iter().map(|p| p.len()).sum();
+    out.reserve(RECORD_HEAD + len);
+    out.push(opcode);
+    out.extend_from_slice(&(len as u64).to_le_bytes());
+    for p in parts {
+        out.extend_from_slice(p);
     }
 }
 
-/// One record: opcode, length, content.
-fn record(out: &mut Vec<u8>, opcode: u8, content: &[u8]) {
-    out.u8(opcode);
-    out.u64(content.len() as u64);
-    out.extend_from_slice(content);
+/// A record whose body is one of the `mcap` crate's record types.
+fn typed_record<T>(opcode: u8, value: &T) -> std::io::Result<Vec<u8>>
+where
+    T: for<'a> BinWrite<Args<'a> = ()>,
+{
+    let b = body(value)?;
+    let mut out = Vec::new();
+    record(&mut out, opcode, &[&b]);
+    Ok(out)
 }
 
 /// A full chunk, handed to the writing thread; its records go to a
@@ -127,8 +127,9 @@ struct FullChunk {
     records: Ticket<std::io::Result<Compressed>>,
     start_ns: u64,
     end_ns: u64,
-    /// (channel, [(log time, offset in the records)]) in channel order.
-    indexes: Vec<(u16, Vec<(u64, u64)>)>,
+    /// The message index of each channel with messages in the chunk, in
+    /// channel order.
+    indexes: Vec<records::MessageIndex>,
 }
 
 /// A chunk's records, compressed.
@@ -186,6 +187,62 @@ struct Written {
     top_level_positions: Vec<u64>,
 }
 
+/// Writes one compressed chunk and its message indexes at `w`'s position;
+/// returns its chunk index record for the summary.
+fn write_chunk(
+    w: &mut Written,
+    chunk: FullChunk,
+    emit: impl Fn(&mut Written, &[u8]) -> std::io::Result<()>,
+) -> std::io::Result<Vec<u8>> {
+    let Compressed {
+        bytes: compressed,
+        uncompressed_len,
+        crc,
+    } = chunk
+        .records
+        .recv()
+        .map_err(|_| std::io::Error::other("a chunk compressing thread stopped"))??;
+    let header = body(&records::ChunkHeader {
+        message_start_time: chunk.start_ns,
+        message_end_time: chunk.end_ns,
+        uncompressed_size: uncompressed_len,
+        uncompressed_crc: crc,
+        compression: ZSTD.to_string(),
+        compressed_size: compressed.len() as u64,
+    })?;
+    let chunk_start = w.position;
+    let mut head = Vec::with_capacity(RECORD_HEAD + header.len());
+    head.push(op::CHUNK);
+    head.extend_from_slice(&((header.len() + compressed.len()) as u64).to_le_bytes());
+    head.extend_from_slice(&header);
+    emit(w, &head)?;
+    emit(w, &compressed)?;
+    let chunk_length = w.position - chunk_start;
+    // Its message indexes, one record per channel.
+    let index_start = w.position;
+    let mut offsets = BTreeMap::new();
+    for index in &chunk.indexes {
+        len_u32("message index", index.records.len() * 16)?;
+        offsets.insert(index.channel_id, w.position);
+        let rec = typed_record(op::MESSAGE_INDEX, index)?;
+        emit(w, &rec)?;
+    }
+    typed_record(
+        op::CHUNK_INDEX,
+        &records::ChunkIndex {
+            message_start_time: chunk.start_ns,
+            message_end_time: chunk.end_ns,
+            chunk_start_offset: chunk_start,
+            chunk_length,
+            message_index_offsets: offsets,
+            message_index_length: w.position - index_start,
+            compression: ZSTD.to_string(),
+            compressed_size: compressed.len() as u64,
+            uncompressed_size: uncompressed_len,
+        },
+    )
+}
+
 /// The writing thread: writes pieces in order (each chunk once its
 /// compressing thread is done with it), keeping the data section's CRC and
 /// the chunk indexes.
@@ -211,7 +268,6 @@ fn write_pieces(
     // compute it.
     emit(&mut w, MAGIC)?;
     emit(&mut w, start)?;
-    let mut buf = Vec::new();
     while let Ok(piece) = pieces.recv() {
         match piece {
             Piece::Records(bytes) => {
@@ -219,66 +275,8 @@ fn write_pieces(
                 emit(&mut w, &bytes)?;
             }
             Piece::Chunk(chunk) => {
-                let Compressed {
-                    bytes: compressed,
-                    uncompressed_len,
-                    crc,
-                } = chunk
-                    .records
-                    .recv()
-                    .map_err(|_| std::io::Error::other("a chunk compressing thread stopped"))??;
-                // The chunk record.
-                buf.clear();
-                buf.u64(chunk.start_ns);
-                buf.u64(chunk.end_ns);
-                buf.u64(uncompressed_len);
-                buf.u32(crc);
-                buf.string("zstd");
-                buf.u64(compressed.len() as u64);
-                let content_len = buf.len() + compressed.len();
-                let chunk_start = w.position;
-                let mut head = Vec::with_capacity(9 + buf.len());
-                head.u8(op::CHUNK);
-                head.u64(content_len as u64);
-                head.extend_from_slice(&buf);
-                emit(&mut w, &head)?;
-                emit(&mut w, &compressed)?;
-                let chunk_length = w.position - chunk_start;
-                // Its message indexes, one record per channel.
-                let index_start = w.position;
-                let mut offsets: Vec<(u16, u64)> = Vec::with_capacity(chunk.indexes.len());
-                for (channel, entries) in &chunk.indexes {
-                    buf.clear();
-                    buf.u16(*channel);
-                    buf.u32((entries.len() * 16) as u32);
-                    for &(t, offset) in entries {
-                        buf.u64(t);
-                        buf.u64(offset);
-                    }
-                    offsets.push((*channel, w.position));
-                    let mut rec = Vec::with_capacity(9 + buf.len());
-                    record(&mut rec, op::MESSAGE_INDEX, &buf);
-                    emit(&mut w, &rec)?;
-                }
-                let index_length = w.position - index_start;
-                // The chunk index, for the summary.
-                buf.clear();
-                buf.u64(chunk.start_ns);
-                buf.u64(chunk.end_ns);
-                buf.u64(chunk_start);
-                buf.u64(chunk_length);
-                buf.u32((offsets.len() * 10) as u32);
-                for (channel, offset) in offsets {
-                    buf.u16(channel);
-                    buf.u64(offset);
-                }
-                buf.u64(index_length);
-                buf.string("zstd");
-                buf.u64(compressed.len() as u64);
-                buf.u64(uncompressed_len);
-                let mut rec = Vec::new();
-                record(&mut rec, op::CHUNK_INDEX, &buf);
-                w.chunk_indexes.push(rec);
+                let index = write_chunk(&mut w, chunk, emit)?;
+                w.chunk_indexes.push(index);
             }
         }
     }
@@ -291,6 +289,18 @@ struct ChannelInfo {
     messages: u64,
 }
 
+/// An attachment as its index will name it.
+struct AttachmentAt {
+    /// Its top-level piece.
+    piece: usize,
+    /// Its record's length (bytes).
+    length: u64,
+    name: String,
+    media_type: String,
+    /// Its data's length (bytes).
+    data_size: u64,
+}
+
 /// An `.mcap` being written into a file opened by the caller.
 pub struct McapFile {
     path: PathBuf,
@@ -298,14 +308,13 @@ pub struct McapFile {
     /// The chunk being filled: its records, time bounds and indexes.
     chunk: Vec<u8>,
     chunk_bounds: Option<(u64, u64)>,
-    /// The chunk's message index, per channel id: (log time, offset).
-    chunk_indexes: Vec<Vec<(u64, u64)>>,
+    /// The chunk's message index, per channel id.
+    chunk_indexes: Vec<Vec<records::MessageIndexEntry>>,
     schemas: Vec<Vec<u8>>,
     /// Channels by id (ids are given out from 0 in order).
     channels: Vec<ChannelInfo>,
-    /// (top-level piece, length, name, media type, data size).
-    attachment_indexes: Vec<(usize, u64, String, String, u64)>,
-    /// (top-level piece, length, name).
+    attachments: Vec<AttachmentAt>,
+    /// (top-level piece, record length, name).
     metadata_indexes: Vec<(usize, u64, String)>,
     /// Top-level pieces handed so far: the writing thread reports where
     /// each went, since compressed chunks come between them.
@@ -321,26 +330,41 @@ pub struct McapFile {
 impl McapFile {
     /// Starts writing `file` (whose final path is `path`, for messages).
     pub(crate) fn open(file: File, path: &Path) -> Result<McapFile, RecordError> {
-        let mut header = Vec::new();
-        header.string("ros2");
-        header.string(&format!("gearbounce {}", crate::VERSION));
-        let mut start = Vec::new();
-        record(&mut start, op::HEADER, &header);
+        McapFile::with_options(file, path, COMPRESSORS, ZSTD_LEVEL)
+    }
+
+    /// [`McapFile::open`] with `compressors` threads compressing chunks at
+    /// zstd level `level`.
+    pub(crate) fn with_options(
+        file: File,
+        path: &Path,
+        compressors: usize,
+        level: i32,
+    ) -> Result<McapFile, RecordError> {
+        let io = |e| RecordError::io(path, e);
+        let start = typed_record(
+            op::HEADER,
+            &records::Header {
+                profile: "ros2".to_string(),
+                library: format!("gearbounce {}", crate::VERSION),
+            },
+        )
+        .map_err(io)?;
         let (pieces, inbox) = sync_channel(CHUNKS_IN_FLIGHT);
         let (spare_tx, spare) = sync_channel(CHUNKS_IN_FLIGHT + 1);
         let compressors = Pool::start(
             "mcap-zstd",
-            COMPRESSORS,
+            compressors.max(1),
             CHUNKS_IN_FLIGHT,
-            || zstd::bulk::Compressor::new(ZSTD_LEVEL),
+            move || zstd::bulk::Compressor::new(level),
             move |compressor, records| compress_chunk(compressor, records, &spare_tx),
         )
-        .map_err(|e| RecordError::io(path, e))?;
+        .map_err(io)?;
         let out = BufWriter::with_capacity(1 << 20, WriteBehind::new(file));
         let writer = std::thread::Builder::new()
             .name("mcap-chunks".into())
             .spawn(move || write_pieces(out, &start, inbox))
-            .map_err(|e| RecordError::io(path, e))?;
+            .map_err(io)?;
         Ok(McapFile {
             path: path.to_path_buf(),
             sequence: 0,
@@ -349,7 +373,7 @@ impl McapFile {
             chunk_indexes: Vec::new(),
             schemas: Vec::new(),
             channels: Vec::new(),
-            attachment_indexes: Vec::new(),
+            attachments: Vec::new(),
             metadata_indexes: Vec::new(),
             pieces_handed: 0,
             message_bounds: None,
@@ -363,6 +387,11 @@ impl McapFile {
     /// The path errors name.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// An error of this file.
+    fn io(&self, e: std::io::Error) -> RecordError {
+        RecordError::io(&self.path, e)
     }
 
     /// The writing thread's error once it has stopped (a full disk).
@@ -405,15 +434,29 @@ impl McapFile {
             Schema::Log => (cdr::LOG, cdr::LOG_SCHEMA.to_string()),
             Schema::SweepPoint => (cdr::SWEEP_POINT, cdr::SWEEP_POINT_SCHEMA.to_string()),
         };
-        let id = self.schemas.len() as u16 + 1;
-        let mut content = Vec::new();
-        content.u16(id);
-        content.string(name);
-        content.string("ros2msg");
-        content.u32(definition.len() as u32);
-        content.extend_from_slice(definition.as_bytes());
+        // Schema ids start at 1 (0 means none).
+        let id = u16::try_from(self.schemas.len() + 1).map_err(|_| {
+            self.io(too_large(
+                "schema id",
+                self.schemas.len() + 1,
+                u16::MAX.into(),
+            ))
+        })?;
+        let header = body(&records::SchemaHeader {
+            id,
+            name: name.to_string(),
+            encoding: "ros2msg".to_string(),
+        })
+        .map_err(|e| self.io(e))?;
+        let data_len = len_u32("schema definition", definition.len())
+            .map_err(|e| self.io(e))?
+            .to_le_bytes();
         let mut rec = Vec::new();
-        record(&mut rec, op::SCHEMA, &content);
+        record(
+            &mut rec,
+            op::SCHEMA,
+            &[&header, &data_len, definition.as_bytes()],
+        );
         self.schemas.push(rec.clone());
         self.top_level(rec)?;
         Ok(id)
@@ -427,19 +470,28 @@ impl McapFile {
         topic: &str,
         description: Option<&str>,
     ) -> Result<u16, RecordError> {
-        let id = self.channels.len() as u16;
-        let metadata: Vec<(String, String)> = description
+        let id = u16::try_from(self.channels.len()).map_err(|_| {
+            self.io(too_large(
+                "channel id",
+                self.channels.len(),
+                u16::MAX.into(),
+            ))
+        })?;
+        let metadata: BTreeMap<String, String> = description
             .map(|d| ("description".to_string(), d.to_string()))
             .into_iter()
             .collect();
-        let mut content = Vec::new();
-        content.u16(id);
-        content.u16(schema_id);
-        content.string(topic);
-        content.string("cdr");
-        content.map(&metadata);
-        let mut rec = Vec::new();
-        record(&mut rec, op::CHANNEL, &content);
+        let rec = typed_record(
+            op::CHANNEL,
+            &records::Channel {
+                id,
+                schema_id,
+                topic: topic.to_string(),
+                message_encoding: "cdr".to_string(),
+                metadata,
+            },
+        )
+        .map_err(|e| self.io(e))?;
         self.channels.push(ChannelInfo {
             record: rec.clone(),
             messages: 0,
@@ -466,12 +518,14 @@ impl McapFile {
         for (k, v) in design_values {
             design.insert(k.clone(), format!("{v:?}"));
         }
-        let entries: Vec<(String, String)> = design.into_iter().collect();
-        let mut content = Vec::new();
-        content.string(MCAP_DESIGN_METADATA);
-        content.map(&entries);
-        let mut rec = Vec::new();
-        record(&mut rec, op::METADATA, &content);
+        let rec = typed_record(
+            op::METADATA,
+            &records::Metadata {
+                name: MCAP_DESIGN_METADATA.to_string(),
+                metadata: design,
+            },
+        )
+        .map_err(|e| self.io(e))?;
         let length = rec.len() as u64;
         let offset = self.top_level(rec)?;
         self.metadata_indexes
@@ -490,26 +544,33 @@ impl McapFile {
         media_type: &str,
         data: &[u8],
     ) -> Result<(), RecordError> {
-        let mut content = Vec::new();
-        content.u64(0);
-        content.u64(0);
-        content.string(name);
-        content.string(media_type);
-        content.u64(data.len() as u64);
-        content.extend_from_slice(data);
-        let crc = crc32fast::hash(&content);
-        content.u32(crc);
+        let header = body(&records::AttachmentHeader {
+            log_time: 0,
+            create_time: 0,
+            name: name.to_string(),
+            media_type: media_type.to_string(),
+        })
+        .map_err(|e| self.io(e))?;
+        let data_len = (data.len() as u64).to_le_bytes();
+        let mut crc = crc32fast::Hasher::new();
+        crc.update(&header);
+        crc.update(&data_len);
+        crc.update(data);
         let mut rec = Vec::new();
-        record(&mut rec, op::ATTACHMENT, &content);
+        record(
+            &mut rec,
+            op::ATTACHMENT,
+            &[&header, &data_len, data, &crc.finalize().to_le_bytes()],
+        );
         let length = rec.len() as u64;
-        let offset = self.top_level(rec)?;
-        self.attachment_indexes.push((
-            offset,
+        let piece = self.top_level(rec)?;
+        self.attachments.push(AttachmentAt {
+            piece,
             length,
-            name.to_string(),
-            media_type.to_string(),
-            data.len() as u64,
-        ));
+            name: name.to_string(),
+            media_type: media_type.to_string(),
+            data_size: data.len() as u64,
+        });
         Ok(())
     }
 
@@ -545,20 +606,33 @@ impl McapFile {
         info.messages += 1;
         self.sequence = self.sequence.wrapping_add(1);
         let offset = self.chunk.len() as u64;
-        // The record's head in one copy: opcode, length, channel,
-        // sequence, log time, publish time.
-        let mut record = [0u8; 31];
-        record[0] = op::MESSAGE;
-        let len = 2 + 4 + 8 + 8 + head.len() + tail.len();
-        record[1..9].copy_from_slice(&(len as u64).to_le_bytes());
-        record[9..11].copy_from_slice(&channel.to_le_bytes());
-        record[11..15].copy_from_slice(&self.sequence.to_le_bytes());
-        record[15..23].copy_from_slice(&time_ns.to_le_bytes());
-        record[23..31].copy_from_slice(&time_ns.to_le_bytes());
-        self.chunk.extend_from_slice(&record);
+        // The record's head: opcode, length, then the mcap crate's message
+        // header, in one copy.
+        let header = records::MessageHeader {
+            channel_id: channel,
+            sequence: self.sequence,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        let mut rec = [0u8; RECORD_HEAD + MESSAGE_HEADER_LEN];
+        rec[0] = op::MESSAGE;
+        let len = MESSAGE_HEADER_LEN + head.len() + tail.len();
+        rec[1..RECORD_HEAD].copy_from_slice(&(len as u64).to_le_bytes());
+        header
+            .write_le(&mut Cursor::new(&mut rec[RECORD_HEAD..]))
+            .map_err(|e| {
+                RecordError::io(
+                    &self.path,
+                    std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string()),
+                )
+            })?;
+        self.chunk.extend_from_slice(&rec);
         self.chunk.extend_from_slice(head);
         self.chunk.extend_from_slice(tail);
-        index.push((time_ns, offset));
+        index.push(records::MessageIndexEntry {
+            log_time: time_ns,
+            offset,
+        });
         let widen = |b: Option<(u64, u64)>| match b {
             None => (time_ns, time_ns),
             Some((lo, hi)) => (lo.min(time_ns), hi.max(time_ns)),
@@ -579,13 +653,16 @@ impl McapFile {
         let mut next = self.spare.try_recv().unwrap_or_default();
         next.reserve(CHUNK_SIZE + (1 << 16));
         let records = std::mem::replace(&mut self.chunk, next);
-        let indexes = self
-            .chunk_indexes
-            .iter_mut()
-            .enumerate()
-            .filter(|(_, entries)| !entries.is_empty())
-            .map(|(id, entries)| (id as u16, std::mem::take(entries)))
-            .collect();
+        let mut indexes = Vec::new();
+        for (id, entries) in self.chunk_indexes.iter_mut().enumerate() {
+            if !entries.is_empty() {
+                indexes.push(records::MessageIndex {
+                    // Channel ids were checked to fit when they were added.
+                    channel_id: id as u16,
+                    records: std::mem::take(entries),
+                });
+            }
+        }
         let Some(compressed) = self.compressors.as_ref().and_then(|c| c.submit(records)) else {
             return Err(RecordError::io(
                 &self.path,
@@ -608,30 +685,43 @@ impl McapFile {
         self.compressors = None;
         let written = match self.writer.take().map(JoinHandle::join) {
             Some(Ok(Ok(w))) => w,
-            Some(Ok(Err(e))) => return Err(RecordError::io(&self.path, e)),
-            _ => {
-                return Err(RecordError::io(
-                    &self.path,
-                    std::io::Error::other("the MCAP writer thread stopped"),
-                ))
-            }
+            Some(Ok(Err(e))) => return Err(self.io(e)),
+            _ => return Err(self.io(std::io::Error::other("the MCAP writer thread stopped"))),
         };
-        let Written {
-            mut out,
-            mut position,
-            data_crc,
-            chunk_indexes,
-            top_level_positions,
-        } = written;
-        let at = |piece: usize| top_level_positions.get(piece).copied().unwrap_or(0);
-        let io = |e| RecordError::io(&self.path, e);
-        let mut tail = Vec::new();
-        let mut content = Vec::new();
-        content.u32(data_crc.finalize());
-        record(&mut tail, op::DATA_END, &content);
+        let tail = self.summary(&written).map_err(|e| self.io(e))?;
+        let Written { mut out, .. } = written;
+        out.write_all(&tail).map_err(|e| self.io(e))?;
+        let file = out
+            .into_inner()
+            .map_err(|e| self.io(e.into_error()))?
+            .into_file();
+        // Synced here, on the writer's thread, while other writers may
+        // still be working: the commit's own sync then finds nothing left.
+        file.sync_all().map_err(|e| self.io(e))?;
+        Ok(())
+    }
+
+    /// What follows the data: the data end, the summary section in groups,
+    /// their offsets, the footer and the closing magic.
+    fn summary(&self, written: &Written) -> std::io::Result<Vec<u8>> {
+        let position = written.position;
+        // Where a top-level piece went: every piece handed was written.
+        let at = |piece: usize| -> std::io::Result<u64> {
+            written
+                .top_level_positions
+                .get(piece)
+                .copied()
+                .ok_or_else(|| std::io::Error::other("a record's position was not kept"))
+        };
+        let mut tail = typed_record(
+            op::DATA_END,
+            &records::DataEnd {
+                data_section_crc: written.data_crc.clone().finalize(),
+            },
+        )?;
         let summary_start = position + tail.len() as u64;
         // The summary section, in groups, each remembered for its offset.
-        let mut groups: Vec<(u8, u64, u64)> = Vec::new();
+        let mut groups: Vec<records::SummaryOffset> = Vec::new();
         let mut group = |tail: &mut Vec<u8>, opcode: u8, records: &[Vec<u8>]| {
             if records.is_empty() {
                 return;
@@ -640,99 +730,88 @@ impl McapFile {
             for r in records {
                 tail.extend_from_slice(r);
             }
-            groups.push((opcode, start, position + tail.len() as u64 - start));
+            groups.push(records::SummaryOffset {
+                group_opcode: opcode,
+                group_start: start,
+                group_length: position + tail.len() as u64 - start,
+            });
         };
         group(&mut tail, op::SCHEMA, &self.schemas);
         let channel_records: Vec<Vec<u8>> =
             self.channels.iter().map(|c| c.record.clone()).collect();
         group(&mut tail, op::CHANNEL, &channel_records);
-        let mut stats = Vec::new();
         let (start_ns, end_ns) = self.message_bounds.unwrap_or((0, 0));
-        stats.u64(self.channels.iter().map(|c| c.messages).sum());
-        stats.u16(self.schemas.len() as u16);
-        stats.u32(self.channels.len() as u32);
-        stats.u32(self.attachment_indexes.len() as u32);
-        stats.u32(self.metadata_indexes.len() as u32);
-        stats.u32(chunk_indexes.len() as u32);
-        stats.u64(start_ns);
-        stats.u64(end_ns);
-        let counted: Vec<(u16, u64)> = self
-            .channels
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| c.messages > 0)
-            .map(|(id, c)| (id as u16, c.messages))
-            .collect();
-        stats.u32((counted.len() * 10) as u32);
-        for (id, n) in counted {
-            stats.u16(id);
-            stats.u64(n);
+        let count = |what: &str, n: usize| len_u32(what, n);
+        let statistics = records::Statistics {
+            message_count: self.channels.iter().map(|c| c.messages).sum(),
+            schema_count: u16::try_from(self.schemas.len())
+                .map_err(|_| too_large("schema count", self.schemas.len(), u16::MAX.into()))?,
+            channel_count: count("channel count", self.channels.len())?,
+            attachment_count: count("attachment count", self.attachments.len())?,
+            metadata_count: count("metadata count", self.metadata_indexes.len())?,
+            chunk_count: count("chunk count", written.chunk_indexes.len())?,
+            message_start_time: start_ns,
+            message_end_time: end_ns,
+            channel_message_counts: self
+                .channels
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| c.messages > 0)
+                // Channel ids were checked to fit when they were added.
+                .map(|(id, c)| (id as u16, c.messages))
+                .collect(),
+        };
+        let stats = typed_record(op::STATISTICS, &statistics)?;
+        group(&mut tail, op::STATISTICS, &[stats]);
+        group(&mut tail, op::CHUNK_INDEX, &written.chunk_indexes);
+        let mut attachment_indexes = Vec::new();
+        for a in &self.attachments {
+            attachment_indexes.push(typed_record(
+                op::ATTACHMENT_INDEX,
+                &records::AttachmentIndex {
+                    offset: at(a.piece)?,
+                    length: a.length,
+                    log_time: 0,
+                    create_time: 0,
+                    data_size: a.data_size,
+                    name: a.name.clone(),
+                    media_type: a.media_type.clone(),
+                },
+            )?);
         }
-        let mut stats_record = Vec::new();
-        record(&mut stats_record, op::STATISTICS, &stats);
-        group(&mut tail, op::STATISTICS, &[stats_record]);
-        group(&mut tail, op::CHUNK_INDEX, &chunk_indexes);
-        let attachment_indexes: Vec<Vec<u8>> = self
-            .attachment_indexes
-            .iter()
-            .map(|(piece, length, name, media_type, size)| {
-                let mut c = Vec::new();
-                c.u64(at(*piece));
-                c.u64(*length);
-                c.u64(0);
-                c.u64(0);
-                c.u64(*size);
-                c.string(name);
-                c.string(media_type);
-                let mut r = Vec::new();
-                record(&mut r, op::ATTACHMENT_INDEX, &c);
-                r
-            })
-            .collect();
         group(&mut tail, op::ATTACHMENT_INDEX, &attachment_indexes);
-        let metadata_indexes: Vec<Vec<u8>> = self
-            .metadata_indexes
-            .iter()
-            .map(|(piece, length, name)| {
-                let mut c = Vec::new();
-                c.u64(at(*piece));
-                c.u64(*length);
-                c.string(name);
-                let mut r = Vec::new();
-                record(&mut r, op::METADATA_INDEX, &c);
-                r
-            })
-            .collect();
+        let mut metadata_indexes = Vec::new();
+        for (piece, length, name) in &self.metadata_indexes {
+            metadata_indexes.push(typed_record(
+                op::METADATA_INDEX,
+                &records::MetadataIndex {
+                    offset: at(*piece)?,
+                    length: *length,
+                    name: name.clone(),
+                },
+            )?);
+        }
         group(&mut tail, op::METADATA_INDEX, &metadata_indexes);
         let summary_offset_start = position + tail.len() as u64;
-        for (opcode, start, length) in groups {
-            let mut c = Vec::new();
-            c.u8(opcode);
-            c.u64(start);
-            c.u64(length);
-            record(&mut tail, op::SUMMARY_OFFSET, &c);
+        for g in &groups {
+            tail.extend_from_slice(&typed_record(op::SUMMARY_OFFSET, g)?);
         }
         // The footer; its CRC covers the summary section, the summary
         // offsets and the footer up to the CRC itself.
         let crc_from = (summary_start - position) as usize;
-        tail.u8(op::FOOTER);
-        tail.u64(8 + 8 + 4);
-        tail.u64(summary_start);
-        tail.u64(summary_offset_start);
+        let footer = records::Footer {
+            summary_start,
+            summary_offset_start,
+            summary_crc: 0,
+        };
+        let mut footer_record = typed_record(op::FOOTER, &footer)?;
+        // The CRC field is the footer's last four bytes.
+        footer_record.truncate(footer_record.len() - 4);
+        tail.extend_from_slice(&footer_record);
         let summary_crc = crc32fast::hash(&tail[crc_from..]);
-        tail.u32(summary_crc);
+        tail.extend_from_slice(&summary_crc.to_le_bytes());
         tail.extend_from_slice(MAGIC);
-        out.write_all(&tail).map_err(io)?;
-        position += tail.len() as u64;
-        let _ = position;
-        let file = out
-            .into_inner()
-            .map_err(|e| io(e.into_error()))?
-            .into_file();
-        // Synced here, on the writer's thread, while other writers may
-        // still be working: the commit's own sync then finds nothing left.
-        file.sync_all().map_err(io)?;
-        Ok(())
+        Ok(tail)
     }
 }
 
@@ -745,6 +824,124 @@ impl Drop for McapFile {
         if let Some(w) = self.writer.take() {
             let _ = w.join();
         }
+    }
+}
+
+/// The two MCAP writers side by side on the same messages, for
+/// `benches/mcap_writer.rs`; not part of the API.
+#[doc(hidden)]
+pub mod bench {
+    use super::*;
+
+    /// The messages of `steps` instants of a book run, as the run recorder
+    /// writes them: per instant, eight one-value `Float64MultiArray`s and a
+    /// 4 × 21 `Float32MultiArray` (channel, log time ns, CDR data).
+    pub fn run_messages(steps: u64) -> Vec<(u16, u64, Vec<u8>)> {
+        let mut out = Vec::with_capacity(9 * steps as usize);
+        let mut c = cdr::Cdr::new();
+        for step in 0..steps {
+            let t = step * 50_000;
+            for k in 0..8u16 {
+                c.clear();
+                c.layout(&[]);
+                c.f64s(&[(step as f64 * 0.37 + f64::from(k)).sin() * 1e3]);
+                out.push((k, t, c.bytes().to_vec()));
+            }
+            let values: Vec<f32> = (0..84)
+                .map(|i| ((step * 84 + i) as f32 * 0.013).sin() * 20.0)
+                .collect();
+            c.clear();
+            c.layout(&[("line", 4), ("slice", 21)]);
+            c.f32s(&values);
+            out.push((8, t, c.bytes().to_vec()));
+        }
+        out
+    }
+
+    /// Writes `messages` with this crate's writer, `compressors` threads
+    /// compressing at zstd `level`; returns the file's size (bytes).
+    pub fn write_own(
+        path: &Path,
+        messages: &[(u16, u64, Vec<u8>)],
+        compressors: usize,
+        level: i32,
+    ) -> Result<u64, RecordError> {
+        let file = File::create(path).map_err(|e| RecordError::io(path, e))?;
+        let mut w = McapFile::with_options(file, path, compressors, level)?;
+        let f64s = w.add_schema(Schema::Float64MultiArray)?;
+        let f32s = w.add_schema(Schema::Float32MultiArray)?;
+        for k in 0..9 {
+            w.add_channel(if k < 8 { f64s } else { f32s }, &format!("/t{k}"), None)?;
+        }
+        for (channel, t, data) in messages {
+            w.write(*channel, *t, data)?;
+        }
+        w.close()?;
+        std::fs::metadata(path)
+            .map(|m| m.len())
+            .map_err(|e| RecordError::io(path, e))
+    }
+
+    /// Writes `messages` with the `mcap` crate's `Writer`: zstd at `level`
+    /// with `threads` zstd workers (0: on the calling thread), 1 MiB
+    /// chunks; returns the file's size (bytes).
+    pub fn write_crate(
+        path: &Path,
+        messages: &[(u16, u64, Vec<u8>)],
+        threads: u32,
+        level: i32,
+    ) -> Result<u64, RecordError> {
+        let e = |e: mcap::McapError| RecordError::mcap(path, e);
+        let file = File::create(path).map_err(|e| RecordError::io(path, e))?;
+        let mut w = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            // The crate takes the level as a u32 and hands it to zstd as
+            // an i32: a negative level goes through as its two's complement.
+            .compression_level(level as u32)
+            .compression_threads(threads)
+            .chunk_size(Some(CHUNK_SIZE as u64))
+            .profile("ros2")
+            .create(BufWriter::with_capacity(1 << 20, file))
+            .map_err(e)?;
+        let f64s = w
+            .add_schema(
+                cdr::FLOAT64_MULTI_ARRAY,
+                "ros2msg",
+                multi_array_schema("float64").as_bytes(),
+            )
+            .map_err(e)?;
+        let f32s = w
+            .add_schema(
+                cdr::FLOAT32_MULTI_ARRAY,
+                "ros2msg",
+                multi_array_schema("float32").as_bytes(),
+            )
+            .map_err(e)?;
+        let mut ids = Vec::new();
+        for k in 0..9 {
+            let schema = if k < 8 { f64s } else { f32s };
+            ids.push(
+                w.add_channel(schema, &format!("/t{k}"), "cdr", &BTreeMap::new())
+                    .map_err(e)?,
+            );
+        }
+        for (sequence, (channel, t, data)) in messages.iter().enumerate() {
+            w.write_to_known_channel(
+                &records::MessageHeader {
+                    channel_id: ids[usize::from(*channel)],
+                    sequence: sequence as u32 + 1,
+                    log_time: *t,
+                    publish_time: *t,
+                },
+                data,
+            )
+            .map_err(e)?;
+        }
+        w.finish().map_err(e)?;
+        drop(w);
+        std::fs::metadata(path)
+            .map(|m| m.len())
+            .map_err(|e| RecordError::io(path, e))
     }
 }
 

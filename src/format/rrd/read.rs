@@ -28,7 +28,9 @@ use rerun::external::arrow::array::{Array, AsArray, Int64Array, ListArray, Strin
 use rerun::external::arrow::datatypes::Float64Type;
 use rerun::external::arrow::record_batch::RecordBatch;
 
-use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
+use crate::format::read::{
+    ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions,
+};
 use crate::format::rrd::{recording_manifest, scan_frames, tensor_at};
 use crate::schema::{
     key, property_entity, TraceRow, BACK_INTERFERENCE, CONFIG_ENTITY, EVENTS, INTERFERENCE,
@@ -315,8 +317,8 @@ pub struct EntitySize {
 /// The disk cost of each entity of a finished `.rrd`, from its footer
 /// manifest, largest first.
 pub fn entity_sizes(path: &Path, max_file_bytes: u64) -> Result<Vec<EntitySize>, ArchiveError> {
-    let bytes = super::read_regular(path, max_file_bytes)?;
-    super::guarded(path, "rerun's decoder", || sizes_of(&bytes, path))
+    let bytes = crate::format::read::read_regular(path, max_file_bytes)?;
+    crate::format::read::guarded(path, "rerun's decoder", || sizes_of(&bytes, path))
 }
 
 fn sizes_of(bytes: &[u8], path: &Path) -> Result<Vec<EntitySize>, ArchiveError> {
@@ -438,7 +440,8 @@ pub fn read_point_trace(path: &Path, prefix: &str) -> Result<Vec<TraceRow>, Arch
         .map(|t| format!("{prefix}{}", t.path))
         .collect();
     wanted.push(CONFIG_ENTITY.to_string());
-    let bytes = super::read_regular(path, super::DEFAULT_MAX_FILE_BYTES)?;
+    let bytes =
+        crate::format::read::read_regular(path, crate::format::read::DEFAULT_MAX_FILE_BYTES)?;
     let (source, _) = Source::from_bytes(Bytes::from(bytes), path, &wanted)?;
     // The time step of every point is the sweep config's.
     let time_step_s = source
@@ -455,7 +458,7 @@ pub fn read_point_trace(path: &Path, prefix: &str) -> Result<Vec<TraceRow>, Arch
 
 /// [`read`], reading only what `options` asks for.
 pub fn read_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
-    let bytes = super::read_regular(path, options.max_file_bytes)?;
+    let bytes = crate::format::read::read_regular(path, options.max_file_bytes)?;
     read_owned(Bytes::from(bytes), path, options)
 }
 
@@ -469,7 +472,7 @@ pub fn read_bytes(
 }
 
 fn read_owned(bytes: Bytes, path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
-    super::guarded(path, "rerun's decoder", || {
+    crate::format::read::guarded(path, "rerun's decoder", || {
         let (source, truncated) = Source::from_bytes(bytes, path, &wanted_entities(options))?;
         read_from(path, source, options, truncated)
     })
@@ -478,7 +481,7 @@ fn read_owned(bytes: Bytes, path: &Path, options: ReadOptions) -> Result<Archive
 /// [`read_with`] through `rerun::dataframe` whatever the file holds: the
 /// reference the manifest path is tested against.
 pub fn read_with_dataframe(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
-    super::check_regular(path)?;
+    crate::format::read::check_regular(path)?;
     read_from(
         path,
         Source::Engine(Box::new(open_engine(path)?)),
@@ -513,7 +516,7 @@ fn read_from(
     let mut take = |field: &str| texts.remove(field);
     let kind = take(key::KIND).ok_or_else(|| missing("it has no gearbounce properties"))?;
     let version = take(key::GEARBOUNCE_VERSION).unwrap_or_default();
-    super::check_version(path, &version)?;
+    crate::format::read::check_version(path, &version)?;
     let config_toml = source.config_toml();
     let status = take(key::STATUS).unwrap_or_else(|| "unknown".to_string());
     if kind == "study" {

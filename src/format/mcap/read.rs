@@ -14,8 +14,10 @@ use std::path::Path;
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
-use super::{ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions};
 use crate::format::cdr::{level, CdrReader};
+use crate::format::read::{
+    ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions,
+};
 use crate::schema::{
     key, TraceRow, BACK_INTERFERENCE, EVENTS, INTERFERENCE, MCAP_CONFIG_ATTACHMENT,
     MCAP_DESIGN_METADATA, SCALAR_TRACES, SUMMARY_TOPIC,
@@ -37,7 +39,7 @@ pub fn read_run_with(path: &Path, options: ReadOptions) -> Result<ArchivedRun, A
 
 /// Reads a run or sweep `.mcap`, reading only what `options` asks for.
 pub fn read_with(path: &Path, options: ReadOptions) -> Result<Archived, ArchiveError> {
-    let bytes = super::read_regular(path, options.max_file_bytes)?;
+    let bytes = crate::format::read::read_regular(path, options.max_file_bytes)?;
     read_bytes(&bytes, path, options)
 }
 
@@ -47,7 +49,7 @@ pub fn read_bytes(
     path: &Path,
     options: ReadOptions,
 ) -> Result<Archived, ArchiveError> {
-    super::guarded(path, "the mcap crate's reader", || {
+    crate::format::read::guarded(path, "the mcap crate's reader", || {
         read_unguarded(bytes, path, options)
     })
 }
@@ -232,7 +234,7 @@ fn read_unguarded(
     if variant.is_empty() {
         return Err(missing("it has no gearbounce design metadata"));
     }
-    super::check_version(path, &version)?;
+    crate::format::read::check_version(path, &version)?;
     let json: serde_json::Value = serde_json::from_str(
         &summary_json.ok_or_else(|| missing("it has no gearbounce summary message"))?,
     )
