@@ -1,21 +1,25 @@
 #!/usr/bin/env bash
 # Runs the book case and checks its files with third-party readers: the
 # `.rrd` with `rerun rrd verify` of the SDK that writes it (0.36.3) and of
-# the newest viewer (0.41.0); the `.mcap` with the Python mcap reader and
-# ROS 2 decoder, and with rerun's own MCAP converter; a sweep's `.mcap` and
-# a study's `.mcap` likewise. Installs the readers into virtual environments
-# under target/ the first time.
+# the newest rerun-sdk the package registry serves (asked with `pip index
+# versions rerun-sdk`; 0.46.1 on 2026-12-18); the `.mcap` with the Python
+# mcap reader and ROS 2 decoder, and with rerun's own MCAP converter of
+# both versions; a sweep's `.mcap` and a study's `.mcap` likewise. Installs
+# the readers into virtual environments under target/ the first time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv=${GEARBOUNCE_CHECK_VENV:-target/check-venv}
-newest=${GEARBOUNCE_CHECK_VENV_NEWEST:-target/check-venv-0.41}
+latest=$(python3 -m pip index versions rerun-sdk 2>/dev/null | sed -n 's/^rerun-sdk (\(.*\))$/\1/p' | head -1)
+latest=${GEARBOUNCE_NEWEST_RERUN:-${latest:-0.46.1}}
+newest=${GEARBOUNCE_CHECK_VENV_NEWEST:-target/check-venv-$latest}
+echo "rerun-sdk versions checked: 0.36.3 (writes the files) and $latest (the newest served)"
 if [ ! -x "$venv/bin/rerun" ]; then
   python3 -m venv "$venv"
   "$venv/bin/pip" install -q rerun-sdk==0.36.3 mcap mcap-ros2-support
 fi
 if [ ! -x "$newest/bin/rerun" ]; then
   python3 -m venv "$newest"
-  "$newest/bin/pip" install -q rerun-sdk==0.41.0
+  "$newest/bin/pip" install -q "rerun-sdk==$latest"
 fi
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
@@ -30,6 +34,9 @@ for rrd in book back map study/study; do
   done
 done
 "$venv/bin/python" scripts/check_mcap.py "$out/book.mcap" "$out/book.csv" "$venv/bin/rerun"
+echo "rerun $latest mcap convert book.mcap"
+"$newest/bin/rerun" mcap convert "$out/book.mcap" -o "$out/book-from-mcap.rrd"
+"$newest/bin/rerun" rrd verify "$out/book-from-mcap.rrd"
 ./target/release/gearbounce sweep configs/smith-helical.toml --direction both --start previous --loads 3000,6000 --from 500 --to 1500 --step 100 --no-rrd --mcap "$out/sweep.mcap" --csv "$out/sweep.csv" >/dev/null
 "$venv/bin/python" scripts/check_sweep_mcap.py "$out/sweep.mcap" "$out/sweep.csv"
 "$venv/bin/python" - "$out/study/study.mcap" "$out/study/designs.csv" <<'PY'

@@ -69,11 +69,50 @@ impl Shard {
     }
 }
 
+/// A shard that is not `I/N` with 1 ≤ I ≤ N ≤ 100,000, as typed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0:?}: a shard is I/N with 1 ≤ I ≤ N ≤ 100000 (shard 2 of 3 is 2/3)")]
+pub struct ShardError(pub String);
+
+/// Why a drawn factor has no value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DrawError {
+    /// The distribution's parameters are refused by the sampler.
+    #[error("{key}: {reason}")]
+    Distribution {
+        /// The factor's key (`mesh.misalignment_m`).
+        key: String,
+        /// The sampler's reason.
+        reason: String,
+    },
+    /// A bounded normal factor kept falling outside its bounds.
+    #[error("{key}: no draw within the bounds in {tries} tries")]
+    OutOfBounds {
+        /// The factor's key.
+        key: String,
+        /// Draws tried.
+        tries: usize,
+    },
+}
+
+/// Why a design of a study is rejected before it is run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Rejection {
+    /// The config checks refuse the design.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The time-step policy refuses it.
+    #[error(transparent)]
+    Step(#[from] crate::linear::StepError),
+}
+
 impl std::str::FromStr for Shard {
-    type Err = String;
+    type Err = ShardError;
     /// `I/N`, 1 ≤ I ≤ N ≤ 100,000.
-    fn from_str(s: &str) -> Result<Shard, String> {
-        let bad = || format!("{s:?}: a shard is I/N with 1 ≤ I ≤ N ≤ 100000 (shard 2 of 3 is 2/3)");
+    fn from_str(s: &str) -> Result<Shard, ShardError> {
+        let bad = || ShardError(s.to_string());
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
         let index: u32 = i.trim().parse().map_err(|_| bad())?;
         let count: u32 = n.trim().parse().map_err(|_| bad())?;
@@ -321,7 +360,7 @@ impl Study {
     /// The factor values of design `i`: its grid values (the last factor
     /// varying fastest) and its draws of the random factors. `Err` when a
     /// bounded draw keeps falling outside its bounds.
-    pub fn design_values(&self, i: usize) -> Result<Vec<toml::Value>, String> {
+    pub fn design_values(&self, i: usize) -> Result<Vec<toml::Value>, DrawError> {
         let samples = self.file.samples as usize;
         let mut grid = i / samples.max(1);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.file.seed);
@@ -337,16 +376,16 @@ impl Study {
         // Draws, in factor order.
         for (k, f) in self.file.factors.iter().enumerate() {
             if let FactorKind::Random(d) = &f.kind {
-                values[k] = toml::Value::Float(
-                    draw(d, &mut rng).map_err(|why| format!("{}: {why}", f.key))?,
-                );
+                values[k] = toml::Value::Float(draw(d, &mut rng, &f.key)?);
             }
         }
         Ok(values)
     }
 
-    /// Design `i`, checked: `Err` with the reason the config checks give.
-    pub fn design(&self, i: usize) -> Result<(Vec<String>, Result<Design, String>), String> {
+    /// Design `i`: its factor values as text and the design, checked, or
+    /// why the checks refuse it; `Err` when a factor could not be drawn.
+    #[allow(clippy::type_complexity)]
+    pub fn design(&self, i: usize) -> Result<(Vec<String>, Result<Design, Rejection>), DrawError> {
         let values = self.design_values(i)?;
         let overrides: Vec<Override> = self
             .file
@@ -359,11 +398,11 @@ impl Study {
         let design = self
             .base
             .with_overrides(&overrides)
-            .map_err(|e| e.to_string())
+            .map_err(Rejection::from)
             .and_then(|d| {
                 crate::linear::check_time_step(&d, false)
                     .map(|_| d)
-                    .map_err(|e| e.to_string())
+                    .map_err(Rejection::from)
             });
         Ok((text, design))
     }
@@ -428,12 +467,24 @@ impl Study {
             Ok(x) => x,
             Err(why) => {
                 let values = vec![String::new(); self.file.factors.len()];
-                return result(values, DesignStatus::Rejected(why), None, Vec::new());
+                return result(
+                    values,
+                    DesignStatus::Rejected(why.to_string()),
+                    None,
+                    Vec::new(),
+                );
             }
         };
         let design = match design {
             Ok(d) => d,
-            Err(why) => return result(values, DesignStatus::Rejected(why), None, Vec::new()),
+            Err(why) => {
+                return result(
+                    values,
+                    DesignStatus::Rejected(why.to_string()),
+                    None,
+                    Vec::new(),
+                )
+            }
         };
         let plan = &self.file.plan;
         match run_sweep(&design, plan, stop, &|| {}) {
@@ -463,8 +514,12 @@ impl Study {
     }
 }
 
-/// One draw of a random factor.
-fn draw(d: &Distribution, rng: &mut rand_chacha::ChaCha8Rng) -> Result<f64, String> {
+/// One draw of the random factor `key`.
+fn draw(d: &Distribution, rng: &mut rand_chacha::ChaCha8Rng, key: &str) -> Result<f64, DrawError> {
+    let refused = |e: &dyn std::fmt::Display| DrawError::Distribution {
+        key: key.to_string(),
+        reason: e.to_string(),
+    };
     match *d {
         Distribution::Uniform { min, max } => Ok(rng.random_range(min..max)),
         Distribution::Triangular { min, mode, max } => {
@@ -473,7 +528,7 @@ fn draw(d: &Distribution, rng: &mut rand_chacha::ChaCha8Rng) -> Result<f64, Stri
             }
             rand_distr::Triangular::new(min, max, mode)
                 .map(|t| t.sample(rng))
-                .map_err(|e| e.to_string())
+                .map_err(|e| refused(&e))
         }
         Distribution::Normal {
             mean,
@@ -481,14 +536,17 @@ fn draw(d: &Distribution, rng: &mut rand_chacha::ChaCha8Rng) -> Result<f64, Stri
             min,
             max,
         } => {
-            let n = rand_distr::Normal::new(mean, std).map_err(|e| e.to_string())?;
+            let n = rand_distr::Normal::new(mean, std).map_err(|e| refused(&e))?;
             for _ in 0..MAX_DRAWS {
                 let x = n.sample(rng);
                 if min.is_none_or(|m| x >= m) && max.is_none_or(|m| x <= m) {
                     return Ok(x);
                 }
             }
-            Err(format!("no draw within the bounds in {MAX_DRAWS} tries"))
+            Err(DrawError::OutOfBounds {
+                key: key.to_string(),
+                tries: MAX_DRAWS,
+            })
         }
     }
 }
