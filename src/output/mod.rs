@@ -320,7 +320,15 @@ impl OutputPlan {
                 });
             }
             for input in &self.inputs {
-                if same_file(&w.path, input) {
+                // Nor under the name it would get if interrupted or failed.
+                let over = [
+                    Completion::Complete,
+                    Completion::Interrupted,
+                    Completion::Failed,
+                ]
+                .iter()
+                .any(|&c| same_file(&marked_path(&w.path, c), input));
+                if over {
                     return Err(OutputError::OverInput {
                         option: w.option.clone(),
                         path: w.path.clone(),
@@ -576,6 +584,20 @@ impl Outputs {
         }
         if let Some(e) = first_error {
             return Err(e);
+        }
+        if completion == Completion::Complete {
+            // A complete file supersedes what an interrupted or failed run
+            // of the same target left (never an input: the plan refused
+            // outputs whose marked names are inputs). Only regular files go.
+            for target in &written {
+                for stale in [Completion::Interrupted, Completion::Failed] {
+                    let old = marked_path(target, stale);
+                    let regular = std::fs::symlink_metadata(&old).is_ok_and(|m| m.is_file());
+                    if regular {
+                        std::fs::remove_file(&old).map_err(|e| OutputError::io(&old, e))?;
+                    }
+                }
+            }
         }
         for dir in dirs {
             File::open(&dir)
