@@ -1,8 +1,7 @@
 //! Reads the per-step trace CSV that `run --csv` writes back into trace
 //! rows.
 
-use std::fs::File;
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Read as _};
 use std::path::Path;
 
 use super::ArchiveError;
@@ -11,7 +10,7 @@ use crate::schema::TraceRow;
 
 /// Reads a trace CSV written by [`crate::record::csv::CsvRecorder`].
 pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, ArchiveError> {
-    super::check_regular(path)?;
+    let input = super::open_regular(path)?;
     let io = |e: std::io::Error| ArchiveError::Unreadable {
         path: path.to_path_buf(),
         message: e.to_string(),
@@ -20,7 +19,15 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, ArchiveError> {
         path: path.to_path_buf(),
         message: format!("line {line}: {what}"),
     };
-    let reader = BufReader::new(File::open(path).map_err(io)?);
+    if input.len > super::DEFAULT_MAX_FILE_BYTES {
+        return Err(ArchiveError::TooLarge {
+            path: path.to_path_buf(),
+            bytes: input.len,
+            limit: super::DEFAULT_MAX_FILE_BYTES,
+        });
+    }
+    // Read no further than the bound, should the file grow meanwhile.
+    let reader = BufReader::new(input.file.take(super::DEFAULT_MAX_FILE_BYTES));
     let mut rows = Vec::new();
     let plain = CSV_COLUMNS.join(",");
     let with_back = format!("{plain},{}", CSV_BACK_COLUMNS.join(","));

@@ -76,16 +76,28 @@ pub enum StudyFolderError {
 }
 
 fn read(path: &Path) -> Result<String, StudyFolderError> {
-    super::check_regular(path)?;
-    std::fs::read_to_string(path).map_err(|cause| StudyFolderError::Io {
+    let bytes = super::read_regular(path, super::DEFAULT_MAX_FILE_BYTES)?;
+    String::from_utf8(bytes).map_err(|_| StudyFolderError::Io {
         path: path.to_path_buf(),
-        cause,
+        cause: std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"),
     })
 }
 
 /// The manifest of `folder`: `manifest.json`, or the marked one an
 /// interrupted or failed run left.
 pub fn manifest(folder: &Path) -> Result<(Manifest, String), StudyFolderError> {
+    // A folder, not anything else under that name (never opened here).
+    if let Ok(m) = std::fs::metadata(folder) {
+        if !m.is_dir() {
+            return Err(StudyFolderError::NotStudy {
+                folder: folder.to_path_buf(),
+                why: format!(
+                    "it is {}, not a folder",
+                    crate::input::file_kind(m.file_type())
+                ),
+            });
+        }
+    }
     let names = [
         MANIFEST,
         "manifest.interrupted.json",

@@ -171,10 +171,11 @@ fn print_best(study: &Study, designs: &[DesignResult], ranks: &[Option<usize>]) 
 
 /// Runs `gearbounce study`.
 pub fn study(args: &StudyArgs, limits: &Limits) -> Result<()> {
-    // Signals from here on finish the files (a scheduler's SIGTERM may
-    // come while the designs are checked).
-    let stop = super::stop_flag();
+    // A signal while the inputs are read ends the command at once; from
+    // here on it finishes the files (a scheduler's SIGTERM may come while
+    // the designs are checked).
     let study = Study::load(&args.file)?;
+    let stop = super::stop_flag();
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let whole = shard == Shard::WHOLE;
     let name = &study.file.name;

@@ -119,50 +119,35 @@ impl ArchiveError {
     }
 }
 
-/// Refuses anything but an existing regular file (following symbolic
-/// links), without opening it: a FIFO or a device would block or never end.
-pub fn check_regular(path: &Path) -> Result<u64, ArchiveError> {
-    let m = match std::fs::metadata(path) {
-        Ok(m) => m,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(ArchiveError::Missing(path.to_path_buf()))
-        }
-        Err(cause) => {
-            return Err(ArchiveError::Io {
-                path: path.to_path_buf(),
-                cause,
-            })
-        }
-    };
-    if m.is_file() {
-        return Ok(m.len());
+/// An input error of the core's `input` as an archive error.
+fn from_input(e: crate::input::InputError) -> ArchiveError {
+    use crate::input::InputError;
+    match e {
+        e if e.is_missing() => ArchiveError::Missing(e.path().to_path_buf()),
+        InputError::NotRegular { path, what, .. } => ArchiveError::NotRegular { path, what },
+        InputError::TooLarge {
+            path, bytes, limit, ..
+        } => ArchiveError::TooLarge { path, bytes, limit },
+        InputError::Io { path, cause } => ArchiveError::Io { path, cause },
+        other => ArchiveError::unreadable(other.path(), other.to_string()),
     }
-    let what = crate::output::file_kind(m.file_type());
-    Err(ArchiveError::NotRegular {
-        path: path.to_path_buf(),
-        what,
-    })
+}
+
+/// Opens an existing regular file (following symbolic links) for reading,
+/// without blocking (a FIFO or a device is refused by what it is, checked
+/// on the open file); returns it with its size.
+pub fn open_regular(path: &Path) -> Result<crate::input::Input, ArchiveError> {
+    crate::input::open_regular(path, "recording").map_err(from_input)
+}
+
+/// Refuses anything but an existing regular file; returns its size.
+pub fn check_regular(path: &Path) -> Result<u64, ArchiveError> {
+    open_regular(path).map(|input| input.len)
 }
 
 /// Reads a whole regular file of at most `limit` bytes.
 pub fn read_regular(path: &Path, limit: u64) -> Result<Vec<u8>, ArchiveError> {
-    let bytes = check_regular(path)?;
-    if bytes > limit {
-        return Err(ArchiveError::TooLarge {
-            path: path.to_path_buf(),
-            bytes,
-            limit,
-        });
-    }
-    use std::io::Read as _;
-    let mut out = Vec::with_capacity(bytes as usize);
-    std::fs::File::open(path)
-        .and_then(|f| f.take(limit).read_to_end(&mut out))
-        .map_err(|cause| ArchiveError::Io {
-            path: path.to_path_buf(),
-            cause,
-        })?;
-    Ok(out)
+    crate::input::read_bytes(path, "recording", limit).map_err(from_input)
 }
 
 /// Decoders of other crates (rerun's, `mcap`'s) running now, on any

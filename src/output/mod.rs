@@ -211,28 +211,7 @@ pub struct OutputPlan {
     outputs: Vec<Wanted>,
 }
 
-/// What kind of file `t` is, as error messages name it ("a directory",
-/// "a FIFO", …).
-pub fn file_kind(t: std::fs::FileType) -> &'static str {
-    use std::os::unix::fs::FileTypeExt as _;
-    if t.is_file() {
-        "a regular file"
-    } else if t.is_dir() {
-        "a directory"
-    } else if t.is_symlink() {
-        "a symbolic link"
-    } else if t.is_fifo() {
-        "a FIFO"
-    } else if t.is_char_device() {
-        "a character device"
-    } else if t.is_block_device() {
-        "a block device"
-    } else if t.is_socket() {
-        "a socket"
-    } else {
-        "a special file"
-    }
-}
+pub use crate::input::file_kind;
 
 /// What is at a path, without following a final symbolic link and without
 /// opening it (so a FIFO never blocks).
