@@ -21,6 +21,10 @@ pub struct ConfigFile {
     pub mesh: MeshFile,
     /// Operating point and time stepping.
     pub run: RunFile,
+    /// Tooth errors (pitch deviations, runout) along the line of action.
+    /// Optional; absent means ideal teeth, as in the book's model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub errors: Option<ErrorsFile>,
 }
 
 /// One gear: lateral support and torsional system, all along the line of
@@ -41,6 +45,10 @@ pub struct BodyFile {
     pub torsional_mass_kg: f64,
     /// Torsional damping referred to the base radius, `q/r²` (N·s/m).
     pub torsional_damping_n_s_per_m: f64,
+    /// Number of teeth. Optional (both gears or neither); with them every
+    /// contact line belongs to a numbered pair of teeth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub teeth: Option<i64>,
 }
 
 /// The helical mesh cut into slices on several contact lines.
@@ -97,4 +105,42 @@ pub struct RunFile {
     /// (s; default 0.005, the book's 100 steps of 50 µs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settle_s: Option<f64>,
+}
+
+/// Tooth errors, every value along the line of action in metres; positive
+/// is more interference (a tooth ahead of its place, a centre moved towards
+/// the mesh). Every key is optional.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ErrorsFile {
+    /// Cumulative pitch deviation of each pinion tooth, tooth 1 first (m):
+    /// one value per tooth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pinion_pitch_m: Option<Vec<f64>>,
+    /// Cumulative pitch deviation of each wheel tooth, tooth 1 first (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_pitch_m: Option<Vec<f64>>,
+    /// Pinion runout (eccentricity): amplitude of its once-per-revolution
+    /// displacement along the line of action (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pinion_runout_m: Option<f64>,
+    /// Phase of the pinion runout at the start of the run (rad).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pinion_runout_phase_rad: Option<f64>,
+    /// Wheel runout amplitude (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_runout_m: Option<f64>,
+    /// Phase of the wheel runout at the start of the run (rad).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_runout_phase_rad: Option<f64>,
+    /// Standard deviation of random single-pitch deviations of the pinion
+    /// (m), drawn from `seed` and added to `pinion_pitch_m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pinion_pitch_std_m: Option<f64>,
+    /// Standard deviation of random single-pitch deviations of the wheel (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_pitch_std_m: Option<f64>,
+    /// Seed of the random pitch deviations (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<i64>,
 }

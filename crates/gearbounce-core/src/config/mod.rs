@@ -26,7 +26,7 @@ mod file;
 mod limits;
 mod overrides;
 
-pub use file::{BodyFile, ConfigFile, MeshFile, RunFile};
+pub use file::{BodyFile, ConfigFile, ErrorsFile, MeshFile, RunFile};
 pub use limits::{LimitError, Limits, Work};
 pub use overrides::Override;
 
@@ -195,6 +195,114 @@ pub struct Design {
     wheel: Body,
     mesh: Mesh,
     run: Run,
+    teeth: Option<Teeth>,
+    errors: Option<ToothErrors>,
+}
+
+/// The tooth counts of a design that numbers its teeth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Teeth {
+    pinion: u32,
+    wheel: u32,
+}
+
+impl Teeth {
+    /// Teeth of the pinion, `Z1`.
+    pub fn pinion(&self) -> u32 {
+        self.pinion
+    }
+    /// Teeth of the wheel, `Z2`.
+    pub fn wheel(&self) -> u32 {
+        self.wheel
+    }
+    /// Meshes of the hunting period, `lcm(Z1, Z2)`: after it every pair of
+    /// teeth has met and the next meeting repeats the first.
+    pub fn hunting_meshes(&self) -> u64 {
+        let (a, b) = (u64::from(self.pinion), u64::from(self.wheel));
+        let mut x = a;
+        let mut y = b;
+        while y != 0 {
+            (x, y) = (y, x % y);
+        }
+        a / x * b
+    }
+}
+
+/// Checked tooth errors: every value along the line of action (m), positive
+/// adding interference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ToothErrors {
+    /// Cumulative pitch deviation of each pinion tooth, tooth 1 first: the
+    /// file's list plus the drawn deviations (m).
+    pinion_pitch_m: Vec<f64>,
+    /// Cumulative pitch deviation of each wheel tooth (m).
+    wheel_pitch_m: Vec<f64>,
+    /// Pinion runout amplitude (m) and its phase at the start (rad).
+    pinion_runout: (f64, f64),
+    /// Wheel runout amplitude (m) and its phase at the start (rad).
+    wheel_runout: (f64, f64),
+}
+
+impl ToothErrors {
+    /// Cumulative pitch deviation of each pinion tooth, tooth 1 first (m).
+    pub fn pinion_pitch_m(&self) -> &[f64] {
+        &self.pinion_pitch_m
+    }
+    /// Cumulative pitch deviation of each wheel tooth, tooth 1 first (m).
+    pub fn wheel_pitch_m(&self) -> &[f64] {
+        &self.wheel_pitch_m
+    }
+    /// Pinion runout: amplitude (m) and phase at the start of the run (rad).
+    pub fn pinion_runout(&self) -> (f64, f64) {
+        self.pinion_runout
+    }
+    /// Wheel runout: amplitude (m) and phase at the start of the run (rad).
+    pub fn wheel_runout(&self) -> (f64, f64) {
+        self.wheel_runout
+    }
+}
+
+/// Fewest teeth accepted on a gear.
+pub const MIN_TEETH: i64 = 3;
+/// Most teeth accepted on a gear.
+pub const MAX_TEETH: i64 = 1000;
+/// Largest angle accepted for a runout phase (rad): a turn either way.
+pub const MAX_PHASE_RAD: f64 = 2.0 * std::f64::consts::PI;
+/// Largest seed of the random pitch deviations: 2⁵³, so that every seed
+/// reads back from the TOML as the same number.
+pub const MAX_SEED: i64 = 1 << 53;
+
+/// Random single-pitch deviations of `teeth` teeth with standard deviation
+/// `std_m` (m) from `seed` on `stream`, as cumulative deviations: each
+/// tooth's single-pitch deviation is drawn from a normal distribution, the
+/// draws are made to close around the gear (their mean taken off, since
+/// the pitches of a whole revolution add up to one turn), summed tooth by
+/// tooth, and the sums taken about their mean (a common offset of every
+/// tooth is a thicker or thinner gear, not a pitch error).
+fn drawn_pitch_m(teeth: usize, std_m: f64, seed: u64, stream: u64) -> Vec<f64> {
+    use rand::SeedableRng as _;
+    use rand_distr::Distribution as _;
+    let mut out = vec![0.0; teeth];
+    if std_m == 0.0 || teeth == 0 {
+        return out;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    let Ok(normal) = rand_distr::Normal::new(0.0, std_m) else {
+        return out;
+    };
+    let single: Vec<f64> = (0..teeth).map(|_| normal.sample(&mut rng)).collect();
+    let mean = single.iter().sum::<f64>() / teeth as f64;
+    let mut sum = 0.0;
+    for (o, f) in out.iter_mut().zip(&single) {
+        sum += f - mean;
+        *o = sum;
+    }
+    let mean = out.iter().sum::<f64>() / teeth as f64;
+    for o in &mut out {
+        *o -= mean;
+    }
+    out
 }
 
 /// Default start-up window excluded from peaks (s): the book's 100 steps of
@@ -400,6 +508,131 @@ impl Checker<'_> {
                 "torsional_damping_n_s_per_m",
                 b.torsional_damping_n_s_per_m,
             )?,
+        })
+    }
+
+    /// The tooth counts, both or neither.
+    fn teeth(&self, f: &ConfigFile) -> Result<Option<Teeth>, ConfigError> {
+        let one = |key: &str, v: i64| -> Result<u32, ConfigError> {
+            if (MIN_TEETH..=MAX_TEETH).contains(&v) {
+                Ok(v as u32)
+            } else {
+                Err(self.err(
+                    key,
+                    v,
+                    &format!("must be a whole number from {MIN_TEETH} to {MAX_TEETH}"),
+                ))
+            }
+        };
+        match (f.pinion.teeth, f.wheel.teeth) {
+            (None, None) => Ok(None),
+            (Some(p), Some(w)) => Ok(Some(Teeth {
+                pinion: one("pinion.teeth", p)?,
+                wheel: one("wheel.teeth", w)?,
+            })),
+            (Some(p), None) => Err(self.err(
+                "pinion.teeth",
+                p,
+                "needs wheel.teeth too: tooth pairs are numbered on both gears",
+            )),
+            (None, Some(w)) => Err(self.err(
+                "wheel.teeth",
+                w,
+                "needs pinion.teeth too: tooth pairs are numbered on both gears",
+            )),
+        }
+    }
+
+    /// The tooth errors of a design with `teeth`, against the base pitch
+    /// `base_pitch_m` (m): each deviation within the share of a base pitch
+    /// that relief and misalignment have, each list one value per tooth.
+    fn errors(
+        &self,
+        e: &ErrorsFile,
+        teeth: Teeth,
+        base_pitch_m: f64,
+    ) -> Result<ToothErrors, ConfigError> {
+        let share = MAX_SHARE_OF_PITCH * base_pitch_m;
+        let of_pitch = format!("m ({MAX_SHARE_OF_PITCH} of the base pitch of {base_pitch_m} m)");
+        let list = |key: &str, v: &Option<Vec<f64>>, n: u32| -> Result<Vec<f64>, ConfigError> {
+            let Some(v) = v else {
+                return Ok(vec![0.0; n as usize]);
+            };
+            if v.len() != n as usize {
+                return Err(self.err(
+                    key,
+                    format!("a list of {}", v.len()),
+                    &format!("must have one value per tooth: {n} values"),
+                ));
+            }
+            for (i, &x) in v.iter().enumerate() {
+                self.range(
+                    &format!("{key}[{}]", i + 1),
+                    x,
+                    -share,
+                    share,
+                    false,
+                    &of_pitch,
+                )?;
+            }
+            Ok(v.clone())
+        };
+        let mut pinion_pitch_m = list("errors.pinion_pitch_m", &e.pinion_pitch_m, teeth.pinion)?;
+        let mut wheel_pitch_m = list("errors.wheel_pitch_m", &e.wheel_pitch_m, teeth.wheel)?;
+        let amplitude = |key: &str, v: Option<f64>| match v {
+            None => Ok(0.0),
+            Some(x) => self.range(key, x, 0.0, share, false, &of_pitch),
+        };
+        let phase = |key: &str, v: Option<f64>| match v {
+            None => Ok(0.0),
+            Some(x) => self.range(key, x, -MAX_PHASE_RAD, MAX_PHASE_RAD, false, "rad"),
+        };
+        let std_limit = share / 4.0;
+        let std_unit = format!(
+            "m (a quarter of {MAX_SHARE_OF_PITCH} of the base pitch, so that four standard deviations stay within it)"
+        );
+        let std = |key: &str, v: Option<f64>| match v {
+            None => Ok(0.0),
+            Some(x) => self.range(key, x, 0.0, std_limit, false, &std_unit),
+        };
+        let seed = match e.seed {
+            None => 0,
+            Some(s) if (0..=MAX_SEED).contains(&s) => s as u64,
+            Some(s) => {
+                return Err(self.err(
+                    "errors.seed",
+                    s,
+                    &format!("must be a whole number from 0 to {MAX_SEED}"),
+                ))
+            }
+        };
+        let pinion_std = std("errors.pinion_pitch_std_m", e.pinion_pitch_std_m)?;
+        let wheel_std = std("errors.wheel_pitch_std_m", e.wheel_pitch_std_m)?;
+        for (out, drawn) in [
+            (
+                &mut pinion_pitch_m,
+                drawn_pitch_m(teeth.pinion as usize, pinion_std, seed, 1),
+            ),
+            (
+                &mut wheel_pitch_m,
+                drawn_pitch_m(teeth.wheel as usize, wheel_std, seed, 2),
+            ),
+        ] {
+            for (o, d) in out.iter_mut().zip(drawn) {
+                *o += d;
+            }
+        }
+        Ok(ToothErrors {
+            pinion_pitch_m,
+            wheel_pitch_m,
+            pinion_runout: (
+                amplitude("errors.pinion_runout_m", e.pinion_runout_m)?,
+                phase("errors.pinion_runout_phase_rad", e.pinion_runout_phase_rad)?,
+            ),
+            wheel_runout: (
+                amplitude("errors.wheel_runout_m", e.wheel_runout_m)?,
+                phase("errors.wheel_runout_phase_rad", e.wheel_runout_phase_rad)?,
+            ),
         })
     }
 
@@ -639,6 +872,18 @@ impl Design {
             phase,
             settle_s,
         };
+        let teeth = c.teeth(f)?;
+        let errors = match (&f.errors, teeth) {
+            (None, _) => None,
+            (Some(_), None) => {
+                return Err(c.err(
+                    "errors",
+                    "[errors]",
+                    "needs the tooth counts: give [pinion] teeth and [wheel] teeth",
+                ))
+            }
+            (Some(e), Some(t)) => Some(c.errors(e, t, mesh.base_pitch_m)?),
+        };
         let design = Design {
             file: f.clone(),
             origin: origin.to_string(),
@@ -646,6 +891,8 @@ impl Design {
             wheel,
             mesh,
             run,
+            teeth,
+            errors,
         };
         let steps = design.total_steps();
         if design.settle_steps() >= steps {
@@ -723,6 +970,14 @@ impl Design {
     /// Run settings.
     pub fn run(&self) -> &Run {
         &self.run
+    }
+    /// The tooth counts, when the design numbers its teeth.
+    pub fn teeth(&self) -> Option<Teeth> {
+        self.teeth
+    }
+    /// The tooth errors, when the design has an `[errors]` section.
+    pub fn errors(&self) -> Option<&ToothErrors> {
+        self.errors.as_ref()
     }
     /// The file form the design was checked from (after overrides).
     pub fn file(&self) -> &ConfigFile {

@@ -5,6 +5,10 @@
 
 use super::ConfigError;
 
+/// The section a config may leave out that `--set` makes when one of its
+/// keys is set (`--set errors.pinion_runout_m=10e-6`).
+pub const OPTIONAL_SECTION: &str = "errors";
+
 /// One override: a dotted key, a value, and what the user typed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Override {
@@ -101,6 +105,10 @@ impl Override {
                     .filter(|(_, v)| v.is_table())
                     .map(|(k, _)| k.clone())
                     .collect();
+                // An optional section is made when a key of it is set.
+                if section == OPTIONAL_SECTION && !table.contains_key(section) {
+                    table.insert(section.clone(), toml::Value::Table(toml::Table::new()));
+                }
                 match table.get_mut(section) {
                     Some(toml::Value::Table(t)) => {
                         t.insert(key.clone(), self.value.clone());

@@ -33,40 +33,14 @@ pub fn static_interference_relieved_m(
     gap: &[f64],
 ) -> f64 {
     let slice_stiffness_n_per_m = contact.tooth_stiffness_n_per_m2() * contact.slice_width_m();
-    let eval = |ccp: f64| contact.evaluate(ccp, 0.0, relief, gap, None);
-    let mut lo = -1e-3;
-    let mut hi = 1e-6;
-    while eval(hi).force_n < load_n && hi < 1.0 {
-        lo = hi;
-        hi *= 2.0;
-    }
-    // Newton from the upper end: on a convex, piecewise-linear force the
-    // iterates stay above the root and stop on it.
-    let mut x = hi;
-    for _ in 0..200 {
-        let f = eval(x);
-        let residual_n = f.force_n - load_n;
-        if residual_n == 0.0 || hi - lo <= 1e-18 {
-            return x;
-        }
-        if residual_n > 0.0 {
-            hi = x;
-        } else {
-            lo = x;
-        }
-        let slope_n_per_m = slice_stiffness_n_per_m * f64::from(f.slices_in_contact);
-        let newton = x - residual_n / slope_n_per_m;
-        let next = if slope_n_per_m > 0.0 && newton > lo && newton < hi {
-            newton
-        } else {
-            0.5 * (lo + hi)
-        };
-        if next == x {
-            return x;
-        }
-        x = next;
-    }
-    x
+    // The force grows piecewise linearly with interference, so Newton steps
+    // from above land on the root in a few iterations; a bracket keeps every
+    // step safe and falls back to bisection.
+    solve_static(
+        |ccp| contact.evaluate(ccp, 0.0, relief, gap, None),
+        slice_stiffness_n_per_m,
+        load_n,
+    )
 }
 
 /// One mesh position of the static transmission error.
@@ -107,6 +81,89 @@ pub fn static_transmission_error(design: &Design, positions: usize) -> Vec<Stati
             }
         })
         .collect()
+}
+
+/// The static transmission error of a design whose teeth are numbered, over
+/// `meshes` mesh cycles from the start of a run at `positions` positions a
+/// cycle, each cycle with its pairs' pitch deviations on its lines (runout
+/// left out: this is the error of the teeth). Without tooth errors every
+/// cycle repeats [`static_transmission_error`].
+pub fn static_transmission_error_of_teeth(
+    design: &Design,
+    positions: usize,
+    meshes: u64,
+) -> Vec<StaticPoint> {
+    let contact = ContactModel::new(design.mesh());
+    let teeth = crate::model::ToothMesh::new(design, &contact);
+    let load = design.run().mean_load_n();
+    let lines = contact.lines();
+    let mut offsets = vec![0.0; lines];
+    let mut relief = vec![0.0; contact.slices() * lines];
+    let mut gap = vec![0.0; lines];
+    let per_slice = contact.tooth_stiffness_n_per_m2() * contact.slice_width_m();
+    let mut out = Vec::with_capacity(positions * meshes as usize);
+    for cycle in 0..meshes {
+        if let Some(t) = &teeth {
+            t.line_errors_m(cycle, &mut offsets);
+        }
+        for p in 1..=positions {
+            let shift = contact.mesh_shift_m(p as f64, positions as f64);
+            contact.relief_pattern(shift, &mut relief, &mut gap);
+            let eval = |ccp: f64| contact.evaluate_offset(ccp, 0.0, &relief, &gap, &offsets);
+            let ccp = solve_static(eval, per_slice, load);
+            let f = eval(ccp);
+            out.push(StaticPoint {
+                mesh_fraction: cycle as f64 + p as f64 / positions as f64,
+                transmission_error_m: ccp,
+                mesh_stiffness_n_per_m: per_slice * f.slices_in_contact as f64,
+                slices_in_contact: f.slices_in_contact,
+                slice_load_n: Vec::new(),
+            });
+        }
+    }
+    out
+}
+
+/// The pitch-point interference (m) at which the static contact force
+/// `eval` (N, of the interference) carries `load_n` (N): safeguarded Newton
+/// steps from above on the piecewise-linear force, `slice_stiffness` (N/m)
+/// the stiffness a touching slice adds.
+fn solve_static(
+    eval: impl Fn(f64) -> crate::model::ContactForce,
+    slice_stiffness: f64,
+    load_n: f64,
+) -> f64 {
+    let mut lo = -1e-3;
+    let mut hi = 1e-6;
+    while eval(hi).force_n < load_n && hi < 1.0 {
+        lo = hi;
+        hi *= 2.0;
+    }
+    let mut x = hi;
+    for _ in 0..200 {
+        let f = eval(x);
+        let residual_n = f.force_n - load_n;
+        if residual_n == 0.0 || hi - lo <= 1e-18 {
+            return x;
+        }
+        if residual_n > 0.0 {
+            hi = x;
+        } else {
+            lo = x;
+        }
+        let slope = slice_stiffness * f64::from(f.slices_in_contact);
+        let newton = x - residual_n / slope;
+        let next = if slope > 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if next == x {
+            return x;
+        }
+        x = next;
+    }
+    x
 }
 
 /// The four receptances and the contact compliance at one frequency.

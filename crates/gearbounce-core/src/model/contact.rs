@@ -86,17 +86,19 @@ type ActiveLines = [usize; crate::config::MAX_CONTACT_LINES as usize];
 /// (`keep_all`); `max_i` takes their largest interference, `ccp − gap` to
 /// rounding.
 #[inline(always)]
-fn active_lines(
+fn active_lines<const OFFSETS: bool>(
     ccp_m: f64,
     line_gap_m: &[f64],
+    offsets_m: &[f64],
     keep_all: bool,
     active: &mut ActiveLines,
     max_i: &mut f64,
 ) -> usize {
     let mut n_active = 0;
     for (j, &gap) in line_gap_m.iter().enumerate() {
-        if !keep_all && ccp_m < gap - LINE_SKIP_MARGIN_M {
-            *max_i = larger(*max_i, ccp_m - gap);
+        let pitch_m = if OFFSETS { ccp_m + offsets_m[j] } else { ccp_m };
+        if !keep_all && pitch_m < gap - LINE_SKIP_MARGIN_M {
+            *max_i = larger(*max_i, pitch_m - gap);
         } else {
             active[n_active] = j;
             n_active += 1;
@@ -422,6 +424,31 @@ impl ContactModel {
         )
     }
 
+    /// [`ContactModel::evaluate`] with a further interference `offsets_m[j]`
+    /// (m) on every slice of line `j`: a tooth pair's pitch deviation (see
+    /// `model::teeth`). Zero offsets give the bits of `evaluate`.
+    pub fn evaluate_offset(
+        &self,
+        ccp_m: f64,
+        ccpv_m_per_s: f64,
+        relief_m: &[f64],
+        line_gap_m: &[f64],
+        offsets_m: &[f64],
+    ) -> ContactForce {
+        if offsets_m.len() < self.lines {
+            return self.evaluate(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, None);
+        }
+        self.evaluate_lanes_with::<false, true>(
+            ccp_m,
+            self.damping_shift_m(ccpv_m_per_s),
+            &self.misalignment_shift_m,
+            relief_m,
+            line_gap_m,
+            offsets_m,
+            &mut [],
+        )
+    }
+
     /// The back-flank contact (see the module documentation) with the line
     /// gaps of [`ContactModel::back_line_gaps`]; nothing when the design
     /// has no backlash. Its force pushes the teeth back together: the pair
@@ -563,7 +590,6 @@ impl ContactModel {
     /// every build gives the same bits. With `STORE`, every slice's signed
     /// interference goes to `out` (lines × slices) and no line is skipped.
     #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // indexed lane loops vectorise here
     pub(crate) fn evaluate_lanes<const STORE: bool>(
         &self,
         pitch_m: f64,
@@ -573,10 +599,46 @@ impl ContactModel {
         line_gap_m: &[f64],
         out: &mut [f64],
     ) -> ContactForce {
+        self.evaluate_lanes_with::<STORE, false>(
+            pitch_m,
+            damping_m,
+            misalignment_m,
+            relief_m,
+            line_gap_m,
+            &[],
+            out,
+        )
+    }
+
+    /// [`ContactModel::evaluate_lanes`] with, when `OFFSETS`, a further
+    /// interference `offsets_m[j]` (m) added to every slice of line `j` (a
+    /// tooth pair's pitch deviation): the pitch interference of the line is
+    /// `pitch_m + offsets_m[j]`, and then the same operations in the same
+    /// order, so that zero offsets give the same bits as none.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // indexed lane loops vectorise here
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn evaluate_lanes_with<const STORE: bool, const OFFSETS: bool>(
+        &self,
+        pitch_m: f64,
+        damping_m: f64,
+        misalignment_m: &[f64],
+        relief_m: &[f64],
+        line_gap_m: &[f64],
+        offsets_m: &[f64],
+        out: &mut [f64],
+    ) -> ContactForce {
         let s = self.slices;
         let mut max_i = f64::NEG_INFINITY;
         let mut active: ActiveLines = [0; crate::config::MAX_CONTACT_LINES as usize];
-        let n_active = active_lines(pitch_m, line_gap_m, STORE, &mut active, &mut max_i);
+        let n_active = active_lines::<OFFSETS>(
+            pitch_m,
+            line_gap_m,
+            offsets_m,
+            STORE,
+            &mut active,
+            &mut max_i,
+        );
         let active = &active[..n_active];
         let mut lanes_max = [f64::NEG_INFINITY; 4];
         let mut touching = [0u64; 4];
@@ -586,11 +648,19 @@ impl ContactModel {
             let first = 4 * g;
             let mis = quad(misalignment_m, first);
             let mut pitch = [0.0; 4];
-            for l in 0..4 {
-                pitch[l] = pitch_m + mis[l];
+            if !OFFSETS {
+                for l in 0..4 {
+                    pitch[l] = pitch_m + mis[l];
+                }
             }
             let mut column = [0.0f64; 4];
             for &j in active {
+                if OFFSETS {
+                    let line_pitch = pitch_m + offsets_m[j];
+                    for l in 0..4 {
+                        pitch[l] = line_pitch + mis[l];
+                    }
+                }
                 let relief = quad(relief_m, j * s + first);
                 let mut delta = [0.0; 4];
                 for l in 0..4 {
@@ -616,7 +686,12 @@ impl ContactModel {
         for i in 4 * groups..s {
             let mut column = 0.0;
             for &j in active {
-                let delta = pitch_m + misalignment_m[i] - relief_m[j * s + i];
+                let line_pitch = if OFFSETS {
+                    pitch_m + offsets_m[j]
+                } else {
+                    pitch_m
+                };
+                let delta = line_pitch + misalignment_m[i] - relief_m[j * s + i];
                 if delta > 0.0 {
                     column += delta + damping_m;
                     count += 1;
@@ -633,6 +708,32 @@ impl ContactModel {
             slices_in_contact: count as u32,
             max_interference_m: max_i,
         }
+    }
+
+    /// The line whose slices come nearest to touching, or touch deepest:
+    /// the line of the largest local interference, for pitch interference
+    /// `pitch_m` (m), the flank's misalignment terms, the relief pattern
+    /// and, when given, each line's further interference (m). Used at the
+    /// instants contact is lost or made, to name the pair of teeth.
+    pub fn deepest_line(
+        &self,
+        pitch_m: f64,
+        misalignment_m: &[f64],
+        relief_m: &[f64],
+        offsets_m: Option<&[f64]>,
+    ) -> usize {
+        let s = self.slices;
+        let mut best = (f64::NEG_INFINITY, 0);
+        for j in 0..self.lines {
+            let line_pitch = pitch_m + offsets_m.and_then(|o| o.get(j)).copied().unwrap_or(0.0);
+            for i in 0..s {
+                let delta = line_pitch + misalignment_m[i] - relief_m[j * s + i];
+                if delta > best.0 {
+                    best = (delta, j);
+                }
+            }
+        }
+        best.1
     }
 
     /// Equivalent interference (m) of one slice given its signed local

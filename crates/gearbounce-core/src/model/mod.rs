@@ -4,6 +4,8 @@
 pub mod contact;
 pub(crate) mod isa;
 pub mod pair;
+pub mod teeth;
 
 pub use contact::{ContactForce, ContactModel};
 pub use pair::{Pair, State};
+pub use teeth::{ToothMesh, ToothPair};

@@ -4,14 +4,16 @@
 //! code itself writes nothing anywhere.
 
 pub mod observer;
+pub mod shaft;
 pub(crate) mod spectrum;
 pub(crate) mod summary;
 
 pub use observer::{Fanout, NoObserver, Observer, ObserverError, RunInfo, Sample, Termination};
-pub(crate) use summary::Summarizer;
 pub use summary::{
-    BackFlankEvent, BackFlankSummary, ContactEvent, ImpactRegime, RunSummary, MAX_SPECTRUM_SAMPLES,
+    BackFlankEvent, BackFlankSummary, ContactEvent, ImpactRegime, PerTooth, RunSummary,
+    TeethSummary, ToothStats, MAX_SPECTRUM_SAMPLES,
 };
+pub(crate) use summary::{Context, Summarizer};
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -19,7 +21,7 @@ use crate::config::Design;
 #[cfg(target_arch = "x86_64")]
 use crate::model::isa::Avx2;
 use crate::model::isa::Isa;
-use crate::model::{ContactForce, ContactModel, Pair, State};
+use crate::model::{ContactForce, ContactModel, Pair, State, ToothMesh, ToothPair};
 
 /// Largest displacement (m) before a state counts as diverged.
 pub const DIVERGED_DISPLACEMENT_M: f64 = 1.0;
@@ -87,7 +89,32 @@ pub struct Simulation {
     /// Relief pattern per mesh position, when the steps per mesh are whole
     /// and the table is small (the relief does not depend on the state).
     relief_table: Option<ReliefTable>,
+    /// How the mesh position advances: at a steady frequency, or ramped.
+    clock: MeshClock,
+    /// The numbered teeth and their errors, when the design counts teeth.
+    teeth: Option<ToothMesh>,
+    /// Each gear's runout over its revolution, tabulated per whole-step
+    /// position (pinion, wheel), when the steps per mesh are whole.
+    runout_table: Option<(Vec<f64>, Vec<f64>)>,
 }
+
+/// How the mesh position advances with the steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MeshClock {
+    /// At a steady frequency: step `s` is at `s` steps of `P` per mesh.
+    Steady,
+    /// A linear ramp of the mesh frequency from `f0` (whose steps per mesh
+    /// are `P`) by `alpha·f0` per step: step `s` is at `σ = s + α·s²/2`
+    /// steps of `P` per mesh, the integral of the frequency; `α = 0` gives
+    /// `σ = s` exactly, the steady clock.
+    Ramp {
+        /// Relative change of the frequency per step, `(f1 − f0)/(f0·N)`.
+        alpha: f64,
+    },
+}
+
+/// Largest runout table built per gear (entries).
+const MAX_RUNOUT_TABLE: usize = 1 << 20;
 
 /// Relief and line gaps tabulated for each whole-step mesh position.
 #[derive(Debug, Clone)]
@@ -159,11 +186,39 @@ impl ReliefTable {
     }
 }
 
+/// Each gear's runout at every whole-step position of its revolution
+/// (`Z·P` entries, the cycle taken modulo `Z`), exactly as
+/// [`ToothMesh::pinion_runout_m`] and [`ToothMesh::wheel_runout_m`] give
+/// them; `None` when there is no runout, the steps per mesh are not whole
+/// or a table would be too large.
+fn runout_table(teeth: &ToothMesh, steps_per_mesh: f64) -> Option<(Vec<f64>, Vec<f64>)> {
+    if teeth.runout_is_zero() || steps_per_mesh.fract() != 0.0 {
+        return None;
+    }
+    let p = steps_per_mesh as usize;
+    let t = teeth.teeth();
+    let (z1, z2) = (t.pinion() as usize, t.wheel() as usize);
+    if z1.max(z2).saturating_mul(p) > MAX_RUNOUT_TABLE {
+        return None;
+    }
+    let fill = |z: usize, f: &dyn Fn(u64, f64) -> f64| -> Vec<f64> {
+        (0..z * p)
+            .map(|i| f((i / p) as u64, ((i % p) + 1) as f64 / steps_per_mesh))
+            .collect()
+    };
+    Some((
+        fill(z1, &|c, u| teeth.pinion_runout_m(c, u)),
+        fill(z2, &|c, u| teeth.wheel_runout_m(c, u)),
+    ))
+}
+
 impl Simulation {
     /// Prepares a checked design.
     pub fn new(design: &Design) -> Simulation {
         let contact = ContactModel::new(design.mesh());
         let steps_per_mesh = design.steps_per_mesh();
+        let teeth = ToothMesh::new(design, &contact);
+        let runout_table = teeth.as_ref().and_then(|t| runout_table(t, steps_per_mesh));
         Simulation {
             pair: Pair::new(design),
             relief_table: ReliefTable::new(&contact, steps_per_mesh),
@@ -172,7 +227,68 @@ impl Simulation {
             total_steps: design.total_steps(),
             time_step_s: design.run().time_step_s(),
             design: design.clone(),
+            clock: MeshClock::Steady,
+            teeth,
+            runout_table,
         }
+    }
+
+    /// The design's pair with its mesh frequency ramped linearly from the
+    /// design's (its exact-phase steps per mesh) by `to_hz / from − 1`
+    /// over `steps` steps: a run-up or a coast-down. The mesh position is
+    /// the integral of the frequency, so a ramp to the same frequency steps
+    /// exactly as [`Simulation::new`] of the design in exact phase. The
+    /// caller checks the frequencies and the length (the `runup` command's
+    /// plan); a ramp needs an exact-phase design.
+    pub fn ramp(design: &Design, to_hz: f64, steps: u64) -> Simulation {
+        let from_hz = design.simulated_frequency_hz();
+        let alpha = (to_hz - from_hz) / (from_hz * steps.max(1) as f64);
+        Simulation {
+            total_steps: steps,
+            clock: MeshClock::Ramp { alpha },
+            ..Simulation::new(design)
+        }
+    }
+
+    /// How this simulation's mesh position advances.
+    pub fn clock(&self) -> MeshClock {
+        self.clock
+    }
+
+    /// The numbered teeth and their errors, when the design counts teeth.
+    pub fn teeth(&self) -> Option<&ToothMesh> {
+        self.teeth.as_ref()
+    }
+
+    /// The mesh frequency at instant `index` (Hz): steady, or on the ramp.
+    #[inline]
+    pub fn mesh_frequency_at_hz(&self, index: u64) -> f64 {
+        let f0 = self.design.simulated_frequency_hz();
+        match self.clock {
+            MeshClock::Steady => f0,
+            MeshClock::Ramp { alpha } => f0 * (1.0 + alpha * index as f64),
+        }
+    }
+
+    /// Steps of the clock at step `step`: `s` steady, `σ = s + α·s²/2` on a
+    /// ramp (in steps of the starting frequency).
+    #[inline]
+    fn clock_steps(&self, step: u64) -> f64 {
+        let s = step as f64;
+        match self.clock {
+            MeshClock::Steady => s,
+            MeshClock::Ramp { alpha } => s + 0.5 * alpha * s * s,
+        }
+    }
+
+    /// The mesh cycle (from 0) and the progress through it (in steps, in
+    /// `(0, P]`) used by integration step `step` (1-based).
+    #[inline]
+    pub fn mesh_cycle_and_position(&self, step: u64) -> (u64, f64) {
+        let s = self.clock_steps(step);
+        let p = self.steps_per_mesh;
+        let m = (s / p).ceil() - 1.0;
+        (m.max(0.0) as u64, s - m * p)
     }
 
     /// The same simulation ending after `steps` integration steps, when
@@ -221,10 +337,7 @@ impl Simulation {
     /// program's `k = 1..kk`.
     #[inline]
     pub fn mesh_position(&self, step: u64) -> f64 {
-        let s = step as f64;
-        let p = self.steps_per_mesh;
-        let m = (s / p).ceil() - 1.0;
-        s - m * p
+        self.mesh_cycle_and_position(step).1
     }
 
     /// Shift of the contact lines along the path of contact at the start of
@@ -258,6 +371,8 @@ impl Simulation {
             slices: self.contact.slices(),
             contact_lines: self.contact.lines(),
             backlash_m: self.contact.backlash_m(),
+            teeth: self.design.teeth(),
+            ramp: matches!(self.clock, MeshClock::Ramp { .. }),
         }
     }
 
@@ -362,6 +477,11 @@ impl Simulation {
             n_steps,
             &self.expected_response_hz(),
         );
+        let ramp = matches!(self.clock, MeshClock::Ramp { .. });
+        // The shaft orders of a steady run (a ramp's are its order map).
+        if let (Some(t), false) = (&self.teeth, ramp) {
+            summarizer.keep_force_for_shaft_orders(t.teeth(), self.steps_per_mesh);
+        }
         observer
             .begin(&info)
             .map_err(|cause| SimError::Observer { step: 0, cause })?;
@@ -369,15 +489,25 @@ impl Simulation {
         let mut termination = Termination::Completed;
         let mut k: u64 = 0;
         let c = &self.contact;
+        let lines = info.contact_lines;
+        let teeth = self.teeth.as_ref();
+        let errors_on = teeth.is_some_and(ToothMesh::has_errors);
+        let p_steps = self.steps_per_mesh;
+        // Each line's pitch error for the cycle it was last worked out for.
+        let mut line_err = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
+        let mut back_line_err = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
+        let mut err_cycle = u64::MAX;
+        // The pair on the pitch line, for the (cycle, half) it was found in.
+        let mut pitch_pair: Option<(u64, bool, ToothPair)> = None;
         loop {
             // Instant k: the state after k steps; its force drives step k+1.
             let ccp = state.pitch_interference_m();
             let ccpv = state.relative_velocity_m_per_s();
-            let position = self.mesh_position(first_step + k + 1);
-            let shift = c.mesh_shift_m(position, self.steps_per_mesh);
+            let (cycle, position) = self.mesh_cycle_and_position(first_step + k + 1);
+            let shift = c.mesh_shift_m(position, p_steps);
             let step_pattern = match &self.relief_table {
-                Some(t) => t.at(position),
-                None => {
+                Some(t) if position.fract() == 0.0 => t.at(position),
+                _ => {
                     c.relief_pattern_lanes(shift, &mut relief_buf, &mut gap_buf);
                     if back.is_some() {
                         c.back_line_gaps(&relief_buf, &mut back_gap_buf);
@@ -389,36 +519,132 @@ impl Simulation {
                     }
                 }
             };
+            // Tooth errors: each line's pair's pitch deviation (once per
+            // cycle) and both shafts' runout (tabulated when it can be).
+            let mut pitch = ccp;
+            if let (true, Some(t)) = (errors_on, teeth) {
+                if cycle != err_cycle {
+                    t.line_errors_m(cycle, &mut line_err[..lines]);
+                    for (b, e) in back_line_err.iter_mut().zip(&line_err).take(lines) {
+                        *b = -e;
+                    }
+                    err_cycle = cycle;
+                }
+                let runout = match &self.runout_table {
+                    Some((pinion, wheel)) if position.fract() == 0.0 => {
+                        let at = |table: &[f64], z: u32| {
+                            let z = u64::from(z);
+                            table[((cycle % z) * p_steps as u64) as usize + position as usize - 1]
+                        };
+                        at(pinion, t.teeth().pinion()) + at(wheel, t.teeth().wheel())
+                    }
+                    _ => t.runout_m(cycle, position / p_steps),
+                };
+                pitch = ccp + runout;
+            }
             let damping = c.damping_shift_m(ccpv);
             let mis = &c.misalignment_shift_m();
             let (relief, gap) = (step_pattern.relief_m, step_pattern.line_gap_m);
-            let contact = if want_pattern {
-                c.evaluate_lanes::<true>(ccp, damping, mis, relief, gap, &mut pattern)
-            } else {
-                c.evaluate_lanes::<false>(ccp, damping, mis, relief, gap, &mut [])
+            let offsets = &line_err[..lines];
+            let contact = match (want_pattern, errors_on) {
+                (true, false) => {
+                    c.evaluate_lanes::<true>(pitch, damping, mis, relief, gap, &mut pattern)
+                }
+                (false, false) => {
+                    c.evaluate_lanes::<false>(pitch, damping, mis, relief, gap, &mut [])
+                }
+                (true, true) => c.evaluate_lanes_with::<true, true>(
+                    pitch,
+                    damping,
+                    mis,
+                    relief,
+                    gap,
+                    offsets,
+                    &mut pattern,
+                ),
+                (false, true) => c.evaluate_lanes_with::<false, true>(
+                    pitch,
+                    damping,
+                    mis,
+                    relief,
+                    gap,
+                    offsets,
+                    &mut [],
+                ),
             };
             // The back flanks, only in a design with backlash.
-            let (back_contact, force_n) = match back {
+            let back_offsets = &back_line_err[..lines];
+            let back_pitch = back.map(|b| -pitch - b);
+            let (back_contact, force_n) = match back_pitch {
                 None => (ContactForce::default(), contact.force_n),
-                Some(b) => {
-                    let (pitch, damping) = (-ccp - b, c.damping_shift_m(-ccpv));
+                Some(bp) => {
+                    let damping = c.damping_shift_m(-ccpv);
                     let mis = &c.back_misalignment_shift_m();
                     let gap = step_pattern.back_line_gap_m;
-                    let f = if want_pattern {
-                        c.evaluate_lanes::<true>(
-                            pitch,
+                    let f = match (want_pattern, errors_on) {
+                        (true, false) => c.evaluate_lanes::<true>(
+                            bp,
                             damping,
                             mis,
                             relief,
                             gap,
                             &mut back_pattern,
-                        )
-                    } else {
-                        c.evaluate_lanes::<false>(pitch, damping, mis, relief, gap, &mut [])
+                        ),
+                        (false, false) => {
+                            c.evaluate_lanes::<false>(bp, damping, mis, relief, gap, &mut [])
+                        }
+                        (true, true) => c.evaluate_lanes_with::<true, true>(
+                            bp,
+                            damping,
+                            mis,
+                            relief,
+                            gap,
+                            back_offsets,
+                            &mut back_pattern,
+                        ),
+                        (false, true) => c.evaluate_lanes_with::<false, true>(
+                            bp,
+                            damping,
+                            mis,
+                            relief,
+                            gap,
+                            back_offsets,
+                            &mut [],
+                        ),
                     };
                     (f, contact.force_n - f.force_n)
                 }
             };
+            // The numbered pairs: the one on the pitch line, and the one
+            // that loses or makes contact at a change of contact.
+            let mut tooth_pair = None;
+            let mut event_pair = None;
+            let mut back_event_pair = None;
+            if let Some(t) = teeth {
+                let second_half = position > 0.5 * p_steps;
+                let pair = match pitch_pair {
+                    Some((cy, half, pair)) if cy == cycle && half == second_half => pair,
+                    _ => {
+                        let pair = t.pitch_pair(cycle, position / p_steps);
+                        pitch_pair = Some((cycle, second_half, pair));
+                        pair
+                    }
+                };
+                tooth_pair = Some(pair);
+                let errs = errors_on.then_some(offsets);
+                if (contact.slices_in_contact > 0) != summarizer.in_contact() {
+                    let line = c.deepest_line(pitch, mis, relief, errs);
+                    event_pair = Some(t.pair_on_line(cycle, line));
+                }
+                if let Some(bp) = back_pitch {
+                    if (back_contact.slices_in_contact > 0) != summarizer.back_in_contact() {
+                        let errs = errors_on.then_some(back_offsets);
+                        let line = c.deepest_line(bp, c.back_misalignment_shift_m(), relief, errs);
+                        back_event_pair = Some(t.pair_on_line(cycle, line));
+                    }
+                }
+            }
+            let mesh_frequency_hz = self.mesh_frequency_at_hz(first_step + k);
             let is_last = k == n_steps || termination != Termination::Completed;
             summarizer.sample(
                 k,
@@ -428,6 +654,10 @@ impl Simulation {
                 ccpv,
                 state.pinion_lateral_m,
                 is_last,
+                Context {
+                    pair: event_pair,
+                    mesh_frequency_hz: ramp.then_some(mesh_frequency_hz),
+                },
             );
             if let Some(b) = back {
                 summarizer.sample_back(
@@ -436,6 +666,10 @@ impl Simulation {
                     back_contact.force_n,
                     back_contact.slices_in_contact,
                     -ccpv,
+                    Context {
+                        pair: back_event_pair,
+                        mesh_frequency_hz: ramp.then_some(mesh_frequency_hz),
+                    },
                 );
             }
             let sample = Sample {
@@ -454,6 +688,8 @@ impl Simulation {
                 } else {
                     None
                 },
+                tooth_pair,
+                mesh_frequency_hz,
             };
             if let Err(cause) = observer.sample(&sample) {
                 return Err(SimError::Observer { step: k, cause });

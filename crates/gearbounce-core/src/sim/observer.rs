@@ -2,7 +2,8 @@
 //! an [`Observer`] at the start, at every instant and at the end; it knows
 //! nothing of what the observer does with it (memory, CSV, rerun, MCAP).
 
-use crate::model::{ContactForce, State};
+use crate::config::Teeth;
+use crate::model::{ContactForce, State, ToothPair};
 use crate::sim::summary::RunSummary;
 
 /// Error an observer may return; it stops the run.
@@ -25,6 +26,10 @@ pub struct RunInfo {
     pub contact_lines: usize,
     /// Normal backlash (m), when the design has back flanks.
     pub backlash_m: Option<f64>,
+    /// The tooth counts, when the design numbers its teeth.
+    pub teeth: Option<Teeth>,
+    /// Whether the mesh frequency ramps (a run-up or coast-down).
+    pub ramp: bool,
 }
 
 /// The system at one instant `t = index·dt`, every field evaluated there.
@@ -56,6 +61,12 @@ pub struct Sample<'a> {
     /// negative: the back flanks are apart), when an observer asked for the
     /// interference and the design has backlash.
     pub back_interference_m: Option<&'a [f64]>,
+    /// The pair of teeth nearest the pitch point, when the design numbers
+    /// its teeth.
+    pub tooth_pair: Option<ToothPair>,
+    /// The mesh frequency at this instant (Hz): the simulated one, or the
+    /// ramp's.
+    pub mesh_frequency_hz: f64,
 }
 
 /// How a run ended.

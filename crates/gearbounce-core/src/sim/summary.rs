@@ -17,6 +17,22 @@ pub const MAX_SPECTRUM_SAMPLES: usize = 1 << 21;
 
 use serde::{Deserialize, Serialize};
 
+use crate::config::Teeth;
+use crate::model::ToothPair;
+use crate::sim::shaft::{Gear, ShaftAnalysis};
+
+/// What the march knows of an instant beyond its figures: the pair of
+/// teeth that loses or makes contact there (found only at a change of
+/// contact, in a design that numbers its teeth) and, on a ramp, the mesh
+/// frequency.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct Context {
+    /// The pair that lost or made contact at this instant.
+    pub pair: Option<ToothPair>,
+    /// The mesh frequency (Hz), on a ramp.
+    pub mesh_frequency_hz: Option<f64>,
+}
+
 /// One stretch of time during which no slice on any line touches.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ContactEvent {
@@ -38,6 +54,19 @@ pub struct ContactEvent {
     /// Peak contact force from the impact until contact is next lost or the
     /// run ends (N).
     pub peak_force_after_impact_n: Option<f64>,
+    /// The pair of teeth last in contact when contact was lost (in a design
+    /// that numbers its teeth).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lost_pair: Option<ToothPair>,
+    /// The pair of teeth that struck at the impact.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impact_pair: Option<ToothPair>,
+    /// Mesh frequency when contact was lost (Hz), on a ramp.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_frequency_hz: Option<f64>,
+    /// Mesh frequency at the impact (Hz), on a ramp.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impact_frequency_hz: Option<f64>,
 }
 
 /// One back-flank contact of a design with backlash: from the instant the
@@ -58,6 +87,12 @@ pub struct BackFlankEvent {
     pub release_time_s: Option<f64>,
     /// Peak back-flank force during the contact (N).
     pub peak_force_n: f64,
+    /// The pair of teeth whose back flanks struck.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pair: Option<ToothPair>,
+    /// Mesh frequency at the impact (Hz), on a ramp.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequency_hz: Option<f64>,
 }
 
 /// What the back flanks did in a run of a design with backlash.
@@ -143,6 +178,29 @@ pub struct RunSummary {
     /// The back flanks' contacts, for a design with backlash.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub back_flank: Option<BackFlankSummary>,
+    /// What each tooth did and the strongest shaft-order sidebands, for a
+    /// design that numbers its teeth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub teeth: Option<TeethSummary>,
+    /// The spectra and revolution averages of the contact and bearing
+    /// forces, for a design that numbers its teeth: for the recordings,
+    /// not stored in the summary.
+    #[serde(skip)]
+    pub shaft: Option<Box<ShaftAnalysis>>,
+}
+
+/// The teeth's share of a run's figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TeethSummary {
+    /// Teeth of the pinion.
+    pub pinion_teeth: u32,
+    /// Teeth of the wheel.
+    pub wheel_teeth: u32,
+    /// Impacts, peak force and time apart of each tooth, after settling.
+    pub per_tooth: PerTooth,
+    /// The strongest sidebands of the contact force around the mesh
+    /// harmonics, strongest first (at most [`crate::sim::shaft::TOP_SIDEBANDS`]).
+    pub sidebands: Vec<crate::sim::shaft::Sideband>,
 }
 
 impl RunSummary {
@@ -202,6 +260,12 @@ pub struct Summarizer {
     back_events: Vec<BackFlankEvent>,
     back_open: Option<BackFlankEvent>,
     back_instants: u64,
+    back_in_contact: bool,
+    /// The teeth and the steps per mesh, when the contact force is kept for
+    /// the shaft orders.
+    teeth: Option<(Teeth, f64)>,
+    /// Contact force after settling (N), alongside `pinion_um`, when kept.
+    force_n: Vec<f64>,
 }
 
 impl Summarizer {
@@ -243,7 +307,30 @@ impl Summarizer {
             back_events: Vec::new(),
             back_open: None,
             back_instants: 0,
+            back_in_contact: false,
+            teeth: None,
+            force_n: Vec::new(),
         }
+    }
+
+    /// Keeps the contact force after settling too, for the shaft orders of
+    /// a design with `teeth` (bounded like the pinion's displacement).
+    pub fn keep_force_for_shaft_orders(&mut self, teeth: Teeth, steps_per_mesh: f64) {
+        self.teeth = Some((teeth, steps_per_mesh));
+        self.force_n.reserve(self.pinion_um.capacity());
+    }
+
+    /// Whether the drive flanks touched at the last instant taken (true
+    /// before the first).
+    #[inline]
+    pub fn in_contact(&self) -> bool {
+        self.in_contact
+    }
+
+    /// Whether the back flanks touched at the last instant taken.
+    #[inline]
+    pub fn back_in_contact(&self) -> bool {
+        self.back_in_contact
     }
 
     /// Takes the back flanks at instant `index` of a design with backlash
@@ -257,9 +344,11 @@ impl Summarizer {
         force_n: f64,
         slices_in_contact: u32,
         closing_velocity_m_per_s: f64,
+        context: Context,
     ) {
         self.backlash_m = Some(backlash_m);
         let t = index as f64 * self.time_step_s;
+        self.back_in_contact = slices_in_contact > 0;
         if slices_in_contact > 0 {
             self.back_instants += 1;
             match self.back_open.as_mut() {
@@ -272,6 +361,8 @@ impl Summarizer {
                         release_index: None,
                         release_time_s: None,
                         peak_force_n: force_n,
+                        pair: context.pair,
+                        frequency_hz: context.mesh_frequency_hz,
                     })
                 }
             }
@@ -296,16 +387,24 @@ impl Summarizer {
         relative_velocity_m_per_s: f64,
         pinion_lateral_m: f64,
         is_last: bool,
+        context: Context,
     ) {
         if !is_last && index + 1 >= self.settle_steps && force_n > self.max_force_n {
             self.max_force_n = force_n;
         }
         if index >= self.settle_steps {
             let x_um = pinion_lateral_m * 1e6;
+            let keep_force = self.teeth.is_some();
             if self.pinion_um.len() < MAX_SPECTRUM_SAMPLES {
                 self.pinion_um.push(x_um);
+                if keep_force {
+                    self.force_n.push(force_n);
+                }
             } else {
                 self.pinion_um[self.ring_next] = x_um;
+                if keep_force {
+                    self.force_n[self.ring_next] = force_n;
+                }
                 self.ring_next = (self.ring_next + 1) % MAX_SPECTRUM_SAMPLES;
             }
         }
@@ -330,6 +429,10 @@ impl Summarizer {
                     deepest_separation_m: -max_interference_m,
                     impact_velocity_m_per_s: None,
                     peak_force_after_impact_n: None,
+                    lost_pair: context.pair,
+                    impact_pair: None,
+                    start_frequency_hz: context.mesh_frequency_hz,
+                    impact_frequency_hz: None,
                 });
             }
             (false, false) => {
@@ -344,6 +447,8 @@ impl Summarizer {
                     e.duration_s = t - e.start_time_s;
                     e.impact_velocity_m_per_s = Some(relative_velocity_m_per_s);
                     e.peak_force_after_impact_n = Some(force_n);
+                    e.impact_pair = context.pair;
+                    e.impact_frequency_hz = context.mesh_frequency_hz;
                 }
             }
             (true, true) => {
@@ -394,11 +499,30 @@ impl Summarizer {
         };
         // The ring in time order: the oldest sample first.
         self.pinion_um.rotate_left(self.ring_next);
+        if !self.force_n.is_empty() {
+            self.force_n.rotate_left(self.ring_next);
+        }
         let pp = crate::sim::spectrum::bearing_force_pp_n(
             &self.pinion_um,
             self.pinion_support_n_per_m / 1e6,
             &self.expected_cycles_per_sample,
         );
+        let shaft = self.teeth.map(|(teeth, steps_per_mesh)| {
+            let bearing_n: Vec<f64> = self
+                .pinion_um
+                .iter()
+                .map(|x_um| -self.pinion_support_n_per_m * x_um * 1e-6)
+                .collect();
+            let first = (steps + 1).saturating_sub(bearing_n.len() as u64);
+            Box::new(crate::sim::shaft::analyse(
+                &self.force_n,
+                &bearing_n,
+                first,
+                self.time_step_s,
+                steps_per_mesh,
+                teeth,
+            ))
+        });
         RunSummary {
             steps,
             time_step_s: self.time_step_s,
@@ -414,8 +538,124 @@ impl Summarizer {
                 self.out_of_contact as f64 / self.samples as f64
             },
             loss_of_contact_events: self.events.len(),
+            teeth: self.teeth.map(|(t, _)| TeethSummary {
+                pinion_teeth: t.pinion(),
+                wheel_teeth: t.wheel(),
+                per_tooth: PerTooth::of_events(
+                    t,
+                    &self.events,
+                    back_flank.as_ref().map(|b| b.events.as_slice()),
+                    self.settle_steps,
+                ),
+                sidebands: shaft
+                    .as_ref()
+                    .map_or(Vec::new(), |s| s.strongest_sidebands()),
+            }),
+            shaft,
             events: self.events,
             back_flank,
         }
+    }
+}
+
+/// What one tooth did after settling.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ToothStats {
+    /// The tooth (from 1).
+    pub tooth: u32,
+    /// Impacts on the drive flanks in which this tooth's pair struck.
+    pub impacts: u32,
+    /// Largest peak force after such an impact (N; 0 without impacts).
+    pub peak_force_n: f64,
+    /// Time apart after this tooth's pair was the last in contact (s).
+    pub time_apart_s: f64,
+    /// Back-flank impacts in which this tooth's pair struck.
+    pub back_impacts: u32,
+    /// Largest back-flank force of those (N).
+    pub back_peak_force_n: f64,
+}
+
+/// The per-tooth table of a run.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PerTooth {
+    /// Each pinion tooth, tooth 1 first.
+    pub pinion: Vec<ToothStats>,
+    /// Each wheel tooth, tooth 1 first.
+    pub wheel: Vec<ToothStats>,
+}
+
+impl PerTooth {
+    /// The table of `teeth` from a run's events from `settle_steps` on: each
+    /// impact counted for the two teeth of the pair that struck, each gap
+    /// for the two teeth of the pair last in contact.
+    pub fn of_events(
+        teeth: Teeth,
+        events: &[ContactEvent],
+        back_events: Option<&[BackFlankEvent]>,
+        settle_steps: u64,
+    ) -> PerTooth {
+        let table = |z: u32| -> Vec<ToothStats> {
+            (1..=z)
+                .map(|tooth| ToothStats {
+                    tooth,
+                    ..ToothStats::default()
+                })
+                .collect()
+        };
+        let mut t = PerTooth {
+            pinion: table(teeth.pinion()),
+            wheel: table(teeth.wheel()),
+        };
+        for e in events.iter().filter(|e| e.start_index >= settle_steps) {
+            if let Some(pair) = e.lost_pair {
+                for s in t.stats_mut(pair) {
+                    s.time_apart_s += e.duration_s;
+                }
+            }
+            if let Some(pair) = e.impact_pair {
+                let peak = e.peak_force_after_impact_n.unwrap_or(0.0);
+                for s in t.stats_mut(pair) {
+                    s.impacts += 1;
+                    s.peak_force_n = s.peak_force_n.max(peak);
+                }
+            }
+        }
+        for e in back_events
+            .unwrap_or(&[])
+            .iter()
+            .filter(|e| e.impact_index >= settle_steps)
+        {
+            if let Some(pair) = e.pair {
+                for s in t.stats_mut(pair) {
+                    s.back_impacts += 1;
+                    s.back_peak_force_n = s.back_peak_force_n.max(e.peak_force_n);
+                }
+            }
+        }
+        t
+    }
+
+    /// The rows of both teeth of `pair`.
+    fn stats_mut(&mut self, pair: ToothPair) -> Vec<&mut ToothStats> {
+        let mut out = Vec::new();
+        if let Some(s) = self.pinion.get_mut(pair.pinion as usize - 1) {
+            out.push(s);
+        }
+        if let Some(s) = self.wheel.get_mut(pair.wheel as usize - 1) {
+            out.push(s);
+        }
+        out
+    }
+
+    /// The tooth of `gear` with the largest peak force after its impacts
+    /// (the hardest striker), if any tooth struck.
+    pub fn hardest(&self, gear: Gear) -> Option<&ToothStats> {
+        let rows = match gear {
+            Gear::Pinion => &self.pinion,
+            Gear::Wheel => &self.wheel,
+        };
+        rows.iter()
+            .filter(|s| s.impacts > 0)
+            .max_by(|a, b| a.peak_force_n.total_cmp(&b.peak_force_n))
     }
 }
