@@ -99,6 +99,7 @@ pub fn static_transmission_error_of_teeth(
     let lines = contact.lines();
     let mut offsets = vec![0.0; lines];
     let mut relief = vec![0.0; contact.slices() * lines];
+    let mut delta = vec![0.0; contact.slices() * lines];
     let mut gap = vec![0.0; lines];
     let per_slice = contact.tooth_stiffness_n_per_m2() * contact.slice_width_m();
     let mut out = Vec::with_capacity(positions * meshes as usize);
@@ -109,15 +110,15 @@ pub fn static_transmission_error_of_teeth(
         for p in 1..=positions {
             let shift = contact.mesh_shift_m(p as f64, positions as f64);
             contact.relief_pattern(shift, &mut relief, &mut gap);
-            let eval = |ccp: f64| contact.evaluate_offset(ccp, 0.0, &relief, &gap, &offsets);
+            let eval = |ccp: f64| contact.evaluate_offset(ccp, 0.0, &relief, &gap, &offsets, None);
             let ccp = solve_static(eval, per_slice, load);
-            let f = eval(ccp);
+            let f = contact.evaluate_offset(ccp, 0.0, &relief, &gap, &offsets, Some(&mut delta));
             out.push(StaticPoint {
                 mesh_fraction: cycle as f64 + p as f64 / positions as f64,
                 transmission_error_m: ccp,
                 mesh_stiffness_n_per_m: per_slice * f.slices_in_contact as f64,
                 slices_in_contact: f.slices_in_contact,
-                slice_load_n: Vec::new(),
+                slice_load_n: delta.iter().map(|&d| per_slice * d.max(0.0)).collect(),
             });
         }
     }

@@ -427,6 +427,8 @@ impl ContactModel {
     /// [`ContactModel::evaluate`] with a further interference `offsets_m[j]`
     /// (m) on every slice of line `j`: a tooth pair's pitch deviation (see
     /// `model::teeth`). Zero offsets give the bits of `evaluate`.
+    /// When `interference_m` is given (lines × slices), every slice's signed
+    /// interference is written to it.
     pub fn evaluate_offset(
         &self,
         ccp_m: f64,
@@ -434,19 +436,36 @@ impl ContactModel {
         relief_m: &[f64],
         line_gap_m: &[f64],
         offsets_m: &[f64],
+        interference_m: Option<&mut [f64]>,
     ) -> ContactForce {
         if offsets_m.len() < self.lines {
-            return self.evaluate(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, None);
+            return self.evaluate(ccp_m, ccpv_m_per_s, relief_m, line_gap_m, interference_m);
         }
-        self.evaluate_lanes_with::<false, true>(
-            ccp_m,
-            self.damping_shift_m(ccpv_m_per_s),
-            &self.misalignment_shift_m,
-            relief_m,
-            line_gap_m,
-            offsets_m,
-            &mut [],
-        )
+        let damping = self.damping_shift_m(ccpv_m_per_s);
+        let mis = &self.misalignment_shift_m;
+        match interference_m {
+            Some(out) if out.len() >= self.lines * self.slices => self
+                .evaluate_lanes_with::<true, true>(
+                    ccp_m,
+                    damping,
+                    mis,
+                    relief_m,
+                    line_gap_m,
+                    offsets_m,
+                    &mut [],
+                    out,
+                ),
+            _ => self.evaluate_lanes_with::<false, true>(
+                ccp_m,
+                damping,
+                mis,
+                relief_m,
+                line_gap_m,
+                offsets_m,
+                &mut [],
+                &mut [],
+            ),
+        }
     }
 
     /// The back-flank contact (see the module documentation) with the line
@@ -606,19 +625,22 @@ impl ContactModel {
             relief_m,
             line_gap_m,
             &[],
+            &mut [],
             out,
         )
     }
 
-    /// [`ContactModel::evaluate_lanes`] with, when `OFFSETS`, a further
+    /// [`ContactModel::evaluate_lanes`] with, when `TEETH`, a further
     /// interference `offsets_m[j]` (m) added to every slice of line `j` (a
     /// tooth pair's pitch deviation): the pitch interference of the line is
     /// `pitch_m + offsets_m[j]`, and then the same operations in the same
-    /// order, so that zero offsets give the same bits as none.
+    /// order, so that zero offsets give the same bits as none; and the force
+    /// each line carries written to `line_force_n` (N, one per line; the
+    /// total is summed as always, by slice, apart from these).
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // indexed lane loops vectorise here
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn evaluate_lanes_with<const STORE: bool, const OFFSETS: bool>(
+    pub(crate) fn evaluate_lanes_with<const STORE: bool, const TEETH: bool>(
         &self,
         pitch_m: f64,
         damping_m: f64,
@@ -626,12 +648,13 @@ impl ContactModel {
         relief_m: &[f64],
         line_gap_m: &[f64],
         offsets_m: &[f64],
+        line_force_n: &mut [f64],
         out: &mut [f64],
     ) -> ContactForce {
         let s = self.slices;
         let mut max_i = f64::NEG_INFINITY;
         let mut active: ActiveLines = [0; crate::config::MAX_CONTACT_LINES as usize];
-        let n_active = active_lines::<OFFSETS>(
+        let n_active = active_lines::<TEETH>(
             pitch_m,
             line_gap_m,
             offsets_m,
@@ -643,19 +666,21 @@ impl ContactModel {
         let mut lanes_max = [f64::NEG_INFINITY; 4];
         let mut touching = [0u64; 4];
         let mut total = 0.0;
+        // Each line's equivalent interference, in lanes, when `TEETH`.
+        let mut line_lanes = [[0.0f64; 4]; crate::config::MAX_CONTACT_LINES as usize];
         let groups = s / 4;
         for g in 0..groups {
             let first = 4 * g;
             let mis = quad(misalignment_m, first);
             let mut pitch = [0.0; 4];
-            if !OFFSETS {
+            if !TEETH {
                 for l in 0..4 {
                     pitch[l] = pitch_m + mis[l];
                 }
             }
             let mut column = [0.0f64; 4];
             for &j in active {
-                if OFFSETS {
+                if TEETH {
                     let line_pitch = pitch_m + offsets_m[j];
                     for l in 0..4 {
                         pitch[l] = line_pitch + mis[l];
@@ -666,7 +691,11 @@ impl ContactModel {
                 for l in 0..4 {
                     delta[l] = pitch[l] - relief[l];
                     let hit = mask(delta[l] > 0.0);
-                    column[l] += f64::from_bits(hit & (delta[l] + damping_m).to_bits());
+                    let e = f64::from_bits(hit & (delta[l] + damping_m).to_bits());
+                    column[l] += e;
+                    if TEETH {
+                        line_lanes[j][l] += e;
+                    }
                     touching[l] += hit & 1;
                     lanes_max[l] = larger(lanes_max[l], delta[l]);
                 }
@@ -686,7 +715,7 @@ impl ContactModel {
         for i in 4 * groups..s {
             let mut column = 0.0;
             for &j in active {
-                let line_pitch = if OFFSETS {
+                let line_pitch = if TEETH {
                     pitch_m + offsets_m[j]
                 } else {
                     pitch_m
@@ -695,6 +724,9 @@ impl ContactModel {
                 if delta > 0.0 {
                     column += delta + damping_m;
                     count += 1;
+                    if TEETH {
+                        line_lanes[j][0] += delta + damping_m;
+                    }
                 }
                 max_i = larger(max_i, delta);
                 if STORE {
@@ -702,6 +734,12 @@ impl ContactModel {
                 }
             }
             total += column;
+        }
+        if TEETH {
+            let per_m = self.tooth_stiffness_n_per_m2 * self.slice_width_m;
+            for (f, lanes) in line_force_n.iter_mut().zip(&line_lanes) {
+                *f = (lanes[0] + lanes[1] + lanes[2] + lanes[3]) * per_m;
+            }
         }
         ContactForce {
             force_n: total * self.tooth_stiffness_n_per_m2 * self.slice_width_m,

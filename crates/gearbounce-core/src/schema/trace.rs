@@ -111,6 +111,13 @@ pub struct TraceRow {
     pub back_contact_force_n: f64,
     /// Back-flank slices in contact.
     pub back_slices_in_contact: u32,
+    /// Pinion tooth of the pair nearest the pitch point (0 when the design
+    /// does not number its teeth).
+    pub pinion_tooth: u32,
+    /// Wheel tooth of the pair nearest the pitch point (0 likewise).
+    pub wheel_tooth: u32,
+    /// Mesh frequency at this instant (Hz).
+    pub mesh_frequency_hz: f64,
 }
 
 /// Column names of the trace CSV, in order.
@@ -151,6 +158,9 @@ impl TraceRow {
             mesh_shift_m: s.mesh_shift_m,
             back_contact_force_n: s.back_contact.force_n,
             back_slices_in_contact: s.back_contact.slices_in_contact,
+            pinion_tooth: s.tooth_pair.map_or(0, |p| p.pinion),
+            wheel_tooth: s.tooth_pair.map_or(0, |p| p.wheel),
+            mesh_frequency_hz: s.mesh_frequency_hz,
         }
     }
 }

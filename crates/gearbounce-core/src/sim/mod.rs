@@ -479,8 +479,11 @@ impl Simulation {
         );
         let ramp = matches!(self.clock, MeshClock::Ramp { .. });
         // The shaft orders of a steady run (a ramp's are its order map).
-        if let (Some(t), false) = (&self.teeth, ramp) {
-            summarizer.keep_force_for_shaft_orders(t.teeth(), self.steps_per_mesh);
+        if let Some(t) = &self.teeth {
+            summarizer.count_teeth(t.teeth());
+            if !ramp {
+                summarizer.keep_force_for_shaft_orders(t.teeth(), self.steps_per_mesh);
+            }
         }
         observer
             .begin(&info)
@@ -491,7 +494,15 @@ impl Simulation {
         let c = &self.contact;
         let lines = info.contact_lines;
         let teeth = self.teeth.as_ref();
+        // With numbered teeth the evaluation adds each line's pitch error
+        // (zeros without errors: the same bits) and gives each line's force.
+        let teeth_on = teeth.is_some();
         let errors_on = teeth.is_some_and(ToothMesh::has_errors);
+        let mut line_force = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
+        let mut line_pairs = [ToothPair {
+            pinion: 0,
+            wheel: 0,
+        }; crate::config::MAX_CONTACT_LINES as usize];
         let p_steps = self.steps_per_mesh;
         // Each line's pitch error for the cycle it was last worked out for.
         let mut line_err = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
@@ -522,14 +533,19 @@ impl Simulation {
             // Tooth errors: each line's pair's pitch deviation (once per
             // cycle) and both shafts' runout (tabulated when it can be).
             let mut pitch = ccp;
-            if let (true, Some(t)) = (errors_on, teeth) {
+            if let Some(t) = teeth {
                 if cycle != err_cycle {
                     t.line_errors_m(cycle, &mut line_err[..lines]);
                     for (b, e) in back_line_err.iter_mut().zip(&line_err).take(lines) {
                         *b = -e;
                     }
+                    for (j, p) in line_pairs.iter_mut().enumerate().take(lines) {
+                        *p = t.pair_on_line(cycle, j);
+                    }
                     err_cycle = cycle;
                 }
+            }
+            if let (true, Some(t)) = (errors_on, teeth) {
                 let runout = match &self.runout_table {
                     Some((pinion, wheel)) if position.fract() == 0.0 => {
                         let at = |table: &[f64], z: u32| {
@@ -546,7 +562,7 @@ impl Simulation {
             let mis = &c.misalignment_shift_m();
             let (relief, gap) = (step_pattern.relief_m, step_pattern.line_gap_m);
             let offsets = &line_err[..lines];
-            let contact = match (want_pattern, errors_on) {
+            let contact = match (want_pattern, teeth_on) {
                 (true, false) => {
                     c.evaluate_lanes::<true>(pitch, damping, mis, relief, gap, &mut pattern)
                 }
@@ -560,6 +576,7 @@ impl Simulation {
                     relief,
                     gap,
                     offsets,
+                    &mut line_force[..lines],
                     &mut pattern,
                 ),
                 (false, true) => c.evaluate_lanes_with::<false, true>(
@@ -569,6 +586,7 @@ impl Simulation {
                     relief,
                     gap,
                     offsets,
+                    &mut line_force[..lines],
                     &mut [],
                 ),
             };
@@ -600,6 +618,7 @@ impl Simulation {
                             relief,
                             gap,
                             back_offsets,
+                            &mut [],
                             &mut back_pattern,
                         ),
                         (false, true) => c.evaluate_lanes_with::<false, true>(
@@ -609,6 +628,7 @@ impl Simulation {
                             relief,
                             gap,
                             back_offsets,
+                            &mut [],
                             &mut [],
                         ),
                     };
@@ -659,6 +679,9 @@ impl Simulation {
                     mesh_frequency_hz: ramp.then_some(mesh_frequency_hz),
                 },
             );
+            if teeth_on {
+                summarizer.sample_lines(k, &line_pairs[..lines], &line_force[..lines]);
+            }
             if let Some(b) = back {
                 summarizer.sample_back(
                     k,

@@ -266,6 +266,9 @@ pub struct Summarizer {
     teeth: Option<(Teeth, f64)>,
     /// Contact force after settling (N), alongside `pinion_um`, when kept.
     force_n: Vec<f64>,
+    /// The largest load each pinion and each wheel tooth carried after
+    /// settling (N), when the teeth are numbered.
+    tooth_peak_n: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 impl Summarizer {
@@ -310,6 +313,25 @@ impl Summarizer {
             back_in_contact: false,
             teeth: None,
             force_n: Vec::new(),
+            tooth_peak_n: None,
+        }
+    }
+
+    /// Takes the force each line carried at instant `index` (N) with the
+    /// pair of teeth on it: each tooth's largest load after settling.
+    #[inline]
+    pub fn sample_lines(&mut self, index: u64, pairs: &[ToothPair], line_force_n: &[f64]) {
+        if index < self.settle_steps {
+            return;
+        }
+        let Some((pinion, wheel)) = self.tooth_peak_n.as_mut() else {
+            return;
+        };
+        for (p, &f) in pairs.iter().zip(line_force_n) {
+            let a = &mut pinion[p.pinion as usize - 1];
+            *a = larger_of(*a, f);
+            let b = &mut wheel[p.wheel as usize - 1];
+            *b = larger_of(*b, f);
         }
     }
 
@@ -317,7 +339,19 @@ impl Summarizer {
     /// a design with `teeth` (bounded like the pinion's displacement).
     pub fn keep_force_for_shaft_orders(&mut self, teeth: Teeth, steps_per_mesh: f64) {
         self.teeth = Some((teeth, steps_per_mesh));
+        self.count_teeth(teeth);
         self.force_n.reserve(self.pinion_um.capacity());
+    }
+
+    /// Keeps each tooth's largest load, for a design with `teeth` (see
+    /// [`Summarizer::sample_lines`]).
+    pub fn count_teeth(&mut self, teeth: Teeth) {
+        if self.tooth_peak_n.is_none() {
+            self.tooth_peak_n = Some((
+                vec![0.0; teeth.pinion() as usize],
+                vec![0.0; teeth.wheel() as usize],
+            ));
+        }
     }
 
     /// Whether the drive flanks touched at the last instant taken (true
@@ -546,7 +580,8 @@ impl Summarizer {
                     &self.events,
                     back_flank.as_ref().map(|b| b.events.as_slice()),
                     self.settle_steps,
-                ),
+                )
+                .with_peak_loads(self.tooth_peak_n.as_ref()),
                 sidebands: shaft
                     .as_ref()
                     .map_or(Vec::new(), |s| s.strongest_sidebands()),
@@ -569,6 +604,9 @@ pub struct ToothStats {
     pub peak_force_n: f64,
     /// Time apart after this tooth's pair was the last in contact (s).
     pub time_apart_s: f64,
+    /// The largest load the tooth itself carried (N): the force of the
+    /// contact line its pair was on.
+    pub peak_load_n: f64,
     /// Back-flank impacts in which this tooth's pair struck.
     pub back_impacts: u32,
     /// Largest back-flank force of those (N).
@@ -635,6 +673,19 @@ impl PerTooth {
         t
     }
 
+    /// The table with each tooth's largest load (pinion, wheel; N).
+    fn with_peak_loads(mut self, peaks: Option<&(Vec<f64>, Vec<f64>)>) -> PerTooth {
+        if let Some((pinion, wheel)) = peaks {
+            for (s, &p) in self.pinion.iter_mut().zip(pinion) {
+                s.peak_load_n = p;
+            }
+            for (s, &p) in self.wheel.iter_mut().zip(wheel) {
+                s.peak_load_n = p;
+            }
+        }
+        self
+    }
+
     /// The rows of both teeth of `pair`.
     fn stats_mut(&mut self, pair: ToothPair) -> Vec<&mut ToothStats> {
         let mut out = Vec::new();
@@ -647,15 +698,37 @@ impl PerTooth {
         out
     }
 
-    /// The tooth of `gear` with the largest peak force after its impacts
-    /// (the hardest striker), if any tooth struck.
-    pub fn hardest(&self, gear: Gear) -> Option<&ToothStats> {
-        let rows = match gear {
+    /// The rows of `gear`.
+    pub fn of(&self, gear: Gear) -> &[ToothStats] {
+        match gear {
             Gear::Pinion => &self.pinion,
             Gear::Wheel => &self.wheel,
-        };
-        rows.iter()
+        }
+    }
+
+    /// The tooth of `gear` whose impacts were followed by the largest force
+    /// (the hardest striker), if any tooth struck.
+    pub fn hardest(&self, gear: Gear) -> Option<&ToothStats> {
+        self.of(gear)
+            .iter()
             .filter(|s| s.impacts > 0)
             .max_by(|a, b| a.peak_force_n.total_cmp(&b.peak_force_n))
+    }
+
+    /// The tooth of `gear` that carried the largest load of its own.
+    pub fn hardest_by_load(&self, gear: Gear) -> Option<&ToothStats> {
+        self.of(gear)
+            .iter()
+            .max_by(|a, b| a.peak_load_n.total_cmp(&b.peak_load_n))
+    }
+}
+
+/// The larger of two loads, as one compare and select.
+#[inline(always)]
+fn larger_of(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
     }
 }
