@@ -38,6 +38,8 @@ fn record(c: &mut Criterion) {
                 mesh_frequency_hz: design.run().mesh_frequency_hz(),
                 config_toml: toml.clone(),
                 design_values: Vec::new(),
+                teeth: None,
+                first_tab: None,
             };
             let file = std::fs::File::create(&out).expect("file");
             let mut rec = RrdRecorder::new(file, &out, meta, ContactModel::new(design.mesh()))

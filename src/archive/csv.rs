@@ -1,15 +1,20 @@
-//! Reads the per-step trace CSV that `run --csv` writes back into trace
-//! rows.
+//! Reads the per-step trace CSV that `run --csv` (and `runup --csv`)
+//! writes back into trace rows.
 
 use std::io::{BufRead, BufReader, Read as _};
 use std::path::Path;
 
 use super::ArchiveError;
-use crate::schema::trace::{CSV_BACK_COLUMNS, CSV_COLUMNS};
+use crate::schema::trace::{CsvColumns, CSV_BACK_COLUMNS, CSV_COLUMNS};
 use crate::schema::TraceRow;
 
 /// Reads a trace CSV written by [`crate::record::csv::CsvRecorder`].
 pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, ArchiveError> {
+    read_trace_with_columns(path).map(|(rows, _)| rows)
+}
+
+/// [`read_trace`], with which optional column groups the file has.
+pub fn read_trace_with_columns(path: &Path) -> Result<(Vec<TraceRow>, CsvColumns), ArchiveError> {
     let input = super::open_regular(path)?;
     let io = |e: std::io::Error| ArchiveError::Unreadable {
         path: path.to_path_buf(),
@@ -29,24 +34,22 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, ArchiveError> {
     // Read no further than the bound, should the file grow meanwhile.
     let reader = BufReader::new(input.file.take(super::DEFAULT_MAX_FILE_BYTES));
     let mut rows = Vec::new();
-    let plain = CSV_COLUMNS.join(",");
-    let with_back = format!("{plain},{}", CSV_BACK_COLUMNS.join(","));
-    let mut columns: Vec<&str> = CSV_COLUMNS.to_vec();
+    let mut groups = CsvColumns::default();
+    let mut columns: Vec<&str> = Vec::new();
     for (n, line) in reader.lines().enumerate() {
         let line = line.map_err(io)?;
         if n == 0 {
-            let header = line.trim();
-            if header == with_back {
-                columns.extend(CSV_BACK_COLUMNS);
-            } else if header != plain {
-                return Err(bad(
+            groups = CsvColumns::of_header(&line).ok_or_else(|| {
+                bad(
                     1,
                     format!(
-                        "expected the header {plain} (with {} after it for a design with backlash)",
+                        "expected the header {} (with {} after it for a design with backlash, then the tooth and run-up columns)",
+                        CSV_COLUMNS.join(","),
                         CSV_BACK_COLUMNS.join(",")
                     ),
-                ));
-            }
+                )
+            })?;
+            columns = groups.names();
             continue;
         }
         let f: Vec<&str> = line.split(',').collect();
@@ -64,8 +67,13 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, ArchiveError> {
                 )
             })
         };
-        let back = columns.len() > CSV_COLUMNS.len();
-        rows.push(TraceRow {
+        let mut next = CSV_COLUMNS.len();
+        let mut take = || {
+            let i = next;
+            next += 1;
+            i
+        };
+        let mut row = TraceRow {
             step: num(0)? as u64,
             time_s: num(1)?,
             contact_force_n: num(2)?,
@@ -78,9 +86,20 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, ArchiveError> {
             pinion_bearing_force_n: num(9)?,
             slices_in_contact: num(10)? as u32,
             mesh_shift_m: num(11)?,
-            back_contact_force_n: if back { num(12)? } else { 0.0 },
-            back_slices_in_contact: if back { num(13)? as u32 } else { 0 },
-        });
+            ..TraceRow::default()
+        };
+        if groups.back {
+            row.back_contact_force_n = num(take())?;
+            row.back_slices_in_contact = num(take())? as u32;
+        }
+        if groups.teeth {
+            row.pinion_tooth = num(take())? as u32;
+            row.wheel_tooth = num(take())? as u32;
+        }
+        if groups.ramp {
+            row.mesh_frequency_hz = num(take())?;
+        }
+        rows.push(row);
     }
-    Ok(rows)
+    Ok((rows, groups))
 }

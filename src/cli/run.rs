@@ -49,6 +49,43 @@ pub struct RunArgs {
     /// (to look at the start-up, or to end a recording at a chosen instant).
     #[arg(long, value_name = "STEP")]
     pub stop_after: Option<u64>,
+    /// Run N whole hunting periods (lcm(Z1, Z2) meshes each, every pair of
+    /// teeth meeting N times) after the settling time, instead of
+    /// run.meshes: needs [pinion] teeth and [wheel] teeth.
+    #[arg(long, value_name = "N")]
+    pub hunting_periods: Option<u64>,
+    /// The tab the recording opens on: run, teeth or shaft-orders (the last
+    /// two when the teeth are numbered).
+    #[arg(long, value_name = "TAB")]
+    pub open_tab: Option<String>,
+}
+
+/// The design with `periods` hunting periods after its settling time.
+fn with_hunting_periods(design: Design, periods: u64) -> Result<Design> {
+    let Some(teeth) = design.teeth() else {
+        anyhow::bail!(
+            "--hunting-periods {periods}: the design has no tooth counts; give [pinion] teeth and [wheel] teeth (or --set pinion.teeth=Z1 --set wheel.teeth=Z2)"
+        );
+    };
+    if periods == 0 {
+        anyhow::bail!("--hunting-periods 0: give at least one period");
+    }
+    let settle_meshes = (design.settle_steps() as f64 / design.steps_per_mesh()).ceil() as u64;
+    let meshes = periods
+        .checked_mul(teeth.hunting_meshes())
+        .and_then(|m| m.checked_add(settle_meshes))
+        .filter(|&m| m <= gearbounce::config::MAX_MESHES as u64)
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "--hunting-periods {periods}: {periods} × {} meshes is more than the {} meshes a run may have",
+                teeth.hunting_meshes(),
+                gearbounce::config::MAX_MESHES
+            )
+        })?;
+    let o: gearbounce::config::Override = format!("run.meshes={meshes}").parse()?;
+    design
+        .with_overrides(&[o])
+        .with_context(|| format!("--hunting-periods {periods}"))
 }
 
 /// Captures the book's contact-pattern check at one step.
@@ -128,7 +165,16 @@ pub fn print_summary(design: &Design, summary: &RunSummary, termination: Termina
 
 /// Runs the command.
 pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
-    let design = args.design.load()?;
+    let mut design = args.design.load()?;
+    if let Some(n) = args.hunting_periods {
+        design = with_hunting_periods(design, n)?;
+    }
+    let tabs = gearbounce::record::rrd::run_tabs(design.teeth().is_some());
+    if let Some(t) = &args.open_tab {
+        if !tabs.contains(&t.as_str()) {
+            anyhow::bail!("--open-tab {t}: this run's recording has the tabs {}", tabs.join(", "));
+        }
+    }
     super::check_step(&design, args.allow_unstable_step)?;
     let mut sim = Simulation::new(&design);
     if let Some(steps) = args.stop_after {
@@ -187,13 +233,8 @@ pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
     // Signals from here on finish the files, even while they are opened.
     let stop = super::stop_flag();
     let mut outputs = plan.open()?;
-    let meta = RecordingMeta {
-        variant: design.name().to_string(),
-        mean_load_n: design.run().mean_load_n(),
-        mesh_frequency_hz: design.run().mesh_frequency_hz(),
-        config_toml: design.config_toml(),
-        design_values: design.numeric_values(),
-    };
+    let mut meta = RecordingMeta::of(&design);
+    meta.first_tab = args.open_tab.clone();
     let contact = sim.contact().clone();
     let mut rrd_rec = match &rrd {
         Some((id, path)) => Some(RrdRecorder::new(

@@ -6,9 +6,7 @@
 //! files a command was handed by [`crate::output`].
 
 pub mod linear;
-pub mod map;
 pub mod overlay;
-pub mod plot;
 pub mod study;
 pub mod sweep;
 

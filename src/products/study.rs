@@ -22,8 +22,8 @@ use rerun::blueprint::{
 };
 use rerun::{AnyValues, Color, Scalars, SeriesLines, TextDocument, TimeColumn};
 
-use super::map::{Colouring, LabelledMap};
-use super::plot::{Plot, Series};
+use crate::format::rrd::map::{Colouring, LabelledMap};
+use crate::format::rrd::plot::{Plot, Series};
 use super::Product;
 use crate::format::cdr::Cdr;
 use crate::format::mcap::{McapFile, Schema};
@@ -584,7 +584,8 @@ impl StudyProduct<'_> {
                     line: false,
                     points,
                 }],
-                pick,
+                picks: pick.into_iter().collect(),
+                y_max: None,
             }
             .log(rec, &format!("/study/objective/{}", leaf(&f.key)))?;
         }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use super::RecordError;
 use crate::schema::csv::Num;
-use crate::schema::trace::{CSV_BACK_COLUMNS, CSV_COLUMNS};
+use crate::schema::trace::CsvColumns;
 use crate::schema::TraceRow;
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
@@ -16,8 +16,11 @@ use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Terminati
 pub struct CsvRecorder {
     path: PathBuf,
     out: Option<BufWriter<File>>,
-    /// Whether the design has back flanks (two more columns).
-    back: bool,
+    /// The optional column groups of this run.
+    columns: CsvColumns,
+    /// The tooth counts, for the shaft speeds of a ramp (rpm per Hz of
+    /// mesh frequency: 60/Z of each gear).
+    rpm_per_hz: Option<(f64, f64)>,
 }
 
 impl CsvRecorder {
@@ -26,12 +29,18 @@ impl CsvRecorder {
         CsvRecorder {
             path: path.to_path_buf(),
             out: Some(BufWriter::with_capacity(1 << 16, file)),
-            back: false,
+            columns: CsvColumns::default(),
+            rpm_per_hz: None,
         }
     }
 }
 
-fn write_row(out: &mut impl Write, r: &TraceRow, back: bool) -> std::io::Result<()> {
+fn write_row(
+    out: &mut impl Write,
+    r: &TraceRow,
+    columns: CsvColumns,
+    rpm_per_hz: Option<(f64, f64)>,
+) -> std::io::Result<()> {
     write!(
         out,
         "{},{},{},{},{},{},{},{},{},{},{},{}",
@@ -48,7 +57,7 @@ fn write_row(out: &mut impl Write, r: &TraceRow, back: bool) -> std::io::Result<
         r.slices_in_contact,
         Num(r.mesh_shift_m)
     )?;
-    if back {
+    if columns.back {
         write!(
             out,
             ",{},{}",
@@ -56,25 +65,45 @@ fn write_row(out: &mut impl Write, r: &TraceRow, back: bool) -> std::io::Result<
             r.back_slices_in_contact
         )?;
     }
+    if columns.teeth {
+        write!(out, ",{},{}", r.pinion_tooth, r.wheel_tooth)?;
+    }
+    if columns.ramp {
+        write!(out, ",{}", Num(r.mesh_frequency_hz))?;
+        if let Some((p, w)) = rpm_per_hz {
+            write!(
+                out,
+                ",{},{}",
+                Num(r.mesh_frequency_hz * p),
+                Num(r.mesh_frequency_hz * w)
+            )?;
+        }
+    }
     writeln!(out)
 }
 
 impl Observer for CsvRecorder {
     fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
-        self.back = info.backlash_m.is_some();
+        self.columns = CsvColumns {
+            back: info.backlash_m.is_some(),
+            teeth: info.teeth.is_some(),
+            ramp: info.ramp,
+        };
+        self.rpm_per_hz = info.teeth.filter(|_| info.ramp).map(|t| {
+            (
+                60.0 / f64::from(t.pinion()),
+                60.0 / f64::from(t.wheel()),
+            )
+        });
         if let Some(out) = self.out.as_mut() {
-            let mut header = CSV_COLUMNS.join(",");
-            if self.back {
-                header.push(',');
-                header.push_str(&CSV_BACK_COLUMNS.join(","));
-            }
-            writeln!(out, "{header}").map_err(|e| RecordError::io(&self.path, e))?;
+            writeln!(out, "{}", self.columns.header())
+                .map_err(|e| RecordError::io(&self.path, e))?;
         }
         Ok(())
     }
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), ObserverError> {
         if let Some(out) = self.out.as_mut() {
-            write_row(out, &TraceRow::from_sample(s), self.back)
+            write_row(out, &TraceRow::from_sample(s), self.columns, self.rpm_per_hz)
                 .map_err(|e| RecordError::io(&self.path, e))?;
         }
         Ok(())

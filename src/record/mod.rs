@@ -8,6 +8,7 @@
 pub mod csv;
 pub mod mcap;
 pub mod rrd;
+mod teeth;
 pub(crate) mod writer;
 
 pub use crate::format::mcap::McapFile;
@@ -28,4 +29,25 @@ pub struct RecordingMeta {
     pub config_toml: String,
     /// Numeric design parameters, flattened keys (`pinion_lateral_mass_kg`).
     pub design_values: Vec<(String, f64)>,
+    /// The tooth counts, when the design numbers its teeth (the recordings
+    /// then carry the per-tooth table and the shaft orders).
+    pub teeth: Option<crate::config::Teeth>,
+    /// The tab of the `.rrd`'s layout the viewer opens on (one of
+    /// [`rrd::run_tabs`]; the first when `None`).
+    pub first_tab: Option<String>,
+}
+
+impl RecordingMeta {
+    /// What a recording of a run of `design` says about itself.
+    pub fn of(design: &crate::config::Design) -> RecordingMeta {
+        RecordingMeta {
+            variant: design.name().to_string(),
+            mean_load_n: design.run().mean_load_n(),
+            mesh_frequency_hz: design.run().mesh_frequency_hz(),
+            config_toml: design.config_toml(),
+            design_values: design.numeric_values(),
+            teeth: design.teeth(),
+            first_tab: None,
+        }
+    }
 }

@@ -113,11 +113,23 @@ pub struct RrdRecorder {
     line_changes: Vec<LineChange>,
 }
 
+/// The tab names of a run's layout, in order: `run`, and with numbered
+/// teeth `teeth` and `shaft-orders`.
+pub fn run_tabs(teeth: bool) -> Vec<&'static str> {
+    let mut tabs = vec!["run"];
+    if teeth {
+        tabs.extend(["teeth", "shaft-orders"]);
+    }
+    tabs
+}
+
 /// The default layout: the force with its events, each displacement on its
 /// own scale (the vibration, not the static offsets), the interference of
 /// both flanks, the contact plane in 2-D and 3-D, the event log and the
 /// line states.
-pub fn run_blueprint(backlash: bool) -> Blueprint {
+/// With numbered teeth the layout is in tabs ([`run_tabs`]), the viewer
+/// opening on `first_tab` (or the first).
+pub fn run_blueprint(backlash: bool, teeth: bool, first_tab: Option<&str>) -> Blueprint {
     let mut force_contents = vec![SCALAR_TRACES[0].path, "/events/markers/**"];
     if backlash {
         force_contents.push(BACK_FORCE.path);
@@ -164,7 +176,7 @@ pub fn run_blueprint(backlash: bool) -> Blueprint {
     let events = TextLogView::new("Events").with_origin("/events");
     let states = StateTimelineView::new("Contact lines").with_origin(LINE_STATE);
     let config = TextDocumentView::new("Config").with_origin(CONFIG_ENTITY);
-    collapsed_panels(Blueprint::new(Vertical::new([
+    let run = Vertical::new([
         Horizontal::new([force.into(), displacements.into()]).into(),
         Horizontal::new([Vertical::new(heatmaps).into(), plane.into(), load_3d.into()]).into(),
         Horizontal::new([
@@ -172,7 +184,18 @@ pub fn run_blueprint(backlash: bool) -> Blueprint {
             Tabs::new([states.into(), mesh.into(), velocity.into(), bearing.into()]).into(),
         ])
         .into(),
-    ])))
+    ]);
+    if !teeth {
+        return collapsed_panels(Blueprint::new(run));
+    }
+    // With numbered teeth, the run and the teeth's own tabs; the viewer
+    // opens on the first.
+    let mut tabs: Vec<rerun::blueprint::ContainerLike> = vec![run.with_name("Run").into()];
+    tabs.extend(super::teeth::views());
+    if let Some(i) = first_tab.and_then(|t| run_tabs(teeth).iter().position(|n| *n == t)) {
+        tabs.swap(0, i);
+    }
+    collapsed_panels(Blueprint::new(Tabs::new(tabs)))
 }
 
 /// The writer thread's state.
@@ -723,6 +746,7 @@ impl BlockWriter for Worker {
                 );
         }
         rec.send_property(PROPERTY_SUMMARY, &figures).map_err(e)?;
+        super::teeth::log(rec, &p, summary)?;
         self.stream.close()
     }
 }
@@ -743,7 +767,8 @@ impl RrdRecorder {
             crate::config::trim_number(meta.mesh_frequency_hz)
         );
         let backlash = contact.backlash_m().is_some();
-        let stream = RrdStream::open(file, path, name, run_blueprint(backlash))?;
+        let blueprint = run_blueprint(backlash, meta.teeth.is_some(), meta.first_tab.as_deref());
+        let stream = RrdStream::open(file, path, name, blueprint)?;
         let (lines, slices) = (contact.lines(), contact.slices());
         let worker = Worker {
             stream,

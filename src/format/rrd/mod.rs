@@ -34,6 +34,8 @@ use rerun::Loggable as _;
 use rerun::{RecordingStream, Scalars, SerializedComponentColumn, TimeColumn};
 
 mod guard;
+pub mod map;
+pub mod plot;
 pub mod read;
 
 /// rerun's own Arrow, which the writers build their columns with.

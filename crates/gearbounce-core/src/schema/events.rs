@@ -83,6 +83,24 @@ impl EventEntry {
     }
 }
 
+/// What an event's text adds when the run knows it: the pair of teeth and,
+/// on a ramp, the mesh frequency (`"; pinion tooth 7, wheel tooth 12, at
+/// 812.4 Hz"`), or nothing.
+fn where_(pair: Option<crate::model::ToothPair>, frequency_hz: Option<f64>) -> String {
+    let mut parts = Vec::new();
+    if let Some(p) = pair {
+        parts.push(p.to_string());
+    }
+    if let Some(f) = frequency_hz {
+        parts.push(format!("at {f:.1} Hz"));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!("; {}", parts.join(", "))
+    }
+}
+
 /// The entries of a run, in time order.
 pub fn event_log(summary: &RunSummary) -> Vec<EventEntry> {
     let mut out = Vec::with_capacity(2 * summary.events.len());
@@ -93,8 +111,9 @@ pub fn event_log(summary: &RunSummary) -> Vec<EventEntry> {
             time_s: ev.start_time_s,
             kind: EventKind::LossOfContact,
             text: format!(
-                "loss of contact #{n} at t = {:.3} ms",
-                ev.start_time_s * 1e3
+                "loss of contact #{n} at t = {:.3} ms{}",
+                ev.start_time_s * 1e3,
+                where_(ev.lost_pair, ev.start_frequency_hz)
             ),
         });
         let (step, time_s, text) = match (ev.impact_index, ev.impact_time_s) {
@@ -102,12 +121,13 @@ pub fn event_log(summary: &RunSummary) -> Vec<EventEntry> {
                 i,
                 t,
                 format!(
-                    "contact returns #{n} at t = {:.3} ms after a gap of {:.3} ms: deepest separation {:.2} µm, impact velocity {:.1} mm/s, peak force after impact {:.0} N",
+                    "contact returns #{n} at t = {:.3} ms after a gap of {:.3} ms: deepest separation {:.2} µm, impact velocity {:.1} mm/s, peak force after impact {:.0} N{}",
                     t * 1e3,
                     ev.duration_s * 1e3,
                     ev.deepest_separation_m * 1e6,
                     ev.impact_velocity_m_per_s.unwrap_or(0.0) * 1e3,
-                    ev.peak_force_after_impact_n.unwrap_or(0.0)
+                    ev.peak_force_after_impact_n.unwrap_or(0.0),
+                    where_(ev.impact_pair, ev.impact_frequency_hz)
                 ),
             ),
             _ => (
@@ -135,11 +155,12 @@ pub fn event_log(summary: &RunSummary) -> Vec<EventEntry> {
                 time_s: ev.impact_time_s,
                 kind: EventKind::BackFlankImpact,
                 text: format!(
-                    "back-flank impact #{n} at t = {:.3} ms: closing velocity {:.1} mm/s, peak back-flank force {:.0} N (backlash {:.1} µm)",
+                    "back-flank impact #{n} at t = {:.3} ms: closing velocity {:.1} mm/s, peak back-flank force {:.0} N (backlash {:.1} µm){}",
                     ev.impact_time_s * 1e3,
                     ev.impact_velocity_m_per_s * 1e3,
                     ev.peak_force_n,
-                    back.backlash_m * 1e6
+                    back.backlash_m * 1e6,
+                    where_(ev.pair, ev.frequency_hz)
                 ),
             });
             if let (Some(step), Some(t)) = (ev.release_index, ev.release_time_s) {

@@ -48,6 +48,27 @@ pub const PLANE: &str = "/contact/plane";
 /// Contact state per line (`.rrd`: `/contact/line_state/line_N`, a state
 /// timeline; `.mcap`: one topic with 1 or 0 per line).
 pub const LINE_STATE: &str = "/contact/line_state";
+/// The per-tooth views of a run whose teeth are numbered (`.rrd`):
+/// `/teeth/pinion/<figure>`, `/teeth/wheel/<figure>`; the MCAP topics
+/// `/teeth/pinion` and `/teeth/wheel` (a tooth × figure array).
+pub const TEETH: &str = "/teeth";
+/// The figures of each tooth, in the order of the MCAP array's columns.
+pub const TOOTH_FIGURES: [&str; 6] = [
+    "impacts",
+    "peak_force_n",
+    "time_apart_s",
+    "peak_load_n",
+    "back_impacts",
+    "back_peak_force_n",
+];
+/// The shaft-order views and topics: `/shaft/spectrum/contact_force`,
+/// `/shaft/spectrum/bearing_force`, `/shaft/sidebands`,
+/// `/shaft/revolution/pinion`, `/shaft/revolution/wheel` (`.rrd`); the MCAP
+/// topics `/shaft/spectrum` (frequency, contact force and bearing force
+/// amplitudes per bin) and `/shaft/revolution/pinion|wheel` (angle and the
+/// two forces per bin).
+pub const SHAFT: &str = "/shaft";
+
 /// The final summary (and a sweep's points) as JSON (`.mcap`).
 pub const SUMMARY_TOPIC: &str = "/gearbounce/summary";
 

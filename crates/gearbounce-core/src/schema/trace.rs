@@ -140,6 +140,68 @@ pub const CSV_COLUMNS: [&str; 12] = [
 /// backlash (a design without keeps the twelve columns it always had).
 pub const CSV_BACK_COLUMNS: [&str; 2] = ["back_contact_force_n", "back_slices_in_contact"];
 
+/// Columns the trace CSV adds next for a design that numbers its teeth:
+/// the pair nearest the pitch point.
+pub const CSV_TEETH_COLUMNS: [&str; 2] = ["pinion_tooth", "wheel_tooth"];
+
+/// The column a run-up's trace CSV adds next: the mesh frequency.
+pub const CSV_RAMP_COLUMN: &str = "mesh_frequency_hz";
+
+/// The columns a run-up's trace CSV adds after [`CSV_RAMP_COLUMN`] when
+/// the teeth are numbered: each shaft's speed.
+pub const CSV_SPEED_COLUMNS: [&str; 2] = ["pinion_speed_rpm", "wheel_speed_rpm"];
+
+/// Which optional column groups a trace CSV has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CsvColumns {
+    /// The back-flank columns.
+    pub back: bool,
+    /// The tooth numbers of the pitch line's pair.
+    pub teeth: bool,
+    /// The mesh frequency (and, with teeth, the shaft speeds) of a ramp.
+    pub ramp: bool,
+}
+
+impl CsvColumns {
+    /// Every column name, in order.
+    pub fn names(self) -> Vec<&'static str> {
+        let mut out: Vec<&'static str> = CSV_COLUMNS.to_vec();
+        if self.back {
+            out.extend(CSV_BACK_COLUMNS);
+        }
+        if self.teeth {
+            out.extend(CSV_TEETH_COLUMNS);
+        }
+        if self.ramp {
+            out.push(CSV_RAMP_COLUMN);
+            if self.teeth {
+                out.extend(CSV_SPEED_COLUMNS);
+            }
+        }
+        out
+    }
+
+    /// The header line (without its newline).
+    pub fn header(self) -> String {
+        self.names().join(",")
+    }
+
+    /// The groups of a header line, if it is one this build writes.
+    pub fn of_header(header: &str) -> Option<CsvColumns> {
+        let header = header.trim();
+        [false, true]
+            .into_iter()
+            .flat_map(|back| {
+                [false, true].into_iter().flat_map(move |teeth| {
+                    [false, true]
+                        .into_iter()
+                        .map(move |ramp| CsvColumns { back, teeth, ramp })
+                })
+            })
+            .find(|c| c.header() == header)
+    }
+}
+
 impl TraceRow {
     /// The row for one observed instant.
     pub fn from_sample(s: &Sample<'_>) -> TraceRow {

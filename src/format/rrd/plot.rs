@@ -17,6 +17,8 @@ const TOP: f32 = 50.0;
 const BOTTOM: f32 = 80.0;
 /// Most ticks on an axis.
 const MAX_TICKS: usize = 7;
+/// Most points of a joined series drawn as dots too.
+const MAX_DOTTED_POINTS: usize = 100;
 /// Colour of axes, ticks and labels.
 const INK: [u8; 3] = [40, 40, 40];
 
@@ -42,8 +44,12 @@ pub struct Plot {
     pub y_title: String,
     /// The groups of points.
     pub series: Vec<Series>,
-    /// A point to pick out, with its label.
-    pub pick: Option<((f64, f64), String)>,
+    /// Points to pick out, each with its label.
+    pub picks: Vec<((f64, f64), String)>,
+    /// The largest value the vertical axis shows, when the data's would
+    /// hide the rest (a spectrum's mesh line over its sidebands): values
+    /// above it are drawn at the top.
+    pub y_max: Option<f64>,
 }
 
 /// Round tick values covering `lo..=hi`: steps of 1, 2, 2.5 or 5 times a
@@ -93,13 +99,16 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
 }
 
 impl Plot {
-    fn range(&self, pick: impl Fn(&(f64, f64)) -> f64) -> (f64, f64) {
+    /// The axis range of the values `pick` takes from the points, padded;
+    /// values above `cap` count as `cap`.
+    fn range(&self, pick: impl Fn(&(f64, f64)) -> f64, cap: Option<f64>) -> (f64, f64) {
         let (lo, hi) = self
             .series
             .iter()
             .flat_map(|s| s.points.iter())
             .map(pick)
             .filter(|v| v.is_finite())
+            .map(|v| cap.map_or(v, |c| v.min(c)))
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
                 (lo.min(v), hi.max(v))
             });
@@ -116,9 +125,10 @@ impl Plot {
         rec: &RecordingStream,
         entity: &str,
     ) -> Result<(), rerun::RecordingStreamError> {
-        let (x0, x1) = self.range(|p| p.0);
-        let (y0, y1) = self.range(|p| p.1);
+        let (x0, x1) = self.range(|p| p.0, None);
+        let (y0, y1) = self.range(|p| p.1, self.y_max);
         let to_px = |x: f64, y: f64| -> [f32; 2] {
+            let y = y.min(y1);
             [
                 LEFT + ((x - x0) / (x1 - x0)) as f32 * WIDTH,
                 TOP + (1.0 - ((y - y0) / (y1 - y0)) as f32) * HEIGHT,
@@ -194,9 +204,11 @@ impl Plot {
                         .with_radii([1.2]),
                 )?;
             }
-            let mut points = Points2D::new(pts.clone())
+            // A long line is drawn as a line alone: its points would hide it.
+            let dotted = !(s.line && pts.len() > MAX_DOTTED_POINTS);
+            let mut points = Points2D::new(if dotted { pts.clone() } else { Vec::new() })
                 .with_colors([colour])
-                .with_radii([5.0]);
+                .with_radii([if pts.len() > 40 { 2.5 } else { 5.0 }]);
             if !s.name.is_empty() {
                 if let Some(&last) = pts.last() {
                     rec.log_static(
@@ -216,14 +228,15 @@ impl Plot {
             }
             rec.log_static(format!("{entity}/series/{k}/points"), &points)?;
         }
-        if let Some(((x, y), label)) = &self.pick {
-            let p = to_px(*x, *y);
+        if !self.picks.is_empty() {
+            let inside = |&&((x, y), _): &&((f64, f64), String)| x >= x0 && x <= x1 && y >= y0;
+            let picks: Vec<&((f64, f64), String)> = self.picks.iter().filter(inside).collect();
             rec.log_static(
                 format!("{entity}/pick"),
-                &Points2D::new([p])
-                    .with_radii([6.0])
+                &Points2D::new(picks.iter().map(|((x, y), _)| to_px(*x, *y)))
+                    .with_radii([5.0])
                     .with_colors([Color::from_rgb(220, 40, 40)])
-                    .with_labels([label.clone()])
+                    .with_labels(picks.iter().map(|(_, l)| l.clone()))
                     .with_show_labels(true),
             )?;
         }
