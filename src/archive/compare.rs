@@ -77,6 +77,24 @@ pub struct EventMatch {
     pub peak_force_n: Option<f64>,
 }
 
+/// The impacts one pair of teeth struck, in the first file and in another:
+/// events matched by the pair that made them.
+#[derive(Debug, Clone, Serialize)]
+pub struct PairMatch {
+    /// File compared with the first.
+    pub label: String,
+    /// The pair of teeth.
+    pub pair: crate::model::ToothPair,
+    /// Impacts it struck in the first file (after settling).
+    pub first_impacts: u32,
+    /// Impacts it struck in this file.
+    pub impacts: u32,
+    /// Largest force after them in the first file (N).
+    pub first_peak_force_n: Option<f64>,
+    /// Largest force after them in this file (N).
+    pub peak_force_n: Option<f64>,
+}
+
 /// A sweep quantity at one common frequency.
 #[derive(Debug, Clone, Serialize)]
 pub struct SweepRow {
@@ -128,6 +146,11 @@ pub struct Comparison {
     /// backlash): their impact time and peak back-flank force.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub back_events: Vec<EventMatch>,
+    /// Impacts matched by the pair of teeth that struck them (runs whose
+    /// teeth are numbered), every pair that struck in either file, in pair
+    /// order.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub pair_events: Vec<PairMatch>,
     /// Curves at common frequencies (sweeps).
     pub sweep_rows: Vec<SweepRow>,
     /// Bounce ranges (sweeps).
@@ -307,6 +330,7 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
         figures.push(figure("peak back-flank force (N)", back(|b| b.max_force_n)));
     }
     let mut back_events = Vec::new();
+    let mut pair_events = Vec::new();
     let first = runs[0];
     let mut traces = Vec::new();
     let mut different = Vec::new();
@@ -366,6 +390,9 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
                 .map_or(&none, |b| &b.events)
                 .clone()
         };
+        if first.summary.teeth.is_some() && r.summary.teeth.is_some() {
+            pair_events.extend(match_pairs(label, &first.summary, &r.summary));
+        }
         let (ours, theirs) = (of(first), of(r));
         for i in 0..ours.len().max(theirs.len()) {
             let (a, b) = (ours.get(i), theirs.get(i));
@@ -393,6 +420,7 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
         different_time_base: different,
         events,
         back_events,
+        pair_events,
         sweep_rows: Vec::new(),
         bounce_ranges: Vec::new(),
         study_rows: Vec::new(),
@@ -480,6 +508,7 @@ fn compare_sweeps(files: &[(&str, &ArchivedSweep)]) -> Comparison {
         different_time_base: Vec::new(),
         events: Vec::new(),
         back_events: Vec::new(),
+        pair_events: Vec::new(),
         sweep_rows: rows,
         bounce_ranges: ranges,
         study_rows: Vec::new(),
@@ -598,6 +627,7 @@ fn compare_studies(files: &[(&str, &StudySummary)]) -> Comparison {
         different_time_base: Vec::new(),
         events: Vec::new(),
         back_events: Vec::new(),
+        pair_events: Vec::new(),
         sweep_rows: Vec::new(),
         bounce_ranges: Vec::new(),
         study_rows,
@@ -649,4 +679,45 @@ pub fn compare(files: &[Labelled]) -> Result<Comparison, CompareError> {
             sweep: path_of(|a| a.as_sweep().is_some()),
         }),
     }
+}
+
+/// The impacts of two runs matched by the pair of teeth that struck them,
+/// after settling: each pair that struck in either run, with its count and
+/// largest force after impact in both.
+fn match_pairs(
+    label: &str,
+    first: &crate::sim::RunSummary,
+    other: &crate::sim::RunSummary,
+) -> Vec<PairMatch> {
+    use std::collections::BTreeMap;
+    type Tally = BTreeMap<crate::model::ToothPair, (u32, f64)>;
+    let tally = |s: &crate::sim::RunSummary| -> Tally {
+        let mut t = Tally::new();
+        for e in s.events.iter().filter(|e| e.start_index >= s.settle_steps) {
+            if let Some(p) = e.impact_pair {
+                let entry = t.entry(p).or_insert((0, f64::NEG_INFINITY));
+                entry.0 += 1;
+                entry.1 = entry.1.max(e.peak_force_after_impact_n.unwrap_or(0.0));
+            }
+        }
+        t
+    };
+    let (a, b) = (tally(first), tally(other));
+    let mut pairs: Vec<crate::model::ToothPair> = a.keys().chain(b.keys()).copied().collect();
+    pairs.sort();
+    pairs.dedup();
+    pairs
+        .into_iter()
+        .map(|pair| {
+            let (x, y) = (a.get(&pair), b.get(&pair));
+            PairMatch {
+                label: label.to_string(),
+                pair,
+                first_impacts: x.map_or(0, |v| v.0),
+                impacts: y.map_or(0, |v| v.0),
+                first_peak_force_n: x.map(|v| v.1),
+                peak_force_n: y.map(|v| v.1),
+            }
+        })
+        .collect()
 }

@@ -221,6 +221,67 @@ fn print_sizes(file: &std::path::Path, max_file_bytes: u64) -> Result<()> {
     Ok(())
 }
 
+/// The per-tooth table and the strongest sidebands of a run whose teeth
+/// are numbered.
+fn print_teeth(t: &gearbounce::sim::TeethSummary, back: bool) {
+    use gearbounce::sim::shaft::Gear;
+    let g = |a: u64, b: u64| -> u64 {
+        let (mut x, mut y) = (a, b);
+        while y != 0 {
+            (x, y) = (y, x % y);
+        }
+        x
+    };
+    let (z1, z2) = (u64::from(t.pinion_teeth), u64::from(t.wheel_teeth));
+    println!(
+        "  teeth: {z1} on the pinion, {z2} on the wheel (a hunting period of {} meshes); per tooth, after settling:",
+        z1 / g(z1, z2) * z2
+    );
+    for gear in [Gear::Pinion, Gear::Wheel] {
+        let rows = t.per_tooth.of(gear);
+        let hardest = t.per_tooth.hardest(gear).map(|s| s.tooth);
+        let back_head = if back {
+            "  back impacts  peak back force (N)"
+        } else {
+            ""
+        };
+        println!(
+            "  {:>6} tooth  impacts  peak load (N)  peak force after impact (N)  time apart (ms){back_head}",
+            gear.as_str()
+        );
+        for r in rows {
+            let back_cols = if back {
+                format!("  {:>12}  {:>19.0}", r.back_impacts, r.back_peak_force_n)
+            } else {
+                String::new()
+            };
+            println!(
+                "  {:>12}  {:>7}  {:>13.0}  {:>27.0}  {:>15.3}{back_cols}{}",
+                r.tooth,
+                r.impacts,
+                r.peak_load_n,
+                r.peak_force_n,
+                r.time_apart_s * 1e3,
+                if Some(r.tooth) == hardest {
+                    "  <- hardest striker"
+                } else {
+                    ""
+                }
+            );
+        }
+    }
+    if !t.sidebands.is_empty() {
+        println!("  strongest sidebands of the contact force (mesh harmonic ± shaft orders):");
+        println!("    sideband                      frequency (Hz)  contact force (N)  bearing force (N)");
+        for b in &t.sidebands {
+            println!(
+                "    {:<28}  {:>14.2}  {:>17.2}  {:>17.2}",
+                b.label, b.frequency_hz, b.force_n, b.bearing_n
+            );
+        }
+    }
+}
+
 /// Runs `inspect`.
 pub fn inspect(args: &InspectArgs) -> Result<()> {
     if args.sizes {
@@ -327,11 +388,24 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
                 s.pinion_bearing_force_pp_n
             );
             println!("  loss-of-contact events: {}", s.loss_of_contact_events);
+            let pair = |p: Option<gearbounce::model::ToothPair>| {
+                p.map_or("-".to_string(), |p| format!("{}/{}", p.pinion, p.wheel))
+            };
             if !s.events.is_empty() {
-                println!("     #  start (ms)  duration (ms)  deepest separation (µm)  impact velocity (mm/s)  peak force after impact (N)");
+                let teeth_head = if s.teeth.is_some() {
+                    "  lost by (pinion/wheel)  struck by (pinion/wheel)"
+                } else {
+                    ""
+                };
+                println!("     #  start (ms)  duration (ms)  deepest separation (µm)  impact velocity (mm/s)  peak force after impact (N){teeth_head}");
                 for (i, e) in s.events.iter().enumerate() {
+                    let teeth = if s.teeth.is_some() {
+                        format!("  {:>22}  {:>24}", pair(e.lost_pair), pair(e.impact_pair))
+                    } else {
+                        String::new()
+                    };
                     println!(
-                        "  {:>4}  {:>10.3}  {:>13.3}  {:>23.2}  {:>22}  {:>27}",
+                        "  {:>4}  {:>10.3}  {:>13.3}  {:>23.2}  {:>22}  {:>27}{teeth}",
                         i + 1,
                         e.start_time_s * 1e3,
                         e.duration_s * 1e3,
@@ -342,6 +416,9 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
                             .map_or("(open)".to_string(), |f| format!("{f:.0}"))
                     );
                 }
+            }
+            if let Some(t) = &s.teeth {
+                print_teeth(t, s.back_flank.is_some());
             }
             if let Some(back) = &s.back_flank {
                 println!(
@@ -488,6 +565,7 @@ fn print_comparison(c: &Comparison) {
         "B",
         &c.back_events,
     );
+    print_pair_matches(&c.pair_events, 12);
     if !c.study_rows.is_empty() {
         println!("\ndesigns matched by factor values (rank; objective):");
         for r in &c.study_rows {
@@ -539,6 +617,37 @@ fn print_comparison(c: &Comparison) {
                 b.to_hz
             );
         }
+    }
+}
+
+/// Prints the impacts matched by the pair of teeth that struck them: the
+/// pairs whose largest force after impact changed most, at most `top`.
+fn print_pair_matches(pairs: &[gearbounce::archive::compare::PairMatch], top: usize) {
+    if pairs.is_empty() {
+        return;
+    }
+    let change = |p: &gearbounce::archive::compare::PairMatch| {
+        (p.peak_force_n.unwrap_or(0.0) - p.first_peak_force_n.unwrap_or(0.0)).abs()
+    };
+    let mut sorted: Vec<_> = pairs.iter().collect();
+    sorted.sort_by(|a, b| change(b).total_cmp(&change(a)));
+    println!(
+        "\nimpacts matched by the pair of teeth that struck them ({} pairs; the {} whose peak force after impact moved most): [1] impacts / peak force (N)   this impacts / peak force (N)",
+        pairs.len(),
+        top.min(pairs.len())
+    );
+    let show = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.0}"));
+    for p in sorted.into_iter().take(top) {
+        println!(
+            "  {:<24} pinion {:>3} / wheel {:>3}   [1] {:>3} / {:>6}   this {:>3} / {:>6}",
+            p.label,
+            p.pair.pinion,
+            p.pair.wheel,
+            p.first_impacts,
+            show(p.first_peak_force_n),
+            p.impacts,
+            show(p.peak_force_n)
+        );
     }
 }
 

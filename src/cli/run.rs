@@ -172,7 +172,10 @@ pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
     let tabs = gearbounce::record::rrd::run_tabs(design.teeth().is_some());
     if let Some(t) = &args.open_tab {
         if !tabs.contains(&t.as_str()) {
-            anyhow::bail!("--open-tab {t}: this run's recording has the tabs {}", tabs.join(", "));
+            anyhow::bail!(
+                "--open-tab {t}: this run's recording has the tabs {}",
+                tabs.join(", ")
+            );
         }
     }
     super::check_step(&design, args.allow_unstable_step)?;

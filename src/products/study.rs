@@ -22,11 +22,11 @@ use rerun::blueprint::{
 };
 use rerun::{AnyValues, Color, Scalars, SeriesLines, TextDocument, TimeColumn};
 
-use crate::format::rrd::map::{Colouring, LabelledMap};
-use crate::format::rrd::plot::{Plot, Series};
 use super::Product;
 use crate::format::cdr::Cdr;
 use crate::format::mcap::{McapFile, Schema};
+use crate::format::rrd::map::{Colouring, LabelledMap};
+use crate::format::rrd::plot::{Plot, Series};
 use crate::format::rrd::RrdStream;
 use crate::record::RecordError;
 use crate::schema::csv::Num;

@@ -24,10 +24,10 @@ use std::path::Path;
 use rerun::blueprint::{Blueprint, Horizontal, Spatial2DView, TimeSeriesView, Vertical};
 use rerun::{AnyValues, Color, Scalars, SeriesLines, TextDocument, TimeColumn};
 
-use crate::format::rrd::map::{Colouring, LabelledMap};
 use super::Product;
 use crate::format::cdr::Cdr;
 use crate::format::mcap::{McapFile, Schema};
+use crate::format::rrd::map::{Colouring, LabelledMap};
 use crate::format::rrd::{send_traces, RrdStream};
 use crate::record::RecordError;
 use crate::schema::{

@@ -89,12 +89,10 @@ impl Observer for CsvRecorder {
             teeth: info.teeth.is_some(),
             ramp: info.ramp,
         };
-        self.rpm_per_hz = info.teeth.filter(|_| info.ramp).map(|t| {
-            (
-                60.0 / f64::from(t.pinion()),
-                60.0 / f64::from(t.wheel()),
-            )
-        });
+        self.rpm_per_hz = info
+            .teeth
+            .filter(|_| info.ramp)
+            .map(|t| (60.0 / f64::from(t.pinion()), 60.0 / f64::from(t.wheel())));
         if let Some(out) = self.out.as_mut() {
             writeln!(out, "{}", self.columns.header())
                 .map_err(|e| RecordError::io(&self.path, e))?;
@@ -103,8 +101,13 @@ impl Observer for CsvRecorder {
     }
     fn sample(&mut self, s: &Sample<'_>) -> Result<(), ObserverError> {
         if let Some(out) = self.out.as_mut() {
-            write_row(out, &TraceRow::from_sample(s), self.columns, self.rpm_per_hz)
-                .map_err(|e| RecordError::io(&self.path, e))?;
+            write_row(
+                out,
+                &TraceRow::from_sample(s),
+                self.columns,
+                self.rpm_per_hz,
+            )
+            .map_err(|e| RecordError::io(&self.path, e))?;
         }
         Ok(())
     }

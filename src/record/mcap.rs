@@ -11,6 +11,9 @@
 //! | `/contact/line_state` | `std_msgs/msg/Float64MultiArray` | 1 in contact / 0 apart per line, at each change |
 //! | `/events/loss_of_contact` | `rcl_interfaces/msg/Log` | WARN when contact is lost, INFO when it returns |
 //! | `/gearbounce/summary` | `std_msgs/msg/String` | the summary figures and events as JSON, at the end |
+//! | `/teeth/pinion`, `/teeth/wheel` | `std_msgs/msg/Float64MultiArray` | with numbered teeth, at the end: tooth × figure (`impacts`, `peak_force_n`, `time_apart_s`, `peak_load_n`, `back_impacts`, `back_peak_force_n`) |
+//! | `/shaft/spectrum` | `std_msgs/msg/Float64MultiArray` | with numbered teeth, at the end: `frequency_hz`, `contact_force_n`, `bearing_force_n` × bin |
+//! | `/shaft/revolution/pinion`, `/shaft/revolution/wheel` | `std_msgs/msg/Float64MultiArray` | with numbered teeth, at the end: `angle_deg`, `contact_force_n`, `bearing_force_n` × bin, averaged over the revolutions |
 //!
 //! The messages are encoded, indexed and compressed on a thread of the
 //! recorder's own: the run hands it blocks of instants and carries on, so a
@@ -27,7 +30,7 @@ use crate::model::ContactModel;
 use crate::schema::trace::{interference_um, lines_in_contact};
 use crate::schema::{
     key, TraceRow, BACK_FORCE, BACK_INTERFERENCE, EVENTS, INTERFERENCE, LINE_STATE, SCALAR_TRACES,
-    SUMMARY_TOPIC,
+    SHAFT, SUMMARY_TOPIC, TEETH, TOOTH_FIGURES,
 };
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
@@ -43,6 +46,10 @@ struct Channels {
     summary: u16,
     /// The back-flank force and interference, for a design with backlash.
     back: Option<(u16, u16)>,
+    /// The per-tooth tables, the spectrum and the revolution averages, for
+    /// a design that numbers its teeth: pinion, wheel, spectrum, pinion
+    /// revolution, wheel revolution.
+    teeth: Option<[u16; 5]>,
 }
 
 /// Instants waiting to be written.
@@ -85,6 +92,9 @@ impl writer::Block for Block {
 struct RunEnd {
     /// Events: (time s, level, text).
     events: Vec<(f64, u8, String)>,
+    /// Arrays written at the end: (channel, dims (label, size), values
+    /// row-major).
+    arrays: Vec<(u16, Vec<(&'static str, u32)>, Vec<f64>)>,
     /// The summary message (JSON) and its log time (ns).
     summary_json: String,
     end_ns: u64,
@@ -166,6 +176,7 @@ impl BlockWriter for Worker {
         mut self,
         RunEnd {
             events,
+            arrays,
             summary_json,
             end_ns,
         }: RunEnd,
@@ -174,6 +185,12 @@ impl BlockWriter for Worker {
             let ns = (time_s * 1e9).round() as u64;
             self.cdr.log(ns, log_level, "gearbounce", &text);
             self.put(self.channels.events, ns)?;
+        }
+        for (channel, dims, values) in arrays {
+            self.cdr.clear();
+            self.cdr.layout(&dims);
+            self.cdr.f64s(&values);
+            self.put(channel, end_ns)?;
         }
         self.cdr.clear();
         self.cdr.string(&summary_json);
@@ -190,6 +207,66 @@ pub struct McapRecorder {
     block: Block,
     slices: usize,
     line_state: Vec<Option<bool>>,
+    /// The channels of the teeth's arrays, with numbered teeth.
+    teeth_channels: Option<[u16; 5]>,
+}
+
+/// The per-tooth tables, the spectrum and the revolution averages of a
+/// summary, as arrays for `channels` (see [`Channels::teeth`]).
+fn teeth_arrays(
+    channels: [u16; 5],
+    summary: &RunSummary,
+) -> Vec<(u16, Vec<(&'static str, u32)>, Vec<f64>)> {
+    let mut out = Vec::new();
+    if let Some(t) = &summary.teeth {
+        for (channel, rows) in [
+            (channels[0], &t.per_tooth.pinion),
+            (channels[1], &t.per_tooth.wheel),
+        ] {
+            let values = rows
+                .iter()
+                .flat_map(|s| {
+                    [
+                        f64::from(s.impacts),
+                        s.peak_force_n,
+                        s.time_apart_s,
+                        s.peak_load_n,
+                        f64::from(s.back_impacts),
+                        s.back_peak_force_n,
+                    ]
+                })
+                .collect();
+            out.push((
+                channel,
+                vec![
+                    ("tooth", rows.len() as u32),
+                    ("figure", TOOTH_FIGURES.len() as u32),
+                ],
+                values,
+            ));
+        }
+    }
+    if let Some(s) = &summary.shaft {
+        let n = s.frequencies_hz.len() as u32;
+        let mut spectrum = s.frequencies_hz.clone();
+        spectrum.extend(&s.force_amplitude_n);
+        spectrum.extend(&s.bearing_amplitude_n);
+        out.push((channels[2], vec![("quantity", 3), ("bin", n)], spectrum));
+        for (channel, r) in [
+            (channels[3], &s.pinion_revolution),
+            (channels[4], &s.wheel_revolution),
+        ] {
+            let mut v = r.angle_deg.clone();
+            v.extend(&r.force_n);
+            v.extend(&r.bearing_n);
+            out.push((
+                channel,
+                vec![("quantity", 3), ("bin", r.angle_deg.len() as u32)],
+                v,
+            ));
+        }
+    }
+    out
 }
 
 impl McapRecorder {
@@ -225,6 +302,16 @@ impl McapRecorder {
                 )),
                 None => None,
             },
+            teeth: match meta.teeth {
+                Some(_) => Some([
+                    w.add_channel(f64_schema, &format!("{TEETH}/pinion"), None)?,
+                    w.add_channel(f64_schema, &format!("{TEETH}/wheel"), None)?,
+                    w.add_channel(f64_schema, &format!("{SHAFT}/spectrum"), None)?,
+                    w.add_channel(f64_schema, &format!("{SHAFT}/revolution/pinion"), None)?,
+                    w.add_channel(f64_schema, &format!("{SHAFT}/revolution/wheel"), None)?,
+                ]),
+                None => None,
+            },
         };
         w.write_design(&meta.variant, &meta.design_values, &meta.config_toml)?;
         let mut one = Cdr::new();
@@ -236,6 +323,7 @@ impl McapRecorder {
         // A `float32[]` is its length, then its values.
         interference.u32((lines * slices) as u32);
         let interference_head = interference.bytes().to_vec();
+        let teeth_channels = channels.teeth;
         let worker = Worker {
             file: w,
             channels,
@@ -251,6 +339,7 @@ impl McapRecorder {
             block: Block::default(),
             slices,
             line_state: vec![None; lines],
+            teeth_channels,
         })
     }
 }
@@ -330,8 +419,13 @@ impl Observer for McapRecorder {
         );
         let summary_json = serde_json::Value::Object(json).to_string();
         let end_ns = (summary.steps as f64 * summary.time_step_s * 1e9).round() as u64;
+        let arrays = match self.teeth_channels {
+            Some(channels) => teeth_arrays(channels, summary),
+            None => Vec::new(),
+        };
         self.writer.end(RunEnd {
             events,
+            arrays,
             summary_json,
             end_ns,
         })?;

@@ -22,7 +22,12 @@ const BEARING_RGB: [u8; 3] = [211, 54, 130];
 const GEAR_RGB: [[u8; 3]; 2] = [[38, 139, 210], [133, 153, 0]];
 
 /// The per-tooth figures drawn: (entity leaf, title, y axis, value).
-type Figure = (&'static str, &'static str, &'static str, fn(&ToothStats) -> f64);
+type Figure = (
+    &'static str,
+    &'static str,
+    &'static str,
+    fn(&ToothStats) -> f64,
+);
 const FIGURES: [Figure; 3] = [
     (
         "peak_load",
@@ -100,7 +105,12 @@ fn named_lines(s: &ShaftAnalysis, force: bool) -> Vec<((f64, f64), String)> {
     s.lines
         .iter()
         .filter(|l| l.order == 0)
-        .map(|l| ((l.frequency_hz, amp(l)), format!("{}: {:.0} N", l.label, amp(l))))
+        .map(|l| {
+            (
+                (l.frequency_hz, amp(l)),
+                format!("{}: {:.0} N", l.label, amp(l)),
+            )
+        })
         .collect()
 }
 
@@ -288,12 +298,7 @@ fn log_per_tooth(
                     points,
                 }],
                 picks: top
-                    .map(|s| {
-                        vec![(
-                            (f64::from(s.tooth), value(s)),
-                            format!("tooth {}", s.tooth),
-                        )]
-                    })
+                    .map(|s| vec![((f64::from(s.tooth), value(s)), format!("tooth {}", s.tooth))])
                     .unwrap_or_default(),
                 y_max: None,
             }
