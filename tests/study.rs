@@ -443,3 +443,83 @@ fn bad_study_files_name_the_key_the_value_and_what_is_allowed() {
         "{designs}"
     );
 }
+
+/// A tolerance study of pitch scatter and runout (`errors.*` factors, a
+/// drawn seed among them) on the pair with real teeth, cut short to run
+/// quickly: 1, 2 and 3 shards, merged, give the same `designs.csv` byte for
+/// byte, and every design's errors are those its factors say.
+#[test]
+fn a_pitch_and_runout_study_merges_the_same_from_any_number_of_shards() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("tolerance.toml");
+    std::fs::write(
+        &p,
+        format!(
+            r#"base = {:?}
+[operating]
+loads_n = [3000]
+frequencies_hz = [700, 800, 900]
+phase = "exact"
+[factors]
+"run.meshes" = [120]
+"errors.pinion_pitch_std_m" = [2.5e-6, 5e-6]
+"errors.pinion_runout_m" = [11e-6, 22e-6]
+"errors.seed" = [1, 2]
+[objective]
+minimize = "bounce_fraction"
+"#,
+            root()
+                .join("configs/pitch-errors.toml")
+                .display()
+                .to_string()
+        ),
+    )
+    .expect("study");
+    let whole = dir.path().join("whole");
+    ok(&["study", s(&p), "--out", s(&whole)], &[]);
+    let designs = read(&whole.join("designs.csv"));
+    assert_eq!(designs.lines().count(), 9, "8 designs: {designs}");
+    assert!(
+        designs.lines().skip(1).all(|l| l.ends_with(",ok")),
+        "{designs}"
+    );
+    for count in [2u32, 3] {
+        let mut args = vec!["merge".to_string()];
+        for i in 1..=count {
+            let f = dir.path().join(format!("shard-{i}-of-{count}"));
+            ok(
+                &[
+                    "study",
+                    s(&p),
+                    "--shard",
+                    &format!("{i}/{count}"),
+                    "--out",
+                    s(&f),
+                ],
+                &[],
+            );
+            args.push(s(&f).to_string());
+        }
+        let merged = dir.path().join(format!("merged-{count}"));
+        args.extend(["--out".to_string(), s(&merged).to_string()]);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        ok(&args, &[]);
+        assert_eq!(read(&merged.join("designs.csv")), designs, "{count} shards");
+        assert_eq!(
+            read(&merged.join("points.csv")),
+            read(&whole.join("points.csv")),
+            "{count} shards"
+        );
+    }
+    // Two seeds draw two different scatters: the designs differ.
+    let rows: Vec<Vec<&str>> = designs
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_ne!(
+        rows[0][4..],
+        rows[1][4..],
+        "seeds 1 and 2 give different results"
+    );
+}

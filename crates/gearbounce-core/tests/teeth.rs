@@ -440,3 +440,104 @@ fn one_tooth_pitch_error_steps_the_static_transmission_error_as_a_hand_calculati
         }
     }
 }
+
+#[test]
+fn tooth_counts_and_errors_are_checked_like_every_key() {
+    let path = common::root().join("configs/smith-helical.toml");
+    let refused = |overrides: &[&str], needles: &[&str]| {
+        let o: Vec<gearbounce_core::config::Override> = overrides
+            .iter()
+            .map(|s| s.parse().expect("override"))
+            .collect();
+        let e = gearbounce_core::config::load(&path, &o).expect_err("refused");
+        let text = e.to_string();
+        for n in needles {
+            assert!(text.contains(n), "{overrides:?}: missing {n:?} in {text}");
+        }
+    };
+    refused(
+        &["pinion.teeth=25"],
+        &["pinion.teeth", "needs wheel.teeth too"],
+    );
+    refused(
+        &["pinion.teeth=2", "wheel.teeth=40"],
+        &["--set pinion.teeth=2", "from 3 to 1000"],
+    );
+    refused(
+        &["errors.pinion_runout_m=10e-6"],
+        &["[errors]", "give [pinion] teeth and [wheel] teeth"],
+    );
+    refused(
+        &[
+            "pinion.teeth=3",
+            "wheel.teeth=5",
+            "errors.pinion_pitch_m=[0, 1e-6]",
+        ],
+        &[
+            "errors.pinion_pitch_m",
+            "a list of 2",
+            "one value per tooth: 3 values",
+        ],
+    );
+    refused(
+        &[
+            "pinion.teeth=3",
+            "wheel.teeth=5",
+            "errors.pinion_pitch_m=[0, 1e-6, 0.01]",
+        ],
+        &["errors.pinion_pitch_m[3]", "0.01"],
+    );
+    refused(
+        &[
+            "pinion.teeth=3",
+            "wheel.teeth=5",
+            "errors.wheel_runout_m=-1e-6",
+        ],
+        &["errors.wheel_runout_m", "from 0"],
+    );
+    refused(
+        &[
+            "pinion.teeth=3",
+            "wheel.teeth=5",
+            "errors.pinion_pitch_std_m=1e-3",
+        ],
+        &["errors.pinion_pitch_std_m", "a quarter of"],
+    );
+    refused(
+        &["pinion.teeth=3", "wheel.teeth=5", "errors.seed=-1"],
+        &["errors.seed", "from 0"],
+    );
+    refused(
+        &[
+            "pinion.teeth=3",
+            "wheel.teeth=5",
+            "errors.pinion_runout_phase_rad=nan",
+        ],
+        &["errors.pinion_runout_phase_rad"],
+    );
+    refused(
+        &["pinion.teeth=3", "wheel.teeth=5", "errors.nonsense=1"],
+        &["nonsense"],
+    );
+    // The drawn scatter: reproducible from the seed, closed round the gear
+    // and centred, with the asked spread.
+    let draw = |seed: &str| {
+        let d = design(&[
+            "pinion.teeth=400",
+            "wheel.teeth=401",
+            "errors.pinion_pitch_std_m=3e-6",
+            &format!("errors.seed={seed}"),
+        ]);
+        d.errors().expect("errors").pinion_pitch_m().to_vec()
+    };
+    let (a, b, c) = (draw("5"), draw("5"), draw("6"));
+    assert_eq!(a, b, "the same seed draws the same deviations");
+    assert_ne!(a, c);
+    let mean = a.iter().sum::<f64>() / a.len() as f64;
+    assert!(mean.abs() < 1e-18, "centred: {mean}");
+    let single: Vec<f64> = (0..a.len())
+        .map(|k| a[k] - a[(k + a.len() - 1) % a.len()])
+        .collect();
+    let sd = (single.iter().map(|x| x * x).sum::<f64>() / single.len() as f64).sqrt();
+    assert!((sd / 3e-6 - 1.0).abs() < 0.15, "single-pitch spread {sd}");
+}
