@@ -583,7 +583,9 @@ fn interrupt_sweep(signal_name: &str, code: i32) {
     config_in(d);
     let child = long_sweep(d);
     wait_for_partial(d, "s.rrd.");
-    std::thread::sleep(Duration::from_millis(1500));
+    // A point of this sweep takes up to about 1.5 s on one core: after 3 s
+    // some are done and most are not.
+    std::thread::sleep(Duration::from_millis(3000));
     signal(&child, signal_name);
     let out = wait_within(child, Duration::from_secs(60), &["long sweep"]);
     let err = String::from_utf8_lossy(&out.stderr);

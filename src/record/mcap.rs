@@ -348,6 +348,9 @@ impl Observer for McapRecorder {
     fn wants_interference(&self) -> bool {
         true
     }
+    fn wants_tooth_analysis(&self) -> bool {
+        true
+    }
 
     fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
         let per = info.slices * info.contact_lines;

@@ -791,6 +791,9 @@ impl Observer for RrdRecorder {
     fn wants_interference(&self) -> bool {
         true
     }
+    fn wants_tooth_analysis(&self) -> bool {
+        true
+    }
 
     fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
         self.plane_every = (info.total_steps + 1).div_ceil(MAX_PLANE_FRAMES).max(1);

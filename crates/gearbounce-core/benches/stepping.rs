@@ -61,6 +61,52 @@ fn stepping(c: &mut Criterion) {
     g.finish();
 }
 
+/// The book kernel against the same 100,000 steps with real teeth: the
+/// tooth numbering alone, and with every error (pitch deviations of both
+/// gears and both runouts, as configs/pitch-errors.toml has them), side by
+/// side. The figures of the run are taken over its last 1,000 steps only
+/// (`run.settle_s`), so that the time is the march's: a run's bearing-force
+/// spectrum over a long stretch, proved from a few bins when the spectrum
+/// is clean and transformed whole when errors spread it, is timed apart
+/// (`teeth_whole_runs`).
+fn teeth(c: &mut Criterion) {
+    teeth_group(c, "teeth_100k_steps", &["run.settle_s=4.95"]);
+    teeth_group(c, "teeth_whole_runs", &[]);
+}
+
+fn teeth_group(c: &mut Criterion, group: &str, settle: &[&str]) {
+    let steady = [&["run.meshes=4000", "run.phase=exact"][..], settle].concat();
+    let counted = [&steady[..], &["pinion.teeth=37", "wheel.teeth=59"]].concat();
+    let zero_errors = [&counted[..], &["errors.pinion_runout_m=0"]].concat();
+    let errors = [
+        &counted[..],
+        &[
+            "errors.pinion_pitch_std_m=3e-6",
+            "errors.wheel_pitch_std_m=3e-6",
+            "errors.pinion_runout_m=10e-6",
+            "errors.wheel_runout_m=12e-6",
+            "errors.wheel_runout_phase_rad=1",
+            "errors.seed=1",
+        ],
+    ]
+    .concat();
+    let mut g = c.benchmark_group(group);
+    g.sample_size(20);
+    for (name, overrides) in [
+        ("book_kernel", &steady[..]),
+        ("tooth_counts", &counted[..]),
+        ("counts_and_zero_errors", &zero_errors[..]),
+        ("counts_and_errors", &errors[..]),
+    ] {
+        let sim = book(overrides);
+        g.throughput(Throughput::Elements(sim.total_steps()));
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(sim.run(&mut NoObserver, None).expect("run")))
+        });
+    }
+    g.finish();
+}
+
 /// The book sweep: 50 to 2000 Hz by 50 at 3 kN, book phase.
 fn book_sweep_plan() -> SweepPlan {
     SweepPlan::new(
@@ -136,5 +182,5 @@ fn map(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, contact, stepping, spectra, sweep, map);
+criterion_group!(benches, contact, stepping, teeth, spectra, sweep, map);
 criterion_main!(benches);

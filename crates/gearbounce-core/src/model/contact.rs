@@ -95,13 +95,21 @@ fn active_lines<const OFFSETS: bool>(
     max_i: &mut f64,
 ) -> usize {
     let mut n_active = 0;
-    for (j, &gap) in line_gap_m.iter().enumerate() {
-        let pitch_m = if OFFSETS { ccp_m + offsets_m[j] } else { ccp_m };
+    let mut take = |j: usize, pitch_m: f64, gap: f64| {
         if !keep_all && pitch_m < gap - LINE_SKIP_MARGIN_M {
             *max_i = larger(*max_i, pitch_m - gap);
         } else {
             active[n_active] = j;
             n_active += 1;
+        }
+    };
+    if OFFSETS {
+        for (j, (&gap, &o)) in line_gap_m.iter().zip(offsets_m).enumerate() {
+            take(j, ccp_m + o, gap);
+        }
+    } else {
+        for (j, &gap) in line_gap_m.iter().enumerate() {
+            take(j, ccp_m, gap);
         }
     }
     n_active
@@ -445,7 +453,7 @@ impl ContactModel {
         let mis = &self.misalignment_shift_m;
         match interference_m {
             Some(out) if out.len() >= self.lines * self.slices => self
-                .evaluate_lanes_with::<true, true>(
+                .evaluate_lanes_with::<true, true, false>(
                     ccp_m,
                     damping,
                     mis,
@@ -455,7 +463,7 @@ impl ContactModel {
                     &mut [],
                     out,
                 ),
-            _ => self.evaluate_lanes_with::<false, true>(
+            _ => self.evaluate_lanes_with::<false, true, false>(
                 ccp_m,
                 damping,
                 mis,
@@ -618,7 +626,7 @@ impl ContactModel {
         line_gap_m: &[f64],
         out: &mut [f64],
     ) -> ContactForce {
-        self.evaluate_lanes_with::<STORE, false>(
+        self.evaluate_lanes_with::<STORE, false, false>(
             pitch_m,
             damping_m,
             misalignment_m,
@@ -634,13 +642,14 @@ impl ContactModel {
     /// interference `offsets_m[j]` (m) added to every slice of line `j` (a
     /// tooth pair's pitch deviation): the pitch interference of the line is
     /// `pitch_m + offsets_m[j]`, and then the same operations in the same
-    /// order, so that zero offsets give the same bits as none; and the force
-    /// each line carries written to `line_force_n` (N, one per line; the
-    /// total is summed as always, by slice, apart from these).
+    /// order, so that zero offsets give the same bits as none; and, when
+    /// `LINES`, the force each line carries written to `line_force_n` (N,
+    /// one per line; the total is summed as always, by slice, apart from
+    /// these).
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // indexed lane loops vectorise here
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn evaluate_lanes_with<const STORE: bool, const TEETH: bool>(
+    pub(crate) fn evaluate_lanes_with<const STORE: bool, const TEETH: bool, const LINES: bool>(
         &self,
         pitch_m: f64,
         damping_m: f64,
@@ -663,10 +672,18 @@ impl ContactModel {
             &mut max_i,
         );
         let active = &active[..n_active];
+        // Each active line's pitch interference, when `TEETH`.
+        let mut active_pitch = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
+        if TEETH {
+            for (p, &j) in active_pitch.iter_mut().zip(active) {
+                *p = pitch_m + offsets_m.get(j).copied().unwrap_or(0.0);
+            }
+        }
+        let active_pitch = &active_pitch[..n_active];
         let mut lanes_max = [f64::NEG_INFINITY; 4];
         let mut touching = [0u64; 4];
         let mut total = 0.0;
-        // Each line's equivalent interference, in lanes, when `TEETH`.
+        // Each line's equivalent interference, in lanes, when `LINES`.
         let mut line_lanes = [[0.0f64; 4]; crate::config::MAX_CONTACT_LINES as usize];
         let groups = s / 4;
         for g in 0..groups {
@@ -679,9 +696,8 @@ impl ContactModel {
                 }
             }
             let mut column = [0.0f64; 4];
-            for &j in active {
+            for (&j, &line_pitch) in active.iter().zip(active_pitch) {
                 if TEETH {
-                    let line_pitch = pitch_m + offsets_m[j];
                     for l in 0..4 {
                         pitch[l] = line_pitch + mis[l];
                     }
@@ -693,10 +709,10 @@ impl ContactModel {
                     let hit = mask(delta[l] > 0.0);
                     let e = f64::from_bits(hit & (delta[l] + damping_m).to_bits());
                     column[l] += e;
-                    if TEETH {
+                    touching[l] += hit & 1;
+                    if LINES {
                         line_lanes[j][l] += e;
                     }
-                    touching[l] += hit & 1;
                     lanes_max[l] = larger(lanes_max[l], delta[l]);
                 }
                 if STORE {
@@ -714,17 +730,13 @@ impl ContactModel {
         // The last slices, fewer than four, one at a time.
         for i in 4 * groups..s {
             let mut column = 0.0;
-            for &j in active {
-                let line_pitch = if TEETH {
-                    pitch_m + offsets_m[j]
-                } else {
-                    pitch_m
-                };
+            for (&j, &teeth_pitch) in active.iter().zip(active_pitch) {
+                let line_pitch = if TEETH { teeth_pitch } else { pitch_m };
                 let delta = line_pitch + misalignment_m[i] - relief_m[j * s + i];
                 if delta > 0.0 {
                     column += delta + damping_m;
                     count += 1;
-                    if TEETH {
+                    if LINES {
                         line_lanes[j][0] += delta + damping_m;
                     }
                 }
@@ -735,10 +747,14 @@ impl ContactModel {
             }
             total += column;
         }
-        if TEETH {
+        if LINES {
             let per_m = self.tooth_stiffness_n_per_m2 * self.slice_width_m;
-            for (f, lanes) in line_force_n.iter_mut().zip(&line_lanes) {
-                *f = (lanes[0] + lanes[1] + lanes[2] + lanes[3]) * per_m;
+            line_force_n.fill(0.0);
+            for &j in active {
+                let v = &line_lanes[j];
+                if let Some(f) = line_force_n.get_mut(j) {
+                    *f = (v[0] + v[1] + v[2] + v[3]) * per_m;
+                }
             }
         }
         ContactForce {
@@ -746,32 +762,6 @@ impl ContactModel {
             slices_in_contact: count as u32,
             max_interference_m: max_i,
         }
-    }
-
-    /// The line whose slices come nearest to touching, or touch deepest:
-    /// the line of the largest local interference, for pitch interference
-    /// `pitch_m` (m), the flank's misalignment terms, the relief pattern
-    /// and, when given, each line's further interference (m). Used at the
-    /// instants contact is lost or made, to name the pair of teeth.
-    pub fn deepest_line(
-        &self,
-        pitch_m: f64,
-        misalignment_m: &[f64],
-        relief_m: &[f64],
-        offsets_m: Option<&[f64]>,
-    ) -> usize {
-        let s = self.slices;
-        let mut best = (f64::NEG_INFINITY, 0);
-        for j in 0..self.lines {
-            let line_pitch = pitch_m + offsets_m.and_then(|o| o.get(j)).copied().unwrap_or(0.0);
-            for i in 0..s {
-                let delta = line_pitch + misalignment_m[i] - relief_m[j * s + i];
-                if delta > best.0 {
-                    best = (delta, j);
-                }
-            }
-        }
-        best.1
     }
 
     /// Equivalent interference (m) of one slice given its signed local

@@ -149,6 +149,25 @@ impl ToothMesh {
         self.pair_on_line(cycle, line.unwrap_or(0))
     }
 
+    /// The pair that follows `pair` into the mesh: the next tooth of each
+    /// gear.
+    #[inline]
+    pub fn next_pair(&self, pair: ToothPair) -> ToothPair {
+        let next = |t: u32, z: u32| if t >= z { 1 } else { t + 1 };
+        ToothPair {
+            pinion: next(pair.pinion, self.teeth.pinion()),
+            wheel: next(pair.wheel, self.teeth.wheel()),
+        }
+    }
+
+    /// The lines of offset 0 and of offset −1 (the pitch line in the first
+    /// and second half of a cycle; either stands in for the other when
+    /// only one is modelled).
+    pub fn pitch_lines(&self) -> [usize; 2] {
+        let [a, b] = self.pitch_lines;
+        [a.or(b).unwrap_or(0), b.or(a).unwrap_or(0)]
+    }
+
     /// The pitch deviation each line's pair adds to its interference in
     /// cycle `cycle` (m), into `out` (one per line); zeros without errors.
     pub fn line_errors_m(&self, cycle: u64, out: &mut [f64]) {
@@ -191,8 +210,10 @@ impl ToothMesh {
             .is_none_or(|e| e.pinion_runout.0 == 0.0 && e.wheel_runout.0 == 0.0)
     }
 
-    /// The cumulative pitch deviation of pinion tooth `tooth` (1-based) and
-    /// of wheel tooth `tooth` (m), 0 without errors.
+    /// The pitch deviation a pair adds to the interference of its line:
+    /// its pinion tooth's and its wheel tooth's cumulative deviations (m),
+    /// 0 without errors.
+    #[inline]
     pub fn pitch_deviation_m(&self, pair: ToothPair) -> f64 {
         self.errors.as_ref().map_or(0.0, |e| {
             e.pinion_pitch_m[pair.pinion as usize - 1] + e.wheel_pitch_m[pair.wheel as usize - 1]

@@ -35,6 +35,10 @@ impl Observer for MemoryRecorder {
     fn wants_interference(&self) -> bool {
         self.keep_interference
     }
+    /// A run kept in memory keeps its teeth's analysis too.
+    fn wants_tooth_analysis(&self) -> bool {
+        true
+    }
     fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
         self.rows.reserve(info.total_steps as usize + 1);
         self.info = Some(info.clone());

@@ -96,6 +96,8 @@ pub struct Simulation {
     /// Each gear's runout over its revolution, tabulated per whole-step
     /// position (pinion, wheel), when the steps per mesh are whole.
     runout_table: Option<(Vec<f64>, Vec<f64>)>,
+    /// The mesh frequency simulated at the start (Hz).
+    start_frequency_hz: f64,
 }
 
 /// How the mesh position advances with the steps.
@@ -111,6 +113,20 @@ pub enum MeshClock {
         /// Relative change of the frequency per step, `(f1 − f0)/(f0·N)`.
         alpha: f64,
     },
+}
+
+/// The line of the largest `pitch + offset − gap` (m; the first of
+/// equals): the line whose deepest slice comes nearest to touching.
+#[inline]
+fn deepest(pitch_m: f64, offsets_m: &[f64], line_gap_m: &[f64]) -> usize {
+    let mut best = (f64::NEG_INFINITY, 0);
+    for (j, (&o, &g)) in offsets_m.iter().zip(line_gap_m).enumerate() {
+        let m = pitch_m + o - g;
+        if m > best.0 {
+            best = (m, j);
+        }
+    }
+    best.1
 }
 
 /// Largest runout table built per gear (entries).
@@ -176,7 +192,12 @@ impl ReliefTable {
     /// The pattern at whole-step position `position` (1-based).
     #[inline]
     fn at(&self, position: f64) -> Pattern<'_> {
-        let p = position as usize - 1;
+        self.at_index(position as usize - 1)
+    }
+
+    /// The pattern at position index `p` (0-based: position `p + 1`).
+    #[inline]
+    fn at_index(&self, p: usize) -> Pattern<'_> {
         let lines = p * self.lines..(p + 1) * self.lines;
         Pattern {
             relief_m: &self.relief_m[p * self.per_position..(p + 1) * self.per_position],
@@ -230,6 +251,7 @@ impl Simulation {
             clock: MeshClock::Steady,
             teeth,
             runout_table,
+            start_frequency_hz: design.simulated_frequency_hz(),
         }
     }
 
@@ -263,7 +285,7 @@ impl Simulation {
     /// The mesh frequency at instant `index` (Hz): steady, or on the ramp.
     #[inline]
     pub fn mesh_frequency_at_hz(&self, index: u64) -> f64 {
-        let f0 = self.design.simulated_frequency_hz();
+        let f0 = self.start_frequency_hz;
         match self.clock {
             MeshClock::Steady => f0,
             MeshClock::Ramp { alpha } => f0 * (1.0 + alpha * index as f64),
@@ -481,7 +503,7 @@ impl Simulation {
         // The shaft orders of a steady run (a ramp's are its order map).
         if let Some(t) = &self.teeth {
             summarizer.count_teeth(t.teeth());
-            if !ramp {
+            if !ramp && observer.wants_tooth_analysis() {
                 summarizer.keep_force_for_shaft_orders(t.teeth(), self.steps_per_mesh);
             }
         }
@@ -498,7 +520,15 @@ impl Simulation {
         // (zeros without errors: the same bits) and gives each line's force.
         let teeth_on = teeth.is_some();
         let errors_on = teeth.is_some_and(ToothMesh::has_errors);
+        let runout_on = errors_on && teeth.is_some_and(|t| !t.runout_is_zero());
+        // Each line's force, for each tooth's largest load, when asked.
+        let line_loads = teeth_on && observer.wants_tooth_analysis();
         let mut line_force = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
+
+        // Each line's largest force in the cycle so far, after settling:
+        // handed to its pair of teeth when the cycle ends.
+        let mut line_peak = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
+        let settle = self.design.settle_steps();
         let mut line_pairs = [ToothPair {
             pinion: 0,
             wheel: 0,
@@ -508,15 +538,44 @@ impl Simulation {
         let mut line_err = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
         let mut back_line_err = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
         let mut err_cycle = u64::MAX;
-        // The pair on the pitch line, for the (cycle, half) it was found in.
-        let mut pitch_pair: Option<(u64, bool, ToothPair)> = None;
+        // Both gears' runout at each position of the cycle, from their
+        // tables: each cycle's row, summed once.
+        let mut runout_row = vec![
+            0.0f64;
+            if runout_on {
+                p_steps.max(1.0) as usize
+            } else {
+                0
+            }
+        ];
+        // The pairs on the pitch line in the first and second half of the
+        // cycle (from the cycle's pairs).
+        let mut pitch_pairs = [ToothPair {
+            pinion: 0,
+            wheel: 0,
+        }; 2];
+        let half_cycle = 0.5 * p_steps;
+        let f0 = self.start_frequency_hz;
+        // The index of the position in its cycle, on a steady clock.
+        let steady = !ramp;
+        let (mut index_cycle, mut position_index) = (u64::MAX, 0usize);
         loop {
             // Instant k: the state after k steps; its force drives step k+1.
             let ccp = state.pitch_interference_m();
             let ccpv = state.relative_velocity_m_per_s();
             let (cycle, position) = self.mesh_cycle_and_position(first_step + k + 1);
             let shift = c.mesh_shift_m(position, p_steps);
+            // On a steady clock of whole steps per mesh the position counts
+            // up by one a step within a cycle: its index is kept, not
+            // converted from the position each step.
+            if cycle != index_cycle {
+                index_cycle = cycle;
+                position_index = (position as usize).saturating_sub(1);
+            } else {
+                position_index += 1;
+            }
             let step_pattern = match &self.relief_table {
+                Some(t) if steady => t.at_index(position_index),
                 Some(t) if position.fract() == 0.0 => t.at(position),
                 _ => {
                     c.relief_pattern_lanes(shift, &mut relief_buf, &mut gap_buf);
@@ -535,25 +594,46 @@ impl Simulation {
             let mut pitch = ccp;
             if let Some(t) = teeth {
                 if cycle != err_cycle {
-                    t.line_errors_m(cycle, &mut line_err[..lines]);
+                    if line_loads && err_cycle != u64::MAX {
+                        summarizer.tooth_peaks(&line_pairs[..lines], &line_peak[..lines]);
+                        line_peak = [0.0; crate::config::MAX_CONTACT_LINES as usize];
+                    }
+                    if err_cycle != u64::MAX && cycle == err_cycle + 1 {
+                        // The next cycle: every pair moves on a line and the
+                        // next pair enters on the first.
+                        line_pairs.copy_within(0..lines - 1, 1);
+                        line_err.copy_within(0..lines - 1, 1);
+                        line_pairs[0] = t.next_pair(line_pairs[0]);
+                        line_err[0] = t.pitch_deviation_m(line_pairs[0]);
+                    } else {
+                        t.line_errors_m(cycle, &mut line_err[..lines]);
+                        for (j, p) in line_pairs.iter_mut().enumerate().take(lines) {
+                            *p = t.pair_on_line(cycle, j);
+                        }
+                    }
                     for (b, e) in back_line_err.iter_mut().zip(&line_err).take(lines) {
                         *b = -e;
                     }
-                    for (j, p) in line_pairs.iter_mut().enumerate().take(lines) {
-                        *p = t.pair_on_line(cycle, j);
+                    let [first, second] = t.pitch_lines();
+                    pitch_pairs = [line_pairs[first], line_pairs[second]];
+                    if let (true, Some((pinion, wheel))) = (runout_on && steady, &self.runout_table)
+                    {
+                        let per = runout_row.len();
+                        let a = (cycle % u64::from(t.teeth().pinion())) as usize * per;
+                        let b = (cycle % u64::from(t.teeth().wheel())) as usize * per;
+                        for (r, (p, w)) in runout_row
+                            .iter_mut()
+                            .zip(pinion[a..a + per].iter().zip(&wheel[b..b + per]))
+                        {
+                            *r = p + w;
+                        }
                     }
                     err_cycle = cycle;
                 }
             }
-            if let (true, Some(t)) = (errors_on, teeth) {
+            if let (true, Some(t)) = (runout_on, teeth) {
                 let runout = match &self.runout_table {
-                    Some((pinion, wheel)) if position.fract() == 0.0 => {
-                        let at = |table: &[f64], z: u32| {
-                            let z = u64::from(z);
-                            table[((cycle % z) * p_steps as u64) as usize + position as usize - 1]
-                        };
-                        at(pinion, t.teeth().pinion()) + at(wheel, t.teeth().wheel())
-                    }
+                    Some(_) if steady => runout_row[position_index],
                     _ => t.runout_m(cycle, position / p_steps),
                 };
                 pitch = ccp + runout;
@@ -562,31 +642,52 @@ impl Simulation {
             let mis = &c.misalignment_shift_m();
             let (relief, gap) = (step_pattern.relief_m, step_pattern.line_gap_m);
             let offsets = &line_err[..lines];
-            let contact = match (want_pattern, teeth_on) {
-                (true, false) => {
+            let lf = &mut line_force[..lines];
+            let contact = match (want_pattern, errors_on, line_loads) {
+                (true, false, false) => {
                     c.evaluate_lanes::<true>(pitch, damping, mis, relief, gap, &mut pattern)
                 }
-                (false, false) => {
+                (false, false, false) => {
                     c.evaluate_lanes::<false>(pitch, damping, mis, relief, gap, &mut [])
                 }
-                (true, true) => c.evaluate_lanes_with::<true, true>(
+                (true, true, false) => c.evaluate_lanes_with::<true, true, false>(
                     pitch,
                     damping,
                     mis,
                     relief,
                     gap,
                     offsets,
-                    &mut line_force[..lines],
+                    &mut [],
                     &mut pattern,
                 ),
-                (false, true) => c.evaluate_lanes_with::<false, true>(
+                (false, true, false) => c.evaluate_lanes_with::<false, true, false>(
                     pitch,
                     damping,
                     mis,
                     relief,
                     gap,
                     offsets,
-                    &mut line_force[..lines],
+                    &mut [],
+                    &mut [],
+                ),
+                (true, _, true) => c.evaluate_lanes_with::<true, true, true>(
+                    pitch,
+                    damping,
+                    mis,
+                    relief,
+                    gap,
+                    offsets,
+                    lf,
+                    &mut pattern,
+                ),
+                (false, _, true) => c.evaluate_lanes_with::<false, true, true>(
+                    pitch,
+                    damping,
+                    mis,
+                    relief,
+                    gap,
+                    offsets,
+                    lf,
                     &mut [],
                 ),
             };
@@ -611,7 +712,7 @@ impl Simulation {
                         (false, false) => {
                             c.evaluate_lanes::<false>(bp, damping, mis, relief, gap, &mut [])
                         }
-                        (true, true) => c.evaluate_lanes_with::<true, true>(
+                        (true, true) => c.evaluate_lanes_with::<true, true, false>(
                             bp,
                             damping,
                             mis,
@@ -621,7 +722,7 @@ impl Simulation {
                             &mut [],
                             &mut back_pattern,
                         ),
-                        (false, true) => c.evaluate_lanes_with::<false, true>(
+                        (false, true) => c.evaluate_lanes_with::<false, true, false>(
                             bp,
                             damping,
                             mis,
@@ -640,31 +741,27 @@ impl Simulation {
             let mut tooth_pair = None;
             let mut event_pair = None;
             let mut back_event_pair = None;
-            if let Some(t) = teeth {
-                let second_half = position > 0.5 * p_steps;
-                let pair = match pitch_pair {
-                    Some((cy, half, pair)) if cy == cycle && half == second_half => pair,
-                    _ => {
-                        let pair = t.pitch_pair(cycle, position / p_steps);
-                        pitch_pair = Some((cycle, second_half, pair));
-                        pair
-                    }
-                };
-                tooth_pair = Some(pair);
-                let errs = errors_on.then_some(offsets);
+            if teeth_on {
+                tooth_pair = Some(pitch_pairs[usize::from(position > half_cycle)]);
+                // A line's deepest slice is where its relief less the
+                // misalignment is least (its gap): the line nearest to
+                // touching, or touching deepest, is the one of the largest
+                // `pitch + error − gap`.
                 if (contact.slices_in_contact > 0) != summarizer.in_contact() {
-                    let line = c.deepest_line(pitch, mis, relief, errs);
-                    event_pair = Some(t.pair_on_line(cycle, line));
+                    event_pair = Some(line_pairs[deepest(pitch, offsets, gap)]);
                 }
                 if let Some(bp) = back_pitch {
                     if (back_contact.slices_in_contact > 0) != summarizer.back_in_contact() {
-                        let errs = errors_on.then_some(back_offsets);
-                        let line = c.deepest_line(bp, c.back_misalignment_shift_m(), relief, errs);
-                        back_event_pair = Some(t.pair_on_line(cycle, line));
+                        let gap = step_pattern.back_line_gap_m;
+                        back_event_pair = Some(line_pairs[deepest(bp, back_offsets, gap)]);
                     }
                 }
             }
-            let mesh_frequency_hz = self.mesh_frequency_at_hz(first_step + k);
+            let mesh_frequency_hz = if ramp {
+                self.mesh_frequency_at_hz(first_step + k)
+            } else {
+                f0
+            };
             let is_last = k == n_steps || termination != Termination::Completed;
             summarizer.sample(
                 k,
@@ -679,8 +776,15 @@ impl Simulation {
                     mesh_frequency_hz: ramp.then_some(mesh_frequency_hz),
                 },
             );
-            if teeth_on {
-                summarizer.sample_lines(k, &line_pairs[..lines], &line_force[..lines]);
+            if line_loads && k >= settle {
+                for (p, &f) in line_peak.iter_mut().zip(&line_force[..lines]) {
+                    if f > *p {
+                        *p = f;
+                    }
+                }
+                if is_last {
+                    summarizer.tooth_peaks(&line_pairs[..lines], &line_peak[..lines]);
+                }
             }
             if let Some(b) = back {
                 summarizer.sample_back(

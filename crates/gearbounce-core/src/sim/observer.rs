@@ -103,6 +103,13 @@ pub trait Observer {
     fn wants_interference(&self) -> bool {
         false
     }
+    /// Whether the run's summary should carry, for a design whose teeth are
+    /// numbered, each tooth's own largest load (the force of every line at
+    /// every step) and the shaft orders (spectra and revolution averages, a
+    /// transform of the whole settled stretch at the end).
+    fn wants_tooth_analysis(&self) -> bool {
+        false
+    }
     /// Called once before the first sample.
     fn begin(&mut self, _info: &RunInfo) -> Result<(), ObserverError> {
         Ok(())
@@ -149,6 +156,9 @@ pub struct Fanout<'a> {
 impl Observer for Fanout<'_> {
     fn wants_interference(&self) -> bool {
         self.observers.iter().any(|o| o.wants_interference())
+    }
+    fn wants_tooth_analysis(&self) -> bool {
+        self.observers.iter().any(|o| o.wants_tooth_analysis())
     }
     fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
         self.observers.iter_mut().try_for_each(|o| o.begin(info))

@@ -263,7 +263,9 @@ pub struct Summarizer {
     back_in_contact: bool,
     /// The teeth and the steps per mesh, when the contact force is kept for
     /// the shaft orders.
-    teeth: Option<(Teeth, f64)>,
+    shaft_orders: Option<(Teeth, f64)>,
+    /// The teeth, when they are numbered.
+    teeth: Option<Teeth>,
     /// Contact force after settling (N), alongside `pinion_um`, when kept.
     force_n: Vec<f64>,
     /// The largest load each pinion and each wheel tooth carried after
@@ -311,23 +313,20 @@ impl Summarizer {
             back_open: None,
             back_instants: 0,
             back_in_contact: false,
+            shaft_orders: None,
             teeth: None,
             force_n: Vec::new(),
             tooth_peak_n: None,
         }
     }
 
-    /// Takes the force each line carried at instant `index` (N) with the
-    /// pair of teeth on it: each tooth's largest load after settling.
-    #[inline]
-    pub fn sample_lines(&mut self, index: u64, pairs: &[ToothPair], line_force_n: &[f64]) {
-        if index < self.settle_steps {
-            return;
-        }
+    /// Takes each line's largest force over a mesh cycle after settling
+    /// (N) with the pair of teeth it carried: each tooth's largest load.
+    pub fn tooth_peaks(&mut self, pairs: &[ToothPair], line_peak_n: &[f64]) {
         let Some((pinion, wheel)) = self.tooth_peak_n.as_mut() else {
             return;
         };
-        for (p, &f) in pairs.iter().zip(line_force_n) {
+        for (p, &f) in pairs.iter().zip(line_peak_n) {
             let a = &mut pinion[p.pinion as usize - 1];
             *a = larger_of(*a, f);
             let b = &mut wheel[p.wheel as usize - 1];
@@ -338,7 +337,7 @@ impl Summarizer {
     /// Keeps the contact force after settling too, for the shaft orders of
     /// a design with `teeth` (bounded like the pinion's displacement).
     pub fn keep_force_for_shaft_orders(&mut self, teeth: Teeth, steps_per_mesh: f64) {
-        self.teeth = Some((teeth, steps_per_mesh));
+        self.shaft_orders = Some((teeth, steps_per_mesh));
         self.count_teeth(teeth);
         self.force_n.reserve(self.pinion_um.capacity());
     }
@@ -346,6 +345,7 @@ impl Summarizer {
     /// Keeps each tooth's largest load, for a design with `teeth` (see
     /// [`Summarizer::sample_lines`]).
     pub fn count_teeth(&mut self, teeth: Teeth) {
+        self.teeth = Some(teeth);
         if self.tooth_peak_n.is_none() {
             self.tooth_peak_n = Some((
                 vec![0.0; teeth.pinion() as usize],
@@ -428,7 +428,7 @@ impl Summarizer {
         }
         if index >= self.settle_steps {
             let x_um = pinion_lateral_m * 1e6;
-            let keep_force = self.teeth.is_some();
+            let keep_force = self.shaft_orders.is_some();
             if self.pinion_um.len() < MAX_SPECTRUM_SAMPLES {
                 self.pinion_um.push(x_um);
                 if keep_force {
@@ -541,7 +541,7 @@ impl Summarizer {
             self.pinion_support_n_per_m / 1e6,
             &self.expected_cycles_per_sample,
         );
-        let shaft = self.teeth.map(|(teeth, steps_per_mesh)| {
+        let shaft = self.shaft_orders.map(|(teeth, steps_per_mesh)| {
             let bearing_n: Vec<f64> = self
                 .pinion_um
                 .iter()
@@ -572,7 +572,7 @@ impl Summarizer {
                 self.out_of_contact as f64 / self.samples as f64
             },
             loss_of_contact_events: self.events.len(),
-            teeth: self.teeth.map(|(t, _)| TeethSummary {
+            teeth: self.teeth.map(|t| TeethSummary {
                 pinion_teeth: t.pinion(),
                 wheel_teeth: t.wheel(),
                 per_tooth: PerTooth::of_events(
