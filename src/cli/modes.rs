@@ -113,11 +113,7 @@ pub fn modes(args: &ModesArgs) -> Result<()> {
     }
     for (case, k, system) in [
         ("mean mesh stiffness at the static load", mean_k, None),
-        (
-            "full contact: stiffest of 200 mesh positions at the static load",
-            max_k,
-            None,
-        ),
+        (gearbounce::linear::FULL_CONTACT_CASE, max_k, None),
         (
             "every modelled slice in contact (the stability bound)",
             all.mesh_stiffness_n_per_m,
@@ -130,6 +126,17 @@ pub fn modes(args: &ModesArgs) -> Result<()> {
         let system = system.unwrap_or_else(|| LinearSystem::new(&design, k, c));
         print_analysis(&ModeAnalysis::new(&design, case, k, c)?, &system);
     }
+    // The teeth apart: the shafts on their bearings alone.
+    let apart: Vec<String> = gearbounce::linear::campbell_lines(&design)?
+        .iter()
+        .filter(|l| l.case == gearbounce::linear::SEPARATED_CASE)
+        .map(|l| format!("mode {} {:.1} Hz", l.mode, l.frequency_hz))
+        .collect();
+    println!(
+        "\n{}: {} (the pair turning freely at 0 Hz left out)",
+        gearbounce::linear::SEPARATED_CASE,
+        apart.join(", ")
+    );
     println!(
         "\ntime step {:.1} µs: {}",
         design.run().time_step_s() * 1e6,

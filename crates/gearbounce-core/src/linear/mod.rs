@@ -135,3 +135,51 @@ pub fn check_time_step(
         book_rule_s: advice,
     }))
 }
+
+/// The case of the Campbell lines in full contact, as `modes` names it.
+pub const FULL_CONTACT_CASE: &str =
+    "full contact: stiffest of 200 mesh positions at the static load";
+/// The case of the Campbell lines with the teeth apart.
+pub const SEPARATED_CASE: &str = "separated: teeth apart, no mesh stiffness or damping";
+/// Natural frequencies below this (Hz) are the pair turning as a rigid
+/// body, not lines worth drawing.
+const RIGID_BODY_HZ: f64 = 1e-3;
+
+/// A natural frequency of the pair drawn across a run-up's waterfall (a
+/// Campbell line): constant in frequency whatever the speed.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CampbellLine {
+    /// The mesh stiffness it belongs to: [`FULL_CONTACT_CASE`] or
+    /// [`SEPARATED_CASE`].
+    pub case: String,
+    /// The mode's number in its case (1 is the lowest, as `modes` counts).
+    pub mode: usize,
+    /// Undamped natural frequency (Hz).
+    pub frequency_hz: f64,
+}
+
+/// The undamped natural frequencies of `design` in full contact (the
+/// stiffest mesh position at the static load, with its contact damping)
+/// and with the teeth apart (no mesh stiffness), the rigid-body turning
+/// left out: the Campbell lines of a run-up.
+pub fn campbell_lines(design: &Design) -> Result<Vec<CampbellLine>, LinearError> {
+    let contact = ContactModel::new(design.mesh());
+    let k = full_contact_stiffness_n_per_m(design);
+    let c = k / contact.tooth_stiffness_n_per_m2() * contact.tooth_damping_n_s_per_m2();
+    let mut out = Vec::new();
+    for (case, system) in [
+        (FULL_CONTACT_CASE, LinearSystem::new(design, k, c)),
+        (SEPARATED_CASE, LinearSystem::new(design, 0.0, 0.0)),
+    ] {
+        for (i, m) in system.modes()?.iter().enumerate() {
+            if m.natural_frequency_hz > RIGID_BODY_HZ {
+                out.push(CampbellLine {
+                    case: case.to_string(),
+                    mode: i + 1,
+                    frequency_hz: m.natural_frequency_hz,
+                });
+            }
+        }
+    }
+    Ok(out)
+}

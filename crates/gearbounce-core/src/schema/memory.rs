@@ -39,6 +39,10 @@ impl Observer for MemoryRecorder {
     fn wants_tooth_analysis(&self) -> bool {
         true
     }
+    /// And a run-up's order analysis.
+    fn wants_order_analysis(&self) -> bool {
+        true
+    }
     fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
         self.rows.reserve(info.total_steps as usize + 1);
         self.info = Some(info.clone());

@@ -4,14 +4,17 @@
 //! code itself writes nothing anywhere.
 
 pub mod observer;
+pub mod orders;
+pub mod runup;
 pub mod shaft;
 pub(crate) mod spectrum;
 pub(crate) mod summary;
 
 pub use observer::{Fanout, NoObserver, Observer, ObserverError, RunInfo, Sample, Termination};
 pub use summary::{
-    BackFlankEvent, BackFlankSummary, ContactEvent, ImpactRegime, PerTooth, RunSummary,
-    TeethSummary, ToothStats, MAX_SPECTRUM_SAMPLES,
+    bounce_bands, BackFlankEvent, BackFlankSummary, ContactEvent, ImpactRegime, PerTooth,
+    RunSummary, RunupSummary, TeethSummary, ToothStats, BAND_GAP_MESHES, MAX_ORDER_SAMPLES,
+    MAX_SPECTRUM_SAMPLES,
 };
 pub(crate) use summary::{Context, Summarizer};
 
@@ -500,6 +503,24 @@ impl Simulation {
             &self.expected_response_hz(),
         );
         let ramp = matches!(self.clock, MeshClock::Ramp { .. });
+        if let MeshClock::Ramp { .. } = self.clock {
+            let seconds = n_steps as f64 * dt;
+            // The order analysis, when wanted: windows of whole pinion
+            // revolutions with the teeth numbered, the natural frequencies
+            // to draw across it (none when the linear analysis fails).
+            let analysis = observer.wants_order_analysis().then(|| {
+                (
+                    orders::window_meshes(self.design.teeth().map(|t| t.pinion())),
+                    crate::linear::campbell_lines(&self.design).unwrap_or_default(),
+                )
+            });
+            summarizer.ramp(
+                self.start_frequency_hz,
+                self.mesh_frequency_at_hz(n_steps),
+                seconds,
+                analysis,
+            );
+        }
         // The shaft orders of a steady run (a ramp's are its order map).
         if let Some(t) = &self.teeth {
             summarizer.count_teeth(t.teeth());
@@ -774,8 +795,16 @@ impl Simulation {
                 Context {
                     pair: event_pair,
                     mesh_frequency_hz: ramp.then_some(mesh_frequency_hz),
+                    mesh_cycles: ramp.then(|| self.clock_steps(first_step + k) / p_steps),
                 },
             );
+            if ramp {
+                summarizer.sample_ramp(
+                    (first_step + k) as f64 * dt,
+                    self.pair.pinion_bearing_force_n(&state),
+                    ccp,
+                );
+            }
             if line_loads && k >= settle {
                 for (p, &f) in line_peak.iter_mut().zip(&line_force[..lines]) {
                     if f > *p {
@@ -796,6 +825,7 @@ impl Simulation {
                     Context {
                         pair: back_event_pair,
                         mesh_frequency_hz: ramp.then_some(mesh_frequency_hz),
+                        mesh_cycles: None,
                     },
                 );
             }

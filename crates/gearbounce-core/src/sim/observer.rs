@@ -110,6 +110,12 @@ pub trait Observer {
     fn wants_tooth_analysis(&self) -> bool {
         false
     }
+    /// Whether the run's summary should carry, for a run-up or coast-down,
+    /// its order analysis (the signals of every instant resampled onto the
+    /// mesh angle and transformed at the end).
+    fn wants_order_analysis(&self) -> bool {
+        false
+    }
     /// Called once before the first sample.
     fn begin(&mut self, _info: &RunInfo) -> Result<(), ObserverError> {
         Ok(())
@@ -159,6 +165,9 @@ impl Observer for Fanout<'_> {
     }
     fn wants_tooth_analysis(&self) -> bool {
         self.observers.iter().any(|o| o.wants_tooth_analysis())
+    }
+    fn wants_order_analysis(&self) -> bool {
+        self.observers.iter().any(|o| o.wants_order_analysis())
     }
     fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
         self.observers.iter_mut().try_for_each(|o| o.begin(info))

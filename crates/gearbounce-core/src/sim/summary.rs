@@ -18,7 +18,9 @@ pub const MAX_SPECTRUM_SAMPLES: usize = 1 << 21;
 use serde::{Deserialize, Serialize};
 
 use crate::config::Teeth;
+use crate::linear::CampbellLine;
 use crate::model::ToothPair;
+use crate::sim::orders::{OrderAnalysis, Signal};
 use crate::sim::shaft::{Gear, ShaftAnalysis};
 
 /// What the march knows of an instant beyond its figures: the pair of
@@ -31,7 +33,63 @@ pub(crate) struct Context {
     pub pair: Option<ToothPair>,
     /// The mesh frequency (Hz), on a ramp.
     pub mesh_frequency_hz: Option<f64>,
+    /// The mesh phase at this instant (mesh cycles from the start), on a
+    /// ramp.
+    pub mesh_cycles: Option<f64>,
 }
+
+/// The run-up's share of a run's figures: where in frequency the teeth
+/// part, and the peak force and where it happened.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunupSummary {
+    /// Mesh frequency at the start (Hz).
+    pub from_hz: f64,
+    /// Mesh frequency at the end (Hz).
+    pub to_hz: f64,
+    /// Length of the ramp (s).
+    pub seconds: f64,
+    /// The frequency bands in which the teeth part (Hz, each from where
+    /// contact is first lost to where it last returns, in the order the
+    /// ramp meets them): losses of contact less than
+    /// [`BAND_GAP_MESHES`] meshes apart belong to one band.
+    pub bounce_bands_hz: Vec<[f64; 2]>,
+    /// Peak contact force after settling (N).
+    pub max_contact_force_n: f64,
+    /// Mesh frequency at the peak (Hz).
+    pub max_force_frequency_hz: f64,
+    /// The order analysis of the contact force, the pinion bearing force
+    /// and the pitch-point interference, when an observer wanted it (its
+    /// maps travel beside the summary in the recordings).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orders: Option<OrderAnalysis>,
+    /// Why the order analysis is missing, when it was wanted and could not
+    /// be made (a ramp shorter than one window, say).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orders_error: Option<String>,
+    /// The natural frequencies drawn across the waterfall (full contact
+    /// and separated), with the order analysis.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub campbell: Vec<CampbellLine>,
+}
+
+/// Mesh periods of contact between two losses of contact that still count
+/// them as one bounce band of a run-up.
+pub const BAND_GAP_MESHES: f64 = 20.0;
+
+/// The run-up signals kept for the order analysis: per instant, time, mesh
+/// phase and the three signals analysed.
+#[derive(Debug, Clone, Default)]
+struct RampRecord {
+    time_s: Vec<f64>,
+    mesh_cycles: Vec<f64>,
+    force_n: Vec<f64>,
+    bearing_n: Vec<f64>,
+    pitch_um: Vec<f64>,
+}
+
+/// Most instants of a run-up kept for its order analysis (about 160 MB);
+/// a longer ramp is analysed over its first this many.
+pub const MAX_ORDER_SAMPLES: usize = 1 << 22;
 
 /// One stretch of time during which no slice on any line touches.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -178,6 +236,10 @@ pub struct RunSummary {
     /// The back flanks' contacts, for a design with backlash.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub back_flank: Option<BackFlankSummary>,
+    /// Where the teeth part on a run-up or coast-down, its peak and its
+    /// order analysis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runup: Option<Box<RunupSummary>>,
     /// What each tooth did and the strongest shaft-order sidebands, for a
     /// design that numbers its teeth.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -271,6 +333,15 @@ pub struct Summarizer {
     /// The largest load each pinion and each wheel tooth carried after
     /// settling (N), when the teeth are numbered.
     tooth_peak_n: Option<(Vec<f64>, Vec<f64>)>,
+    /// A ramp's ends (Hz) and length (s), when the run is one.
+    ramp: Option<(f64, f64, f64)>,
+    /// A ramp's analysis plan, when wanted: mesh cycles per window and the
+    /// Campbell lines.
+    ramp_analysis: Option<(usize, Vec<CampbellLine>)>,
+    /// The mesh frequency at the peak force (Hz), on a ramp.
+    max_force_hz: f64,
+    /// A ramp's signals, when its order analysis is wanted.
+    ramp_record: Option<RampRecord>,
 }
 
 impl Summarizer {
@@ -317,6 +388,41 @@ impl Summarizer {
             teeth: None,
             force_n: Vec::new(),
             tooth_peak_n: None,
+            ramp: None,
+            ramp_analysis: None,
+            max_force_hz: 0.0,
+            ramp_record: None,
+        }
+    }
+
+    /// Marks the run as a ramp from `from_hz` to `to_hz` (Hz) over
+    /// `seconds` (s); with `analysis` (mesh cycles per window, Campbell
+    /// lines), keeps its signals for the order analysis.
+    pub fn ramp(
+        &mut self,
+        from_hz: f64,
+        to_hz: f64,
+        seconds: f64,
+        analysis: Option<(usize, Vec<CampbellLine>)>,
+    ) {
+        self.ramp = Some((from_hz, to_hz, seconds));
+        if analysis.is_some() {
+            self.ramp_record = Some(RampRecord::default());
+        }
+        self.ramp_analysis = analysis;
+    }
+
+    /// Takes a ramp's instant for its order analysis: time (s), the pinion
+    /// bearing force (N) and the pitch-point interference (m); the force
+    /// and phase come with [`Summarizer::sample`].
+    #[inline]
+    pub fn sample_ramp(&mut self, time_s: f64, bearing_n: f64, pitch_m: f64) {
+        if let Some(r) = self.ramp_record.as_mut() {
+            if r.time_s.len() < MAX_ORDER_SAMPLES {
+                r.time_s.push(time_s);
+                r.bearing_n.push(bearing_n);
+                r.pitch_um.push(pitch_m * 1e6);
+            }
         }
     }
 
@@ -425,6 +531,15 @@ impl Summarizer {
     ) {
         if !is_last && index + 1 >= self.settle_steps && force_n > self.max_force_n {
             self.max_force_n = force_n;
+            if let Some(f) = context.mesh_frequency_hz {
+                self.max_force_hz = f;
+            }
+        }
+        if let (Some(r), Some(cycles)) = (self.ramp_record.as_mut(), context.mesh_cycles) {
+            if r.mesh_cycles.len() < MAX_ORDER_SAMPLES {
+                r.mesh_cycles.push(cycles);
+                r.force_n.push(force_n);
+            }
         }
         if index >= self.settle_steps {
             let x_um = pinion_lateral_m * 1e6;
@@ -557,7 +672,54 @@ impl Summarizer {
                 teeth,
             ))
         });
+        let (window_meshes, campbell) = self.ramp_analysis.take().unwrap_or_default();
+        let analysed = self.ramp_record.take().map(|r| {
+            let n = r.time_s.len().min(r.mesh_cycles.len());
+            let signals = [
+                Signal {
+                    name: "contact_force_n",
+                    values: &r.force_n[..n],
+                },
+                Signal {
+                    name: "pinion_bearing_force_n",
+                    values: &r.bearing_n[..n],
+                },
+                Signal {
+                    name: "pitch_interference_um",
+                    values: &r.pitch_um[..n],
+                },
+            ];
+            crate::sim::orders::analyse(
+                &r.time_s[..n],
+                &r.mesh_cycles[..n],
+                &signals,
+                window_meshes,
+            )
+        });
+        let runup = self.ramp.map(|(from_hz, to_hz, seconds)| {
+            let (orders, orders_error) = match analysed {
+                Some(Ok(a)) => (Some(a), None),
+                Some(Err(e)) => (None, Some(e.to_string())),
+                None => (None, None),
+            };
+            Box::new(RunupSummary {
+                from_hz,
+                to_hz,
+                seconds,
+                bounce_bands_hz: bounce_bands(&self.events),
+                max_contact_force_n,
+                max_force_frequency_hz: self.max_force_hz,
+                campbell: if orders.is_some() {
+                    campbell
+                } else {
+                    Vec::new()
+                },
+                orders,
+                orders_error,
+            })
+        });
         RunSummary {
+            runup,
             steps,
             time_step_s: self.time_step_s,
             simulated_frequency_hz: self.simulated_frequency_hz,
@@ -731,4 +893,27 @@ fn larger_of(a: f64, b: f64) -> f64 {
     } else {
         a
     }
+}
+
+/// The frequency bands of a ramp's losses of contact: each event from the
+/// frequency contact was lost at to the one it returned at, merged with
+/// the next when contact lasted less than [`BAND_GAP_MESHES`] meshes in
+/// between; in the ramp's order.
+pub fn bounce_bands(events: &[ContactEvent]) -> Vec<[f64; 2]> {
+    let mut bands: Vec<[f64; 2]> = Vec::new();
+    let mut last_end_s: Option<f64> = None;
+    for e in events {
+        let Some(start_hz) = e.start_frequency_hz else {
+            continue;
+        };
+        let end_hz = e.impact_frequency_hz.unwrap_or(start_hz);
+        let end_s = e.impact_time_s.unwrap_or(e.start_time_s + e.duration_s);
+        let close = last_end_s.is_some_and(|t| (e.start_time_s - t) * start_hz < BAND_GAP_MESHES);
+        match bands.last_mut() {
+            Some(b) if close => b[1] = end_hz,
+            _ => bands.push([start_hz, end_hz]),
+        }
+        last_end_s = Some(end_s);
+    }
+    bands
 }
