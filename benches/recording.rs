@@ -40,6 +40,7 @@ fn record(c: &mut Criterion) {
                 design_values: Vec::new(),
                 teeth: None,
                 first_tab: None,
+                ramp: false,
             };
             let file = std::fs::File::create(&out).expect("file");
             let mut rec = RrdRecorder::new(file, &out, meta, ContactModel::new(design.mesh()))

@@ -27,7 +27,10 @@ trap 'rm -rf "$out"' EXIT
 ./target/release/gearbounce run configs/smith-helical.toml --set mesh.backlash_m=100e-6 --set run.mean_load_n=500 --set run.mesh_frequency_hz=1150 --rrd "$out/back.rrd" --no-mcap >/dev/null
 ./target/release/gearbounce sweep configs/smith-helical.toml --loads 3000,6000 --from 600 --to 1000 --step 100 --rrd "$out/map.rrd" --no-mcap >/dev/null
 ./target/release/gearbounce study configs/studies/relief-harris.toml --out "$out/study" >/dev/null
-for rrd in book back map study/study; do
+./target/release/gearbounce runup configs/runup.toml --from 400 --to 1400 --seconds 2 --rrd "$out/runup.rrd" --csv "$out/runup.csv" >/dev/null
+./target/release/gearbounce orders "$out/runup.csv" --pinion-teeth 37 --rrd "$out/orders.rrd" >/dev/null
+./target/release/gearbounce run configs/pitch-errors.toml --rrd "$out/teeth.rrd" --no-mcap >/dev/null
+for rrd in book back map study/study runup orders teeth; do
   for v in "$venv" "$newest"; do
     echo "rerun $("$v/bin/rerun" --version 2>/dev/null | head -1 | awk '{print $2}') rrd verify $rrd.rrd"
     "$v/bin/rerun" rrd verify "$out/$rrd.rrd"
@@ -60,4 +63,30 @@ for r in rows:
     assert (str(d["rank"]) if d["rank"] is not None else "") == r["rank"], (d, r)
     assert d["metrics"]["worst_dynamic_factor"] == float(r["worst_dynamic_factor"]), (d, r)
 print(f"study mcap: {len(designs)} designs decoded, ranks and metrics equal designs.csv")
+PY
+# The run-up's order maps, decoded by the ROS 2 decoder, have the shape its
+# summary's axes say.
+"$venv/bin/python" - "$out/runup.mcap" <<'PY'
+import json, sys
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+arrays, summary = {}, None
+with open(sys.argv[1], "rb") as f:
+    reader = make_reader(f, decoder_factories=[DecoderFactory()])
+    for schema, channel, message, ros in reader.iter_decoded_messages():
+        if channel.topic.startswith("/orders/"):
+            arrays[channel.topic] = ros
+        elif channel.topic == "/gearbounce/summary":
+            summary = json.loads(ros.data)
+orders = summary["summary"]["runup"]["orders"]
+windows = len(orders["speeds_hz"])
+assert windows > 10, windows
+for s in orders["signals"]:
+    for array, axis in (("order_map", "orders"), ("waterfall", "frequencies_hz")):
+        a = arrays[f"/orders/{s['name']}/{array}"]
+        dims = [(d.label, d.size) for d in a.layout.dim]
+        assert dims[0] == ("window", windows) and dims[1][1] == len(orders[axis]), (array, dims)
+        assert len(a.data) == windows * len(orders[axis])
+        assert max(a.data) > 0 and min(a.data) >= 0
+print(f"run-up mcap: {len(arrays)} order arrays of {windows} windows decoded, shapes as the summary says")
 PY

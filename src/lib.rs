@@ -6,7 +6,7 @@
 //! names ([`config`], [`model`], [`linear`], [`sim`], [`schema`],
 //! [`sweep`], [`study`]). This crate adds what touches files, each layer
 //! using only those before it (see `ARCHITECTURE.md`): [`output`]
-//! (checked, locked, atomically committed files) → [`format`] (every
+//! (checked, locked, atomically committed files) → [`mod@format`] (every
 //! container: the `.rrd` stream, the MCAP writer, the CDR codec, and the
 //! readers' framing checks) → [`record`] (per-step writers of one run) →
 //! [`products`] (recordings and tables of derived results) → [`archive`]

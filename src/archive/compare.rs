@@ -1,7 +1,9 @@
 //! Comparison of archived recordings, from the files alone: design
 //! parameters that differ, summary figures against the first file, trace
 //! differences on a common time base, matched events, and for sweeps the
-//! curves at common frequencies and where the bounce ranges lie.
+//! curves at common frequencies and where the bounce ranges lie; for
+//! run-ups (simulated, or a table's order analysis) the bands where the
+//! teeth part and the peak of every tracked order.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -159,6 +161,91 @@ pub struct Comparison {
     /// first study's rank (studies).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub study_rows: Vec<StudyRow>,
+    /// Each run-up's bands and order peaks (run-ups and order analyses of
+    /// tables), in file order.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub runups: Vec<RunupRow>,
+}
+
+/// One run-up of a comparison: where its teeth part and where each
+/// tracked order peaks.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunupRow {
+    /// File.
+    pub label: String,
+    /// `simulated` (a `runup` recording) or `table` (`orders`).
+    pub source: String,
+    /// Mesh frequency at the start (Hz).
+    pub from_hz: f64,
+    /// Mesh frequency at the end (Hz).
+    pub to_hz: f64,
+    /// Bands where the teeth were apart (Hz, in the order met); `None` for
+    /// a table without a contact force.
+    pub bounce_bands_hz: Option<Vec<[f64; 2]>>,
+    /// The peak of each signal's tracked orders.
+    pub peaks: Vec<OrderPeak>,
+}
+
+/// The largest amplitude of one tracked order of one signal over a run-up.
+#[derive(Debug, Clone, Serialize)]
+pub struct OrderPeak {
+    /// The signal, with its unit.
+    pub signal: String,
+    /// The mesh order.
+    pub order: f64,
+    /// Its largest amplitude (the signal's unit).
+    pub amplitude: f64,
+    /// The speed of the window where it is largest (mesh frequency, Hz).
+    pub speed_hz: f64,
+}
+
+/// The peaks of every tracked order of every signal of `a`.
+pub fn order_peaks(a: &crate::sim::orders::OrderAnalysis) -> Vec<OrderPeak> {
+    let mut out = Vec::new();
+    for s in &a.signals {
+        for (o, track) in a.tracked_orders.iter().zip(&s.tracks) {
+            let best = track
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.is_finite())
+                .max_by(|x, y| x.1.total_cmp(y.1));
+            if let Some((w, v)) = best {
+                out.push(OrderPeak {
+                    signal: s.name.clone(),
+                    order: *o,
+                    amplitude: *v,
+                    speed_hz: a.speeds_hz.get(w).copied().unwrap_or(f64::NAN),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The run-up row of a recording: a run-up run or a table's analysis.
+fn runup_row(label: &str, a: &Archived) -> Option<RunupRow> {
+    match a {
+        Archived::Run(r) => {
+            let u = r.summary.runup.as_ref()?;
+            Some(RunupRow {
+                label: label.to_string(),
+                source: "simulated".into(),
+                from_hz: u.from_hz,
+                to_hz: u.to_hz,
+                bounce_bands_hz: Some(u.bounce_bands_hz.clone()),
+                peaks: u.orders.as_ref().map(order_peaks).unwrap_or_default(),
+            })
+        }
+        Archived::Orders(o) => Some(RunupRow {
+            label: label.to_string(),
+            source: "table".into(),
+            from_hz: o.runup.from_hz,
+            to_hz: o.runup.to_hz,
+            bounce_bands_hz: o.runup.bounce_bands_hz.clone(),
+            peaks: order_peaks(&o.runup.orders),
+        }),
+        _ => None,
+    }
 }
 
 /// Why files cannot be compared.
@@ -180,6 +267,14 @@ pub enum CompareError {
         run: PathBuf,
         /// A sweep file.
         sweep: PathBuf,
+    },
+    /// A table's order analysis against a recording that is not a run-up.
+    #[error("{orders} is the order analysis of a table and {other} is not a run-up: compare it with run-ups and other tables' analyses")]
+    MixedOrders {
+        /// The order analysis file.
+        orders: PathBuf,
+        /// The other file.
+        other: PathBuf,
     },
     /// A study against a run or a sweep.
     #[error("{study} is a study and {other} is not: compare studies with studies")]
@@ -212,7 +307,9 @@ pub fn load(paths: &[PathBuf], max_file_bytes: u64) -> Result<Vec<Labelled>, Com
     if paths.len() < 2 {
         return Err(CompareError::TooFew);
     }
-    paths
+    // Read side by side; the error reported is the first file's in the
+    // order given, whichever thread met it first.
+    let read: Vec<Result<Labelled, CompareError>> = paths
         .par_iter()
         .map(|p| {
             Ok(Labelled {
@@ -230,7 +327,8 @@ pub fn load(paths: &[PathBuf], max_file_bytes: u64) -> Result<Vec<Labelled>, Com
                 )?,
             })
         })
-        .collect()
+        .collect();
+    read.into_iter().collect()
 }
 
 fn flatten_config(text: &str) -> BTreeMap<String, String> {
@@ -424,6 +522,7 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
         sweep_rows: Vec::new(),
         bounce_ranges: Vec::new(),
         study_rows: Vec::new(),
+        runups: Vec::new(),
     }
 }
 
@@ -512,6 +611,7 @@ fn compare_sweeps(files: &[(&str, &ArchivedSweep)]) -> Comparison {
         sweep_rows: rows,
         bounce_ranges: ranges,
         study_rows: Vec::new(),
+        runups: Vec::new(),
     }
 }
 
@@ -631,6 +731,7 @@ fn compare_studies(files: &[(&str, &StudySummary)]) -> Comparison {
         sweep_rows: Vec::new(),
         bounce_ranges: Vec::new(),
         study_rows,
+        runups: Vec::new(),
     }
 }
 
@@ -656,6 +757,36 @@ pub fn compare(files: &[Labelled]) -> Result<Comparison, CompareError> {
             other: find(false),
         });
     }
+    let runups: Vec<RunupRow> = files
+        .iter()
+        .filter_map(|f| runup_row(&f.label, &f.archived))
+        .collect();
+    if let Some(table) = files.iter().find(|f| f.archived.as_orders().is_some()) {
+        if let Some(other) = files
+            .iter()
+            .find(|f| runup_row(&f.label, &f.archived).is_none())
+        {
+            return Err(CompareError::MixedOrders {
+                orders: table.path.clone(),
+                other: other.path.clone(),
+            });
+        }
+        return Ok(Comparison {
+            kind: "run-up".into(),
+            files: files.iter().map(|f| f.label.clone()).collect(),
+            design_differences: Vec::new(),
+            figures: Vec::new(),
+            traces: Vec::new(),
+            different_time_base: Vec::new(),
+            events: Vec::new(),
+            back_events: Vec::new(),
+            pair_events: Vec::new(),
+            sweep_rows: Vec::new(),
+            bounce_ranges: Vec::new(),
+            study_rows: Vec::new(),
+            runups,
+        });
+    }
     let runs: Vec<(&str, &ArchivedRun)> = files
         .iter()
         .filter_map(|f| Some((f.label.as_str(), f.archived.as_run()?)))
@@ -672,7 +803,14 @@ pub fn compare(files: &[Labelled]) -> Result<Comparison, CompareError> {
             .unwrap_or_default()
     };
     match (runs.len(), sweeps.len()) {
-        (_, 0) => Ok(compare_runs(&runs)),
+        (_, 0) => {
+            let mut c = compare_runs(&runs);
+            if runups.len() == runs.len() {
+                c.kind = "run-up".into();
+                c.runups = runups;
+            }
+            Ok(c)
+        }
         (0, _) => Ok(compare_sweeps(&sweeps)),
         _ => Err(CompareError::Mixed {
             run: path_of(|a| a.as_run().is_some()),

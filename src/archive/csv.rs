@@ -7,6 +7,7 @@ use std::path::Path;
 use super::ArchiveError;
 use crate::schema::trace::{CsvColumns, CSV_BACK_COLUMNS, CSV_COLUMNS};
 use crate::schema::TraceRow;
+use crate::sim::orders::Table;
 
 /// Reads a trace CSV written by [`crate::record::csv::CsvRecorder`].
 pub fn read_trace(path: &Path) -> Result<Vec<TraceRow>, ArchiveError> {
@@ -102,4 +103,78 @@ pub fn read_trace_with_columns(path: &Path) -> Result<(Vec<TraceRow>, CsvColumns
         rows.push(row);
     }
     Ok((rows, groups))
+}
+
+/// Most bytes of a table read for its order analysis (1 GiB): the
+/// numbers take at most four times that in memory.
+pub const MAX_TABLE_BYTES: u64 = 1 << 30;
+
+/// Reads a table of numbers with a header line (a measured run-up, or any
+/// trace CSV): every field a number, every line as long as the header, at
+/// most `max_rows` rows and `max_bytes` bytes (both checked as it reads, so
+/// that a file growing meanwhile cannot take more).
+pub fn read_table(path: &Path, max_bytes: u64, max_rows: usize) -> Result<Table, ArchiveError> {
+    let input = super::open_regular(path)?;
+    let bad = |message: String| ArchiveError::Unreadable {
+        path: path.to_path_buf(),
+        message,
+    };
+    if input.len > max_bytes {
+        return Err(ArchiveError::TooLarge {
+            path: path.to_path_buf(),
+            bytes: input.len,
+            limit: max_bytes,
+        });
+    }
+    let reader = BufReader::new(input.file.take(max_bytes));
+    let mut table = Table::default();
+    for (n, line) in reader.lines().enumerate() {
+        let line = line.map_err(|e| bad(e.to_string()))?;
+        let line = line.trim_end_matches('\r');
+        if n == 0 {
+            table.names = line.split(',').map(|s| s.trim().to_string()).collect();
+            if table.names.iter().any(String::is_empty) {
+                return Err(bad(format!(
+                    "line 1: an empty column name in the header {line:?}"
+                )));
+            }
+            table.columns = vec![Vec::new(); table.names.len()];
+            continue;
+        }
+        if line.trim().is_empty() {
+            continue;
+        }
+        if n > max_rows {
+            return Err(bad(format!(
+                "more than {max_rows} rows: the order analysis takes at most that many instants (resample the record)"
+            )));
+        }
+        let mut fields = 0;
+        for (k, f) in line.split(',').enumerate() {
+            fields += 1;
+            let Some(column) = table.columns.get_mut(k) else {
+                continue;
+            };
+            let v: f64 = f.trim().parse().map_err(|_| {
+                bad(format!(
+                    "line {}: column {} is not a number: {:?}",
+                    n + 1,
+                    table.names[k],
+                    f
+                ))
+            })?;
+            column.push(v);
+        }
+        if fields != table.names.len() {
+            return Err(bad(format!(
+                "line {}: expected {} fields as in the header, found {fields}",
+                n + 1,
+                table.names.len()
+            )));
+        }
+    }
+    if table.names.is_empty() {
+        return Err(bad("it is empty: no header line".to_string()));
+    }
+    Ok(table)
 }

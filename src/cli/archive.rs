@@ -9,7 +9,7 @@ use clap::Args;
 use gearbounce::archive::compare::{compare, load, Comparison, EventMatch};
 use gearbounce::archive::{self, Archived, ArchivedRun, ReadOptions, DEFAULT_MAX_FILE_BYTES};
 use gearbounce::output::{Completion, Format, OutputPlan};
-use gearbounce::products::overlay::OverlayProduct;
+use gearbounce::products::overlay::{OverlayProduct, TracksOverlayProduct};
 use gearbounce::schema::TraceRow;
 
 /// Arguments of `gearbounce inspect`.
@@ -388,6 +388,40 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
                 s.pinion_bearing_force_pp_n
             );
             println!("  loss-of-contact events: {}", s.loss_of_contact_events);
+            if let Some(u) = &s.runup {
+                let z = design_value(&r, "pinion_teeth");
+                let z = (z.is_finite() && z >= 1.0).then_some(z as u32);
+                let rpm = |f: f64| super::orders::rpm(z, f);
+                println!(
+                    "  {} from {} Hz{} to {} Hz{} in {} s; peak contact force {:.1} N at {:.1} Hz{}",
+                    if u.to_hz >= u.from_hz { "run-up" } else { "coast-down" },
+                    u.from_hz,
+                    rpm(u.from_hz),
+                    u.to_hz,
+                    rpm(u.to_hz),
+                    u.seconds,
+                    u.max_contact_force_n,
+                    u.max_force_frequency_hz,
+                    rpm(u.max_force_frequency_hz)
+                );
+                super::orders::print_bands(&u.bounce_bands_hz);
+                match (&u.orders, &u.orders_error) {
+                    (Some(a), _) => super::orders::print_analysis(a, z),
+                    (None, Some(why)) => println!("  no order analysis: {why}"),
+                    (None, None) => {}
+                }
+                if !u.campbell.is_empty() {
+                    let lines: Vec<String> = u
+                        .campbell
+                        .iter()
+                        .map(|c| format!("{:.0} Hz ({})", c.frequency_hz, c.case))
+                        .collect();
+                    println!(
+                        "  natural frequencies drawn across the waterfall: {}",
+                        lines.join(", ")
+                    );
+                }
+            }
             let pair = |p: Option<gearbounce::model::ToothPair>| {
                 p.map_or("-".to_string(), |p| format!("{}/{}", p.pinion, p.wheel))
             };
@@ -493,6 +527,21 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
                 None => {}
             }
         }
+        Archived::Orders(o) => {
+            if args.event.is_some() {
+                anyhow::bail!(
+                    "{}: --event applies to run recordings; this is the order analysis of a table",
+                    file.display()
+                );
+            }
+            println!(
+                "{}: gearbounce order analysis of a table, {} (gearbounce {})",
+                file.display(),
+                o.status,
+                o.gearbounce_version
+            );
+            super::orders::print_orders(&o.runup);
+        }
         other => anyhow::bail!(
             "{}: a recording of a kind this command cannot describe ({:?})",
             file.display(),
@@ -566,6 +615,30 @@ fn print_comparison(c: &Comparison) {
         &c.back_events,
     );
     print_pair_matches(&c.pair_events, 12);
+    if !c.runups.is_empty() {
+        println!("\nrun-ups: where the teeth part, and where each tracked order peaks:");
+        for r in &c.runups {
+            let bands = match &r.bounce_bands_hz {
+                None => "no contact force to tell".to_string(),
+                Some(b) if b.is_empty() => "in contact all the way".to_string(),
+                Some(b) => b
+                    .iter()
+                    .map(|b| format!("{:.0}–{:.0} Hz", b[0], b[1]))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            };
+            println!(
+                "  {} ({}, {:.0} → {:.0} Hz): apart {bands}",
+                r.label, r.source, r.from_hz, r.to_hz
+            );
+            for p in &r.peaks {
+                println!(
+                    "      {:<28} order {:<4} peak {:.4} at {:.1} Hz",
+                    p.signal, p.order, p.amplitude, p.speed_hz
+                );
+            }
+        }
+    }
     if !c.study_rows.is_empty() {
         println!("\ndesigns matched by factor values (rank; objective):");
         for r in &c.study_rows {
@@ -695,6 +768,35 @@ pub fn compare_files(args: &CompareArgs) -> Result<()> {
         print_comparison(&c);
     }
     if let Some((id, path)) = overlay {
+        if !c.runups.is_empty() {
+            let runups: Vec<(&str, &gearbounce::sim::orders::OrderAnalysis)> = files
+                .iter()
+                .filter_map(|f| {
+                    let a = match &f.archived {
+                        Archived::Run(r) => r.summary.runup.as_ref()?.orders.as_ref()?,
+                        Archived::Orders(o) => &o.runup.orders,
+                        _ => return None,
+                    };
+                    Some((f.label.as_str(), a))
+                })
+                .collect();
+            if runups.len() != files.len() {
+                anyhow::bail!("--rrd overlays the order tracks of run-ups, and some of these have no order analysis");
+            }
+            let mut outputs = plan.open()?;
+            gearbounce::products::save_rrd(
+                &TracksOverlayProduct { runups: &runups },
+                outputs.take_file(id)?,
+                &path,
+            )?;
+            let written = outputs.commit(Completion::Complete, &[])?;
+            if !args.json {
+                for w in written {
+                    println!("\noverlay recording: {}", w.display());
+                }
+            }
+            return Ok(());
+        }
         let runs: Vec<(&str, &[TraceRow])> = files
             .iter()
             .filter_map(|f| Some((f.label.as_str(), f.archived.as_run()?.rows.as_slice())))

@@ -4,7 +4,9 @@
 
 mod archive;
 mod modes;
+mod orders;
 mod run;
+mod runup;
 mod signals;
 mod study;
 mod sweep;
@@ -36,6 +38,12 @@ pub struct Cli {
 pub enum Command {
     /// Simulate one design at one load and mesh frequency.
     Run(run::RunArgs),
+    /// Run up or coast down through a band of mesh frequencies, with the
+    /// order analysis of the run.
+    Runup(runup::RunupArgs),
+    /// The order analysis of a run-up read from a CSV table (a rig's
+    /// measurement or a run-up's trace), recorded like a simulated one.
+    Orders(orders::OrdersArgs),
     /// Sweep the mesh frequency at one or several loads.
     Sweep(sweep::SweepArgs),
     /// Linear analysis: natural frequencies, step advice, receptances, static TE.
@@ -251,6 +259,8 @@ pub fn dispatch(cli: Cli) -> Result<()> {
     let limits = cli.limits.limits();
     match cli.command {
         Command::Run(a) => run::run(&a, &limits),
+        Command::Runup(a) => runup::runup(&a, &limits),
+        Command::Orders(a) => orders::orders(&a, &limits),
         Command::Sweep(a) => sweep::sweep(&a, &limits),
         Command::Modes(a) => modes::modes(&a),
         Command::Inspect(a) => archive::inspect(&a),

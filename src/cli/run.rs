@@ -9,6 +9,7 @@ use gearbounce::config::{Design, Limits};
 use gearbounce::model::ContactModel;
 use gearbounce::output::{Completion, Format, OutputPlan};
 use gearbounce::record::csv::CsvRecorder;
+use gearbounce::record::flank::PatternCsvRecorder;
 use gearbounce::record::mcap::McapRecorder;
 use gearbounce::record::rrd::RrdRecorder;
 use gearbounce::record::RecordingMeta;
@@ -27,6 +28,11 @@ pub struct RunArgs {
     /// Write the per-step trace to this CSV file.
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
+    /// Write the contact pattern on the flank (every slice × bin of the
+    /// path of contact after settling: mean and peak load, share in
+    /// contact) to this CSV file.
+    #[arg(long, value_name = "PATH")]
+    pub pattern_csv: Option<PathBuf>,
     /// The rerun recording.
     #[command(flatten)]
     pub rrd: RrdOutput,
@@ -169,7 +175,11 @@ pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
     if let Some(n) = args.hunting_periods {
         design = with_hunting_periods(design, n)?;
     }
-    let tabs = gearbounce::record::rrd::run_tabs(design.teeth().is_some());
+    let tabs = gearbounce::record::rrd::run_tabs(gearbounce::record::rrd::RunLayout {
+        backlash: design.mesh().backlash_m().is_some(),
+        teeth: design.teeth().is_some(),
+        ramp: false,
+    });
     if let Some(t) = &args.open_tab {
         if !tabs.contains(&t.as_str()) {
             anyhow::bail!(
@@ -195,129 +205,47 @@ pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
             anyhow::bail!("--print-pattern {step}: the run has steps 1 to {total}");
         }
     }
-    // Outputs and work, checked before anything runs.
-    let stem = design.recording_stem();
-    let mut plan = OutputPlan::new();
-    plan.input(&args.design.config);
-    let rrd = args.rrd.declare(&mut plan, format!("{stem}.rrd"));
-    let mcap = args
-        .mcap
-        .declare(&mut plan, &args.rrd, format!("{stem}.mcap"));
-    let csv = args
-        .csv
-        .as_ref()
-        .map(|p| (plan.output("--csv", p, Format::Csv), p.clone()));
-    let values = design.values_per_instant();
-    let instants = total + 1;
-    let mut work = design.work();
-    for (format, present) in [
-        (Format::Rrd, rrd.is_some()),
-        (Format::Mcap, mcap.is_some()),
-        (Format::Csv, csv.is_some()),
-    ] {
-        if present {
-            work = work.writing(recording_bytes(format, instants, values));
-        }
-    }
+    let mut extra_work = None;
     if args.check_step {
-        // The check repeats the run at half the step: twice the steps.
-        work = work.plus(gearbounce::config::Work::of_steps(2 * total, values));
+        // The check repeats the run at half the time step: twice the steps.
+        extra_work = Some(gearbounce::config::Work::of_steps(
+            2 * total,
+            design.values_per_instant(),
+        ));
     }
-    limits.check(
-        &format!(
-            "the run (run.meshes = {} of {} steps at run.mesh_frequency_hz = {} and run.time_step_s = {})",
-            design.run().meshes(),
-            design.steps_per_mesh(),
-            design.run().mesh_frequency_hz(),
-            design.run().time_step_s()
-        ),
-        &work,
-    )?;
-    // Signals from here on finish the files, even while they are opened.
-    let stop = super::stop_flag();
-    let mut outputs = plan.open()?;
     let mut meta = RecordingMeta::of(&design);
     meta.first_tab = args.open_tab.clone();
     let contact = sim.contact().clone();
-    let mut rrd_rec = match &rrd {
-        Some((id, path)) => Some(RrdRecorder::new(
-            outputs.take_file(*id)?,
-            path,
-            meta.clone(),
-            contact.clone(),
-        )?),
-        None => None,
-    };
-    let mut mcap_rec = match &mcap {
-        Some((id, path)) => Some(McapRecorder::new(
-            outputs.take_file(*id)?,
-            path,
-            &meta,
-            &contact,
-        )?),
-        None => None,
-    };
-    let mut csv_rec = match &csv {
-        Some((id, path)) => Some(CsvRecorder::new(outputs.take_file(*id)?, path)),
-        None => None,
-    };
     let mut pattern = args.print_pattern.map(|step| PatternCapture {
         step,
         contact: contact.clone(),
         captured: None,
     });
-    let mut fan = Fanout::default();
-    if let Some(r) = rrd_rec.as_mut() {
-        fan.observers.push(r);
-    }
-    if let Some(m) = mcap_rec.as_mut() {
-        fan.observers.push(m);
-    }
-    if let Some(c) = csv_rec.as_mut() {
-        fan.observers.push(c);
-    }
-    if let Some(p) = pattern.as_mut() {
-        fan.observers.push(p);
-    }
-    let outcome = sim.run(&mut fan, Some(&stop));
-    drop(fan);
-    drop((rrd_rec, mcap_rec, csv_rec));
-    let outcome = match outcome {
-        Ok(o) => o,
-        Err(SimError::Diverged {
-            step,
-            time_s,
-            limit_m,
-            limit_m_per_s,
-            time_step_s,
-            summary,
-        }) => {
-            // A diverged run keeps what it computed, under names that say so.
-            let written = outputs.commit(Completion::Failed, &[])?;
-            print_summary(&design, &summary, Termination::Diverged { step });
-            super::print_written("trace", &written);
-            let cause = SimError::Diverged {
-                step,
-                time_s,
-                limit_m,
-                limit_m_per_s,
-                time_step_s,
-                summary,
-            };
-            return Err(explain_divergence(&design, cause));
-        }
-        Err(e) => return Err(e.into()),
-    };
-    let completion = match outcome.termination {
-        Termination::Completed => Completion::Complete,
-        _ => Completion::Interrupted,
-    };
-    let written = outputs.commit(completion, &[])?;
-    print_summary(&design, &outcome.summary, outcome.termination);
-    super::print_written("trace", &written);
-    if let Termination::Interrupted { steps_taken } = outcome.termination {
-        return Err(super::Interrupted::now(format!("after {steps_taken} steps")).into());
-    }
+    let outcome = record(
+        Recorded {
+            design: &design,
+            sim,
+            config: &args.design.config,
+            stem: design.recording_stem(),
+            csv: args.csv.as_ref(),
+            pattern_csv: args.pattern_csv.as_ref(),
+            rrd: &args.rrd,
+            mcap: &args.mcap,
+            meta,
+            extra_work,
+            what: format!(
+                "the run (run.meshes = {} of {} steps at run.mesh_frequency_hz = {} and run.time_step_s = {})",
+                design.run().meshes(),
+                design.steps_per_mesh(),
+                design.run().mesh_frequency_hz(),
+                design.run().time_step_s()
+            ),
+        },
+        limits,
+        pattern.as_mut().map(|p| p as &mut dyn Observer),
+        &|summary, termination| print_summary(&design, summary, termination),
+    )?;
+    let stop = super::stop_flag();
     if args.check_step {
         let half = design
             .with_time_step_s(design.run().time_step_s() / 2.0)
@@ -361,6 +289,168 @@ pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// A simulation to run with its outputs: what [`record`] needs.
+pub(super) struct Recorded<'a> {
+    /// The design (for the divergence advice and the step check).
+    pub design: &'a Design,
+    /// The simulation, ready to step.
+    pub sim: Simulation,
+    /// The config file, an input no output may replace.
+    pub config: &'a std::path::Path,
+    /// The default file name of the recordings, without extension.
+    pub stem: String,
+    /// The trace CSV, when asked for.
+    pub csv: Option<&'a PathBuf>,
+    /// The flank pattern's CSV, when asked for.
+    pub pattern_csv: Option<&'a PathBuf>,
+    /// The `.rrd` options.
+    pub rrd: &'a RrdOutput,
+    /// The `.mcap` options.
+    pub mcap: &'a McapOutput,
+    /// What the recordings say about themselves.
+    pub meta: RecordingMeta,
+    /// Work beyond the simulation itself (a check run), counted in the
+    /// limits.
+    pub extra_work: Option<gearbounce::config::Work>,
+    /// The work in words, for a refusal by the limits.
+    pub what: String,
+}
+
+/// Runs `r.sim` into its outputs: the outputs and the work checked before
+/// anything runs, SIGINT and SIGTERM ending the run with its files marked
+/// interrupted, a divergence with them marked failed. `report` prints the
+/// figures before the files' names. Returns the outcome of a completed
+/// run; an interrupted or diverged one is an error.
+pub(super) fn record(
+    r: Recorded<'_>,
+    limits: &Limits,
+    extra: Option<&mut dyn Observer>,
+    report: &dyn Fn(&RunSummary, Termination),
+) -> Result<gearbounce::sim::RunOutcome> {
+    let Recorded {
+        design,
+        sim,
+        config,
+        stem,
+        csv,
+        pattern_csv,
+        rrd,
+        mcap,
+        meta,
+        extra_work,
+        what,
+    } = r;
+    let mut plan = OutputPlan::new();
+    plan.input(config);
+    let rrd_out = rrd.declare(&mut plan, format!("{stem}.rrd"));
+    let mcap_out = mcap.declare(&mut plan, rrd, format!("{stem}.mcap"));
+    let csv = csv.map(|p| (plan.output("--csv", p, Format::Csv), p.clone()));
+    let pattern_csv =
+        pattern_csv.map(|p| (plan.output("--pattern-csv", p, Format::Csv), p.clone()));
+    let values = design.values_per_instant();
+    let instants = sim.total_steps() + 1;
+    let mut work = gearbounce::config::Work::of_steps(sim.total_steps(), values);
+    for (format, present) in [
+        (Format::Rrd, rrd_out.is_some()),
+        (Format::Mcap, mcap_out.is_some()),
+        (Format::Csv, csv.is_some()),
+    ] {
+        if present {
+            work = work.writing(recording_bytes(format, instants, values));
+        }
+    }
+    if let Some(w) = extra_work {
+        work = work.plus(w);
+    }
+    limits.check(&what, &work)?;
+    // Signals from here on finish the files, even while they are opened.
+    let stop = super::stop_flag();
+    let mut outputs = plan.open()?;
+    let contact = sim.contact().clone();
+    let mut rrd_rec = match &rrd_out {
+        Some((id, path)) => Some(RrdRecorder::new(
+            outputs.take_file(*id)?,
+            path,
+            meta.clone(),
+            contact.clone(),
+        )?),
+        None => None,
+    };
+    let mut mcap_rec = match &mcap_out {
+        Some((id, path)) => Some(McapRecorder::new(
+            outputs.take_file(*id)?,
+            path,
+            &meta,
+            &contact,
+        )?),
+        None => None,
+    };
+    let mut csv_rec = match &csv {
+        Some((id, path)) => Some(CsvRecorder::new(outputs.take_file(*id)?, path)),
+        None => None,
+    };
+    let mut pattern_rec = match &pattern_csv {
+        Some((id, path)) => Some(PatternCsvRecorder::new(outputs.take_file(*id)?, path)),
+        None => None,
+    };
+    let mut fan = Fanout::default();
+    if let Some(r) = rrd_rec.as_mut() {
+        fan.observers.push(r);
+    }
+    if let Some(m) = mcap_rec.as_mut() {
+        fan.observers.push(m);
+    }
+    if let Some(c) = csv_rec.as_mut() {
+        fan.observers.push(c);
+    }
+    if let Some(c) = pattern_rec.as_mut() {
+        fan.observers.push(c);
+    }
+    if let Some(x) = extra {
+        fan.observers.push(x);
+    }
+    let outcome = sim.run(&mut fan, Some(&stop));
+    drop(fan);
+    drop((rrd_rec, mcap_rec, csv_rec, pattern_rec));
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(SimError::Diverged {
+            step,
+            time_s,
+            limit_m,
+            limit_m_per_s,
+            time_step_s,
+            summary,
+        }) => {
+            // A diverged run keeps what it computed, under names that say so.
+            let written = outputs.commit(Completion::Failed, &[])?;
+            report(&summary, Termination::Diverged { step });
+            super::print_written("trace", &written);
+            let cause = SimError::Diverged {
+                step,
+                time_s,
+                limit_m,
+                limit_m_per_s,
+                time_step_s,
+                summary,
+            };
+            return Err(explain_divergence(design, cause));
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let completion = match outcome.termination {
+        Termination::Completed => Completion::Complete,
+        _ => Completion::Interrupted,
+    };
+    let written = outputs.commit(completion, &[])?;
+    report(&outcome.summary, outcome.termination);
+    super::print_written("trace", &written);
+    if let Termination::Interrupted { steps_taken } = outcome.termination {
+        return Err(super::Interrupted::now(format!("after {steps_taken} steps")).into());
+    }
+    Ok(outcome)
 }
 
 /// A divergence, with what the time step has to do with it.

@@ -1,7 +1,7 @@
 //! Recordings read back from disk: what a recording holds once read
 //! ([`ArchivedRun`], [`ArchivedSweep`]), why one could not be read
 //! ([`ArchiveError`]), how much to read ([`ReadOptions`]), and the guard
-//! every other crate's decoder runs under ([`guarded`]). The readers of
+//! every other crate's decoder runs under (`guarded`). The readers of
 //! each container are [`crate::format::rrd::read`] and
 //! [`crate::format::mcap::read`]. Only regular files are opened (a FIFO or
 //! a device is refused before it could block), every file is bounded in
@@ -270,6 +270,20 @@ pub struct ArchivedSweep {
     pub truncated: bool,
 }
 
+/// The order analysis of a table (`gearbounce orders`) as read back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArchivedOrders {
+    /// The name it goes by (the table's file name).
+    pub variant: String,
+    /// gearbounce version that wrote it.
+    pub gearbounce_version: String,
+    /// `complete`.
+    pub status: String,
+    /// The analysis, its order maps and waterfalls included (left empty
+    /// where the file lost them).
+    pub runup: crate::sim::orders::TableRunup,
+}
+
 /// A recording of any kind.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
@@ -280,6 +294,8 @@ pub enum Archived {
     Sweep(ArchivedSweep),
     /// A design study's designs, metrics and ranks.
     Study(Box<crate::study::StudySummary>),
+    /// The order analysis of a table.
+    Orders(Box<ArchivedOrders>),
 }
 
 impl Archived {
@@ -295,6 +311,10 @@ impl Archived {
                 path: path.to_path_buf(),
                 why: "it is a study recording, not a run".to_string(),
             }),
+            Archived::Orders(_) => Err(ArchiveError::NotGearbounce {
+                path: path.to_path_buf(),
+                why: "it is the order analysis of a table, not a run".to_string(),
+            }),
         }
     }
 
@@ -302,7 +322,7 @@ impl Archived {
     pub fn as_run(&self) -> Option<&ArchivedRun> {
         match self {
             Archived::Run(r) => Some(r),
-            Archived::Sweep(_) | Archived::Study(_) => None,
+            Archived::Sweep(_) | Archived::Study(_) | Archived::Orders(_) => None,
         }
     }
 
@@ -310,7 +330,7 @@ impl Archived {
     pub fn as_sweep(&self) -> Option<&ArchivedSweep> {
         match self {
             Archived::Sweep(s) => Some(s),
-            Archived::Run(_) | Archived::Study(_) => None,
+            Archived::Run(_) | Archived::Study(_) | Archived::Orders(_) => None,
         }
     }
 
@@ -320,7 +340,7 @@ impl Archived {
         match self {
             Archived::Run(r) => r.truncated,
             Archived::Sweep(s) => s.truncated,
-            Archived::Study(_) => false,
+            Archived::Study(_) | Archived::Orders(_) => false,
         }
     }
 
@@ -328,7 +348,15 @@ impl Archived {
     pub fn as_study(&self) -> Option<&crate::study::StudySummary> {
         match self {
             Archived::Study(s) => Some(s),
-            Archived::Run(_) | Archived::Sweep(_) => None,
+            Archived::Run(_) | Archived::Sweep(_) | Archived::Orders(_) => None,
+        }
+    }
+
+    /// The order analysis of a table, if this is one.
+    pub fn as_orders(&self) -> Option<&ArchivedOrders> {
+        match self {
+            Archived::Orders(o) => Some(o),
+            Archived::Run(_) | Archived::Sweep(_) | Archived::Study(_) => None,
         }
     }
 }

@@ -6,6 +6,7 @@
 //! files a command was handed by [`crate::output`].
 
 pub mod linear;
+pub mod orders;
 pub mod overlay;
 pub mod study;
 pub mod sweep;

@@ -79,3 +79,123 @@ impl Product for OverlayProduct<'_> {
         Ok(())
     }
 }
+
+/// Several run-ups' order tracks, each file in its own colour, against
+/// speed: one plot per signal and tracked order, for the signals any file
+/// has.
+#[derive(Debug, Clone, Copy)]
+pub struct TracksOverlayProduct<'a> {
+    /// (label, order analysis) per run-up, in order.
+    pub runups: &'a [(&'a str, &'a crate::sim::orders::OrderAnalysis)],
+}
+
+/// Tracked orders overlaid (the first two: the mesh order and its double).
+const OVERLAID_ORDERS: usize = 2;
+
+impl TracksOverlayProduct<'_> {
+    /// The signals any file has, in the order first met.
+    fn signals(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for (_, a) in self.runups {
+            for s in &a.signals {
+                if !out.contains(&s.name) {
+                    out.push(s.name.clone());
+                }
+            }
+        }
+        out
+    }
+
+    /// The orders overlaid: the first tracked orders of the first file.
+    fn orders(&self) -> Vec<f64> {
+        self.runups
+            .first()
+            .map(|(_, a)| {
+                a.tracked_orders
+                    .iter()
+                    .take(OVERLAID_ORDERS)
+                    .copied()
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+}
+
+/// The entity of one overlaid plot.
+fn tracks_entity(signal: &str, k: usize) -> String {
+    format!("/compare/tracks/{signal}/order_{}", k + 1)
+}
+
+impl Product for TracksOverlayProduct<'_> {
+    fn title(&self) -> String {
+        format!("comparison of {} run-ups", self.runups.len())
+    }
+
+    fn blueprint(&self) -> Blueprint {
+        let orders = self.orders();
+        let rows: Vec<rerun::blueprint::ContainerLike> = self
+            .signals()
+            .iter()
+            .map(|s| {
+                let views: Vec<rerun::blueprint::ContainerLike> = orders
+                    .iter()
+                    .enumerate()
+                    .map(|(k, o)| {
+                        rerun::blueprint::Spatial2DView::new(format!(
+                            "Order {o} of the {}",
+                            crate::record::signal_title(s)
+                        ))
+                        .with_origin(tracks_entity(s, k))
+                        .into()
+                    })
+                    .collect();
+                rerun::blueprint::Horizontal::new(views).into()
+            })
+            .collect();
+        Blueprint::new(Vertical::new(rows))
+    }
+
+    fn write_rrd(&self, out: &RrdStream) -> Result<(), RecordError> {
+        use crate::format::rrd::plot::{Plot, Series};
+        let (rec, path) = (out.rec(), out.path());
+        for signal in self.signals() {
+            for (k, order) in self.orders().iter().enumerate() {
+                let mut series = Vec::new();
+                for (i, (label, a)) in self.runups.iter().enumerate() {
+                    let Some(s) = a.signals.iter().find(|s| s.name == signal) else {
+                        continue;
+                    };
+                    let Some(t) = a.tracked_orders.iter().position(|o| o == order) else {
+                        continue;
+                    };
+                    let mut points: Vec<(f64, f64)> = a
+                        .speeds_hz
+                        .iter()
+                        .zip(&s.tracks[t])
+                        .map(|(x, y)| (*x, *y))
+                        .collect();
+                    points.sort_by(|p, q| p.0.total_cmp(&q.0));
+                    series.push(Series {
+                        name: format!("[{}] {label}", i + 1),
+                        rgb: PALETTE[i % PALETTE.len()],
+                        line: true,
+                        points,
+                    });
+                }
+                Plot {
+                    x_title: "speed: mesh frequency (Hz)".to_string(),
+                    y_title: format!(
+                        "order {order} amplitude, {}",
+                        crate::record::signal_title(&signal)
+                    ),
+                    series,
+                    picks: Vec::new(),
+                    y_max: None,
+                }
+                .log(rec, &tracks_entity(&signal, k))
+                .map_err(|x| RecordError::rerun(path, x))?;
+            }
+        }
+        Ok(())
+    }
+}

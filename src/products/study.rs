@@ -460,6 +460,9 @@ impl StudyProduct<'_> {
                 name: "static TE peak to peak (µm)".into(),
             },
             marks,
+            labelled_rows: None,
+            labelled_columns: None,
+            overlays: Vec::new(),
         }
         .log(rec, "/study/harris/map")?;
         rec.log_static(
@@ -514,6 +517,9 @@ impl StudyProduct<'_> {
                         name: "dynamic factor".into(),
                     },
                     marks: Vec::new(),
+                    labelled_rows: None,
+                    labelled_columns: None,
+                    overlays: Vec::new(),
                 }
                 .log(rec, &format!("/study/design_frequency/{lk}N"))
                 .map_err(e)?;

@@ -4,7 +4,7 @@
 //!   on a `mesh_frequency_hz` timeline in whole Hz), and for several loads,
 //!   maps of loads × frequencies coloured by dynamic factor and by share of
 //!   time out of contact, each drawn with its loads and frequencies written
-//!   beside it and a colour key ([`super::map`]). With the points' detail, every point's instants
+//!   beside it and a colour key ([`crate::format::rrd::map`]). With the points' detail, every point's instants
 //!   too, on the `step` and `sim_time` timelines under
 //!   `/detail/<load>N/<direction>/<frequency>Hz/` (the run recording's
 //!   scalar entities and `contact/interference_um`), written while the
@@ -150,6 +150,9 @@ impl SweepProduct<'_> {
             values: grid.into_iter().map(f64::from).collect(),
             colouring,
             marks: Vec::new(),
+            labelled_rows: None,
+            labelled_columns: None,
+            overlays: Vec::new(),
         }
     }
 }

@@ -14,6 +14,7 @@
 //! | `/teeth/pinion`, `/teeth/wheel` | `std_msgs/msg/Float64MultiArray` | with numbered teeth, at the end: tooth × figure (`impacts`, `peak_force_n`, `time_apart_s`, `peak_load_n`, `back_impacts`, `back_peak_force_n`) |
 //! | `/shaft/spectrum` | `std_msgs/msg/Float64MultiArray` | with numbered teeth, at the end: `frequency_hz`, `contact_force_n`, `bearing_force_n` × bin |
 //! | `/shaft/revolution/pinion`, `/shaft/revolution/wheel` | `std_msgs/msg/Float64MultiArray` | with numbered teeth, at the end: `angle_deg`, `contact_force_n`, `bearing_force_n` × bin, averaged over the revolutions |
+//! | `/orders/<signal>/order_map`, `/orders/<signal>/waterfall` | `std_msgs/msg/Float64MultiArray` | on a run-up, at the end: window × order and window × frequency amplitudes of the contact force, pinion bearing force and pitch-point interference (the axes and the order tracks are in the summary) |
 //!
 //! The messages are encoded, indexed and compressed on a thread of the
 //! recorder's own: the run hands it blocks of instants and carries on, so a
@@ -29,9 +30,10 @@ use crate::format::mcap::{McapFile, Schema};
 use crate::model::ContactModel;
 use crate::schema::trace::{interference_um, lines_in_contact};
 use crate::schema::{
-    key, TraceRow, BACK_FORCE, BACK_INTERFERENCE, EVENTS, INTERFERENCE, LINE_STATE, SCALAR_TRACES,
-    SHAFT, SUMMARY_TOPIC, TEETH, TOOTH_FIGURES,
+    key, TraceRow, BACK_FORCE, BACK_INTERFERENCE, EVENTS, FLANK, FLANK_QUANTITIES, INTERFERENCE,
+    LINE_STATE, ORDERS, ORDER_ARRAYS, SCALAR_TRACES, SHAFT, SUMMARY_TOPIC, TEETH, TOOTH_FIGURES,
 };
+use crate::sim::orders::RUNUP_SIGNALS;
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
 /// Instants per block handed to the writer thread.
@@ -209,6 +211,60 @@ pub struct McapRecorder {
     line_state: Vec<Option<bool>>,
     /// The channels of the teeth's arrays, with numbered teeth.
     teeth_channels: Option<[u16; 5]>,
+    /// The channels of the order analysis's arrays on a ramp: signal-major,
+    /// [`ORDER_ARRAYS`] within.
+    order_channels: Vec<u16>,
+    /// The channels of the flank pattern's cells (see [`flank_arrays`]).
+    flank_channels: Vec<u16>,
+}
+
+/// The flank pattern's cells for `channels` (flank-major,
+/// [`FLANK_QUANTITIES`] within), each bins × slices.
+fn flank_arrays(
+    channels: &[u16],
+    summary: &RunSummary,
+) -> Vec<(u16, Vec<(&'static str, u32)>, Vec<f64>)> {
+    let Some(p) = &summary.flank_pattern else {
+        return Vec::new();
+    };
+    let dims = vec![("bin", p.bins() as u32), ("slice", p.slices() as u32)];
+    let mut cells = vec![&p.drive];
+    cells.extend(p.back.as_ref());
+    cells
+        .into_iter()
+        .flat_map(|c| [&c.mean_load_n, &c.peak_load_n, &c.contact_share])
+        .zip(channels)
+        .map(|(values, &channel)| (channel, dims.clone(), values.clone()))
+        .collect()
+}
+
+/// The arrays of an order analysis for `channels` (signal-major,
+/// [`ORDER_ARRAYS`] within).
+fn order_arrays(
+    channels: &[u16],
+    summary: &RunSummary,
+) -> Vec<(u16, Vec<(&'static str, u32)>, Vec<f64>)> {
+    let Some(a) = summary.runup.as_ref().and_then(|r| r.orders.as_ref()) else {
+        return Vec::new();
+    };
+    let windows = a.speeds_hz.len() as u32;
+    a.signals
+        .iter()
+        .flat_map(|s| {
+            [
+                ("order", a.orders.len(), &s.order_amplitude),
+                ("frequency", a.frequencies_hz.len(), &s.frequency_amplitude),
+            ]
+        })
+        .zip(channels)
+        .map(|((dim, n, values), &channel)| {
+            (
+                channel,
+                vec![("window", windows), (dim, n as u32)],
+                values.clone(),
+            )
+        })
+        .collect()
 }
 
 /// The per-tooth tables, the spectrum and the revolution averages of a
@@ -313,6 +369,35 @@ impl McapRecorder {
                 None => None,
             },
         };
+        let mut order_channels = Vec::new();
+        if meta.ramp {
+            for signal in RUNUP_SIGNALS {
+                for array in ORDER_ARRAYS {
+                    order_channels.push(w.add_channel(
+                        f64_schema,
+                        &format!("{ORDERS}/{signal}/{array}"),
+                        None,
+                    )?);
+                }
+            }
+        }
+        // The flank pattern's cells: drive flank, then back flank with
+        // backlash, [`FLANK_QUANTITIES`] within.
+        let mut flank_channels = Vec::new();
+        let flanks: &[&str] = if contact.backlash_m().is_some() {
+            &["drive", "back"]
+        } else {
+            &["drive"]
+        };
+        for flank in flanks {
+            for q in FLANK_QUANTITIES {
+                flank_channels.push(w.add_channel(
+                    f64_schema,
+                    &format!("{FLANK}/{flank}/{q}"),
+                    None,
+                )?);
+            }
+        }
         w.write_design(&meta.variant, &meta.design_values, &meta.config_toml)?;
         let mut one = Cdr::new();
         one.layout(&[]);
@@ -340,6 +425,8 @@ impl McapRecorder {
             slices,
             line_state: vec![None; lines],
             teeth_channels,
+            order_channels,
+            flank_channels,
         })
     }
 }
@@ -348,8 +435,14 @@ impl Observer for McapRecorder {
     fn wants_interference(&self) -> bool {
         true
     }
+    fn wants_flank_pattern(&self) -> bool {
+        true
+    }
     fn wants_tooth_analysis(&self) -> bool {
         true
+    }
+    fn wants_order_analysis(&self) -> bool {
+        !self.order_channels.is_empty()
     }
 
     fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
@@ -422,10 +515,12 @@ impl Observer for McapRecorder {
         );
         let summary_json = serde_json::Value::Object(json).to_string();
         let end_ns = (summary.steps as f64 * summary.time_step_s * 1e9).round() as u64;
-        let arrays = match self.teeth_channels {
+        let mut arrays = match self.teeth_channels {
             Some(channels) => teeth_arrays(channels, summary),
             None => Vec::new(),
         };
+        arrays.extend(order_arrays(&self.order_channels, summary));
+        arrays.extend(flank_arrays(&self.flank_channels, summary));
         self.writer.end(RunEnd {
             events,
             arrays,

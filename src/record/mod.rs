@@ -6,7 +6,9 @@
 //! [`crate::schema`].
 
 pub mod csv;
+pub mod flank;
 pub mod mcap;
+mod orders;
 pub mod rrd;
 mod teeth;
 pub(crate) mod writer;
@@ -15,6 +17,7 @@ pub use crate::format::mcap::McapFile;
 pub use crate::format::rrd::RrdStream;
 pub use crate::format::{DependencyError, RecordError};
 pub use crate::schema::MemoryRecorder;
+pub(crate) use orders::{log as log_orders, signal_title, view as orders_view};
 
 /// What a run recording says about itself.
 #[derive(Debug, Clone)]
@@ -35,6 +38,9 @@ pub struct RecordingMeta {
     /// The tab of the `.rrd`'s layout the viewer opens on (one of
     /// [`rrd::run_tabs`]; the first when `None`).
     pub first_tab: Option<String>,
+    /// Whether the run is a run-up or coast-down (the recordings then carry
+    /// its order analysis).
+    pub ramp: bool,
 }
 
 impl RecordingMeta {
@@ -48,6 +54,7 @@ impl RecordingMeta {
             design_values: design.numeric_values(),
             teeth: design.teeth(),
             first_tab: None,
+            ramp: false,
         }
     }
 }

@@ -49,6 +49,7 @@ use crate::schema::{
     LOAD_3D, MARKERS_BACK_IMPACT, MARKERS_IMPACT, MARKERS_LOSS, PLANE, PROPERTY_DESIGN,
     PROPERTY_GEARBOUNCE, PROPERTY_SUMMARY, SCALAR_TRACES,
 };
+use crate::sim::orders::RUNUP_SIGNALS;
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
 /// Instants per block handed to the writer thread.
@@ -113,12 +114,30 @@ pub struct RrdRecorder {
     line_changes: Vec<LineChange>,
 }
 
-/// The tab names of a run's layout, in order: `run`, and with numbered
-/// teeth `teeth` and `shaft-orders`.
-pub fn run_tabs(teeth: bool) -> Vec<&'static str> {
+/// What a run's layout holds beyond the run itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RunLayout {
+    /// The design has backlash: the back flanks' force and interference.
+    pub backlash: bool,
+    /// The teeth are numbered: the per-tooth figures (and, at a steady
+    /// speed, the shaft orders).
+    pub teeth: bool,
+    /// The run is a run-up or coast-down: its order analysis.
+    pub ramp: bool,
+}
+
+/// The tab names of a run's layout, in order: `run`; `orders` on a ramp;
+/// with numbered teeth `teeth`, and `shaft-orders` at a steady speed.
+pub fn run_tabs(layout: RunLayout) -> Vec<&'static str> {
     let mut tabs = vec!["run"];
-    if teeth {
-        tabs.extend(["teeth", "shaft-orders"]);
+    if layout.ramp {
+        tabs.push("orders");
+    }
+    if layout.teeth {
+        tabs.push("teeth");
+        if !layout.ramp {
+            tabs.push("shaft-orders");
+        }
     }
     tabs
 }
@@ -127,9 +146,14 @@ pub fn run_tabs(teeth: bool) -> Vec<&'static str> {
 /// own scale (the vibration, not the static offsets), the interference of
 /// both flanks, the contact plane in 2-D and 3-D, the event log and the
 /// line states.
-/// With numbered teeth the layout is in tabs ([`run_tabs`]), the viewer
-/// opening on `first_tab` (or the first).
-pub fn run_blueprint(backlash: bool, teeth: bool, first_tab: Option<&str>) -> Blueprint {
+/// With numbered teeth or on a ramp the layout is in tabs ([`run_tabs`]),
+/// the viewer opening on `first_tab` (or the first).
+pub fn run_blueprint(layout: RunLayout, first_tab: Option<&str>) -> Blueprint {
+    let RunLayout {
+        backlash,
+        teeth,
+        ramp,
+    } = layout;
     let mut force_contents = vec![SCALAR_TRACES[0].path, "/events/markers/**"];
     if backlash {
         force_contents.push(BACK_FORCE.path);
@@ -173,26 +197,52 @@ pub fn run_blueprint(backlash: bool, teeth: bool, first_tab: Option<&str>) -> Bl
     let load_3d =
         Spatial3DView::new("Slice loads over the plane of action (height: 1 mm per 50 N)")
             .with_origin(LOAD_3D);
+    // The pattern built up over the run, beside the instant's plane.
+    let mut beside: Vec<rerun::blueprint::ContainerLike> =
+        vec![Spatial2DView::new(super::flank::title("drive"))
+            .with_origin(super::flank::entity("drive"))
+            .into()];
+    if backlash {
+        beside.push(
+            Spatial2DView::new(super::flank::title("back"))
+                .with_origin(super::flank::entity("back"))
+                .into(),
+        );
+    }
+    beside.push(load_3d.into());
     let events = TextLogView::new("Events").with_origin("/events");
     let states = StateTimelineView::new("Contact lines").with_origin(LINE_STATE);
     let config = TextDocumentView::new("Config").with_origin(CONFIG_ENTITY);
     let run = Vertical::new([
         Horizontal::new([force.into(), displacements.into()]).into(),
-        Horizontal::new([Vertical::new(heatmaps).into(), plane.into(), load_3d.into()]).into(),
+        Horizontal::new([
+            Vertical::new(heatmaps).into(),
+            plane.into(),
+            Tabs::new(beside).into(),
+        ])
+        .with_column_shares([1.0, 1.0, 1.5])
+        .into(),
         Horizontal::new([
             Tabs::new([events.into(), config.into()]).into(),
             Tabs::new([states.into(), mesh.into(), velocity.into(), bearing.into()]).into(),
         ])
         .into(),
-    ]);
-    if !teeth {
+    ])
+    .with_row_shares([1.0, 1.3, 0.8]);
+    if !teeth && !ramp {
         return collapsed_panels(Blueprint::new(run));
     }
-    // With numbered teeth, the run and the teeth's own tabs; the viewer
-    // opens on the first.
+    // The run and the tabs of the orders and the teeth; the viewer opens
+    // on the first.
     let mut tabs: Vec<rerun::blueprint::ContainerLike> = vec![run.with_name("Run").into()];
-    tabs.extend(super::teeth::views());
-    if let Some(i) = first_tab.and_then(|t| run_tabs(teeth).iter().position(|n| *n == t)) {
+    if ramp {
+        let signals: Vec<String> = RUNUP_SIGNALS.iter().map(|s| s.to_string()).collect();
+        tabs.push(super::orders::view(&signals));
+    }
+    if teeth {
+        tabs.extend(super::teeth::views(!ramp));
+    }
+    if let Some(i) = first_tab.and_then(|t| run_tabs(layout).iter().position(|n| *n == t)) {
         tabs.swap(0, i);
     }
     collapsed_panels(Blueprint::new(Tabs::new(tabs)))
@@ -747,6 +797,21 @@ impl BlockWriter for Worker {
         }
         rec.send_property(PROPERTY_SUMMARY, &figures).map_err(e)?;
         super::teeth::log(rec, &p, summary)?;
+        if let Some(f) = &summary.flank_pattern {
+            super::flank::log(rec, &p, f)?;
+        }
+        if let Some(r) = &summary.runup {
+            if let Some(a) = &r.orders {
+                super::orders::log(
+                    rec,
+                    &p,
+                    a,
+                    &r.campbell,
+                    &r.bounce_bands_hz,
+                    self.meta.teeth.map(|t| t.pinion()),
+                )?;
+            }
+        }
         self.stream.close()
     }
 }
@@ -767,7 +832,12 @@ impl RrdRecorder {
             crate::config::trim_number(meta.mesh_frequency_hz)
         );
         let backlash = contact.backlash_m().is_some();
-        let blueprint = run_blueprint(backlash, meta.teeth.is_some(), meta.first_tab.as_deref());
+        let layout = RunLayout {
+            backlash,
+            teeth: meta.teeth.is_some(),
+            ramp: meta.ramp,
+        };
+        let blueprint = run_blueprint(layout, meta.first_tab.as_deref());
         let stream = RrdStream::open(file, path, name, blueprint)?;
         let (lines, slices) = (contact.lines(), contact.slices());
         let worker = Worker {
@@ -791,7 +861,13 @@ impl Observer for RrdRecorder {
     fn wants_interference(&self) -> bool {
         true
     }
+    fn wants_flank_pattern(&self) -> bool {
+        true
+    }
     fn wants_tooth_analysis(&self) -> bool {
+        true
+    }
+    fn wants_order_analysis(&self) -> bool {
         true
     }
 

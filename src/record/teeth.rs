@@ -54,9 +54,9 @@ fn figure_entity(gear: Gear, leaf: &str) -> String {
     format!("{TEETH}/{}/{leaf}", gear.as_str())
 }
 
-/// The views of the teeth and of the shaft orders, for the run's layout:
-/// a tab of each.
-pub(crate) fn views() -> Vec<ContainerLike> {
+/// The views of the teeth and (with `shaft`, at a steady speed) of the
+/// shaft orders, for the run's layout: a tab of each.
+pub(crate) fn views(shaft: bool) -> Vec<ContainerLike> {
     let mut per_tooth: Vec<ContainerLike> = Vec::new();
     for gear in [Gear::Pinion, Gear::Wheel] {
         for (leaf, title, _, _) in FIGURES {
@@ -89,13 +89,18 @@ pub(crate) fn views() -> Vec<ContainerLike> {
             .into(),
     ])
     .with_grid_columns(2);
-    vec![
+    let mut tabs: Vec<ContainerLike> = vec![if shaft {
         Vertical::new([teeth.into(), revolutions.into()])
             .with_row_shares([2.0, 1.0])
             .with_name("Teeth")
-            .into(),
-        spectra.with_name("Shaft orders").into(),
-    ]
+            .into()
+    } else {
+        teeth.with_name("Teeth").into()
+    }];
+    if shaft {
+        tabs.push(spectra.with_name("Shaft orders").into());
+    }
+    tabs
 }
 
 /// The labels of the mesh harmonics, at their amplitudes, for the spectrum

@@ -16,11 +16,11 @@ use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use crate::format::cdr::{level, CdrReader};
 use crate::format::read::{
-    ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions,
+    ArchiveError, Archived, ArchivedOrders, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions,
 };
 use crate::schema::{
     key, TraceRow, BACK_INTERFERENCE, EVENTS, INTERFERENCE, MCAP_CONFIG_ATTACHMENT,
-    MCAP_DESIGN_METADATA, SCALAR_TRACES, SUMMARY_TOPIC,
+    MCAP_DESIGN_METADATA, ORDERS, ORDER_ARRAYS, SCALAR_TRACES, SUMMARY_TOPIC,
 };
 use crate::sim::RunSummary;
 
@@ -133,6 +133,8 @@ fn read_unguarded(
     let mut shape = (0usize, 0usize);
     let mut log_raw = Vec::new();
     let mut summary_json = None;
+    // The order analysis's arrays, by topic: dimensions and values.
+    let mut order_arrays: HashMap<String, (Vec<u32>, Vec<f64>)> = HashMap::new();
     let mut messages = 0u64;
     let mut last_time_ns = 0u64;
     let mut ended = false;
@@ -211,6 +213,13 @@ fn read_unguarded(
                     log_raw.push((header.log_time, word, text));
                 } else if topic == SUMMARY_TOPIC {
                     summary_json = Some(r.string().ok_or_else(malformed)?);
+                } else if topic.starts_with(ORDERS) {
+                    let dims = r.layout().ok_or_else(malformed)?;
+                    let values = r.f64s().ok_or_else(malformed)?;
+                    order_arrays.insert(
+                        topic.to_string(),
+                        (dims.iter().map(|d| d.1).collect(), values),
+                    );
                 }
             }
             _ => {}
@@ -246,6 +255,18 @@ fn read_unguarded(
                 .map_err(|e| bad(format!("study: {e}")))?,
         )));
     }
+    if json[key::KIND].as_str() == Some("orders") {
+        let mut runup: crate::sim::orders::TableRunup =
+            serde_json::from_value(json["orders"].clone())
+                .map_err(|e| bad(format!("orders: {e}")))?;
+        fill_orders(&mut order_arrays, &mut runup.orders);
+        return Ok(Archived::Orders(Box::new(ArchivedOrders {
+            variant,
+            gearbounce_version: version,
+            status: text(key::STATUS),
+            runup,
+        })));
+    }
     if json[key::KIND].as_str() == Some("sweep") {
         return Ok(Archived::Sweep(ArchivedSweep {
             variant,
@@ -258,8 +279,11 @@ fn read_unguarded(
             truncated,
         }));
     }
-    let run_summary: RunSummary = serde_json::from_value(json["summary"].clone())
+    let mut run_summary: RunSummary = serde_json::from_value(json["summary"].clone())
         .map_err(|e| bad(format!("summary: {e}")))?;
+    if let Some(a) = run_summary.runup.as_mut().and_then(|r| r.orders.as_mut()) {
+        fill_orders(&mut order_arrays, a);
+    }
     let dt_ns = run_summary.time_step_s * 1e9;
     if !(dt_ns.is_finite() && dt_ns > 0.0) {
         return Err(bad(format!(
@@ -299,4 +323,27 @@ fn read_unguarded(
             .collect(),
         truncated,
     })))
+}
+
+/// The order map and waterfall of each of `a`'s signals, taken from the
+/// arrays read (left empty where the file has none of the right shape).
+fn fill_orders(
+    order_arrays: &mut std::collections::HashMap<String, (Vec<u32>, Vec<f64>)>,
+    a: &mut crate::sim::orders::OrderAnalysis,
+) {
+    let windows = a.speeds_hz.len() as u32;
+    let (orders, freqs) = (a.orders.len() as u32, a.frequencies_hz.len() as u32);
+    for s in &mut a.signals {
+        let mut take = |array: &str, columns: u32| {
+            order_arrays
+                .remove(&format!("{ORDERS}/{}/{array}", s.name))
+                .filter(|(dims, v)| {
+                    *dims == [windows, columns] && v.len() == windows as usize * columns as usize
+                })
+                .map(|(_, v)| v)
+                .unwrap_or_default()
+        };
+        s.order_amplitude = take(ORDER_ARRAYS[0], orders);
+        s.frequency_amplitude = take(ORDER_ARRAYS[1], freqs);
+    }
 }

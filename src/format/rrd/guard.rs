@@ -423,3 +423,36 @@ pub(crate) fn tensor_at(list: &ListArray, i: usize) -> Option<((usize, usize), V
     };
     Some(((d.value(0) as usize, d.value(1) as usize), out))
 }
+
+/// Row `i` of a `Tensor:data` list of 64-bit floats (the order analysis's
+/// arrays): its two dimensions and values; `None` for any other layout.
+pub(crate) fn tensor_f64_at(list: &ListArray, i: usize) -> Option<((usize, usize), Vec<f64>)> {
+    if i >= list.len() || list.is_null(i) {
+        return None;
+    }
+    let v = list.value(i);
+    let st = v.as_struct_opt()?;
+    if st.is_empty() {
+        return None;
+    }
+    let dims = st.column(0).as_list_opt::<i32>()?.value(0);
+    let d = dims.as_primitive_opt::<UInt64Type>()?;
+    if d.len() != 2 {
+        return None;
+    }
+    let u = st
+        .column(st.num_columns() - 1)
+        .as_any()
+        .downcast_ref::<rerun::external::arrow::array::UnionArray>()?;
+    let values = u
+        .child(u.type_id(0))
+        .as_list_opt::<i32>()?
+        .value(u.value_offset(0));
+    let out = values
+        .as_any()
+        .downcast_ref::<rerun::external::arrow::array::Float64Array>()?
+        .values()
+        .to_vec();
+    let shape = (d.value(0) as usize, d.value(1) as usize);
+    (shape.0.checked_mul(shape.1) == Some(out.len())).then_some((shape, out))
+}

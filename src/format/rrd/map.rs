@@ -73,6 +73,26 @@ pub struct LabelledMap {
     /// Cells to mark with a white dot (row, column): the best of each
     /// column, say.
     pub marks: Vec<(usize, usize)>,
+    /// The rows to label, when not evenly spread ones (round values, say):
+    /// their labels are centred on the rows' ticks.
+    pub labelled_rows: Option<Vec<usize>>,
+    /// The columns to label, when not those [`LabelledMap`] picks itself.
+    pub labelled_columns: Option<Vec<usize>>,
+    /// Lines drawn over the grid (natural frequencies, mesh harmonics).
+    pub overlays: Vec<MapLine>,
+}
+
+/// A line drawn over a map, in cell units: `x` from the left edge of the
+/// grid in columns, `y` from its top in rows (the centre of cell (i, j) is
+/// (j + 0.5, i + 0.5)); labelled at its last point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapLine {
+    /// The points, (columns, rows) from the grid's top left corner.
+    pub points: Vec<[f64; 2]>,
+    /// The label written at the last point (empty for none).
+    pub label: String,
+    /// Colour of the line and its label.
+    pub rgb: [u8; 3],
 }
 
 /// Colour for a value on the continuous scale, `t` in 0..=1.
@@ -117,7 +137,8 @@ impl LabelledMap {
     /// [`GRID_WIDTH`] × [`GRID_HEIGHT`], each cell at least 1 × 1.
     fn cell(&self) -> (usize, usize) {
         let w = (GRID_WIDTH / self.columns().max(1)).max(1);
-        let h = (GRID_HEIGHT / self.rows().max(1)).max(1);
+        // Rounded, so that a few hundred rows still fill the height.
+        let h = ((GRID_HEIGHT as f64 / self.rows().max(1) as f64).round() as usize).max(1);
         (w, h)
     }
 
@@ -231,7 +252,11 @@ impl LabelledMap {
         let mut positions: Vec<[f32; 2]> = Vec::new();
         let mut labels: Vec<String> = Vec::new();
         // Columns, below the grid.
-        for j in self.labelled_columns() {
+        let column_picks = match &self.labelled_columns {
+            Some(c) => c.iter().copied().filter(|&j| j < cols).collect(),
+            None => self.labelled_columns(),
+        };
+        for j in column_picks {
             let x = lf + (j as f32 + 0.5) * cw as f32;
             ticks.push([[x, tf + ghf], [x, tf + ghf + 8.0]]);
             positions.push([x, tf + ghf + 24.0]);
@@ -239,7 +264,11 @@ impl LabelledMap {
         }
         // Rows, left of the grid.
         let every = rows.div_ceil(MAX_ROW_LABELS);
-        for i in (0..rows).step_by(every) {
+        let row_picks: Vec<usize> = match &self.labelled_rows {
+            Some(r) => r.iter().copied().filter(|&i| i < rows).collect(),
+            None => (0..rows).step_by(every).collect(),
+        };
+        for i in row_picks {
             let y = tf + (i as f32 + 0.5) * ch as f32;
             ticks.push([[lf - 8.0, y], [lf, y]]);
             // The viewer draws a label below its point: the point sits
@@ -249,7 +278,13 @@ impl LabelledMap {
             // About 12 picture pixels a character at the scale a map is
             // usually shown.
             let half = 6.0 * self.row_labels[i].chars().count() as f32;
-            positions.push([lf - 16.0 - half, tf + (i as f32 + LABEL_LIFT) * ch as f32]);
+            let y = if self.labelled_rows.is_some() {
+                // Thin rows: the text (about 20 pixels) centred on the tick.
+                y - 10.0
+            } else {
+                tf + (i as f32 + LABEL_LIFT) * ch as f32
+            };
+            positions.push([lf - 16.0 - half, y]);
             labels.push(self.row_labels[i].clone());
         }
         // Axis titles.
@@ -321,6 +356,44 @@ impl LabelledMap {
             format!("{entity}/picture"),
             &Image::from_rgb24(pixels, [width as u32, height as u32]),
         )?;
+        if !self.overlays.is_empty() {
+            // Clipped to the grid, in picture pixels.
+            let at = |p: &[f64; 2]| -> [f32; 2] {
+                [
+                    lf + (p[0].clamp(0.0, cols as f64) * cw as f64) as f32,
+                    tf + (p[1].clamp(0.0, rows as f64) * ch as f64) as f32,
+                ]
+            };
+            let strips: Vec<Vec<[f32; 2]>> = self
+                .overlays
+                .iter()
+                .map(|l| l.points.iter().map(at).collect())
+                .collect();
+            let colour = |rgb: [u8; 3]| Color::from_rgb(rgb[0], rgb[1], rgb[2]);
+            rec.log_static(
+                format!("{entity}/lines"),
+                &LineStrips2D::new(strips)
+                    .with_colors(self.overlays.iter().map(|l| colour(l.rgb)))
+                    .with_radii([1.2]),
+            )?;
+            let named: Vec<&MapLine> = self
+                .overlays
+                .iter()
+                .filter(|l| !l.label.is_empty() && !l.points.is_empty())
+                .collect();
+            rec.log_static(
+                format!("{entity}/line_labels"),
+                &Points2D::new(named.iter().map(|l| {
+                    let [x, y] = at(l.points.last().unwrap_or(&[0.0, 0.0]));
+                    // Left of the end, above the line.
+                    [x - 6.0 * l.label.chars().count() as f32, y - 14.0]
+                }))
+                .with_labels(named.iter().map(|l| l.label.clone()))
+                .with_radii([0.1])
+                .with_colors(named.iter().map(|l| colour(l.rgb)))
+                .with_show_labels(true),
+            )?;
+        }
         let ink = Color::from_rgb(INK[0], INK[1], INK[2]);
         rec.log_static(
             format!("{entity}/ticks"),
@@ -365,6 +438,9 @@ mod tests {
                 name: "x".into(),
             },
             marks: Vec::new(),
+            labelled_rows: None,
+            labelled_columns: None,
+            overlays: Vec::new(),
         }
     }
 

@@ -9,7 +9,7 @@
 //! the operating system's reason, stops the writer, and is returned rather
 //! than logged; and the Arrow columns and layouts the writers build.
 //!
-//! Reading ([`guard`]): the half-float tensors read back, the chunk
+//! Reading (`guard`): the half-float tensors read back, the chunk
 //! manifest of a finished file's footer, and the checks of a file's framing
 //! that keep a damaged file from rerun's decoder, which allocates what the
 //! file claims before reading it.
@@ -45,7 +45,7 @@ pub(crate) use rerun::external::re_sdk_types::blueprint::components::PanelState;
 /// The value buffer of a tensor.
 pub(crate) use rerun::external::re_sdk_types::datatypes::TensorBuffer;
 
-pub(crate) use guard::{recording_manifest, scan_frames, tensor_at, tensor_column};
+pub(crate) use guard::{recording_manifest, scan_frames, tensor_at, tensor_column, tensor_f64_at};
 
 use crate::format::RecordError;
 use crate::output::WriteBehind;

@@ -29,12 +29,12 @@ use rerun::external::arrow::datatypes::Float64Type;
 use rerun::external::arrow::record_batch::RecordBatch;
 
 use crate::format::read::{
-    ArchiveError, Archived, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions,
+    ArchiveError, Archived, ArchivedOrders, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions,
 };
-use crate::format::rrd::{recording_manifest, scan_frames, tensor_at};
+use crate::format::rrd::{recording_manifest, scan_frames, tensor_at, tensor_f64_at};
 use crate::schema::{
-    key, property_entity, TraceRow, BACK_INTERFERENCE, CONFIG_ENTITY, EVENTS, INTERFERENCE,
-    PROPERTY_DESIGN, PROPERTY_GEARBOUNCE, SCALAR_TRACES,
+    key, property_entity, TraceRow, BACK_INTERFERENCE, CONFIG_ENTITY, EVENTS, INTERFERENCE, ORDERS,
+    ORDER_ARRAYS, PROPERTY_DESIGN, PROPERTY_GEARBOUNCE, SCALAR_TRACES,
 };
 use crate::sim::RunSummary;
 
@@ -66,7 +66,17 @@ fn wanted_entities(options: ReadOptions) -> Vec<String> {
         e.push(INTERFERENCE.to_string());
         e.push(BACK_INTERFERENCE.to_string());
     }
+    // Every signal's order-analysis arrays (a prefix: the names vary).
+    e.push(format!("{ORDERS}/data/"));
     e
+}
+
+/// Whether `entity` is one of `wanted`: equal to an entry, or under one
+/// that ends in `/`.
+fn is_wanted(wanted: &[String], entity: &str) -> bool {
+    wanted
+        .iter()
+        .any(|w| w == entity || (w.ends_with('/') && entity.starts_with(w.as_str())))
 }
 
 impl Source {
@@ -97,7 +107,7 @@ impl Source {
             .iter()
             .zip(manifest.col_chunk_ids())
             .zip(spans)
-            .filter(|((e, _), _)| e.is_some_and(|e| wanted.iter().any(|w| w == e)))
+            .filter(|((e, _), _)| e.is_some_and(|e| is_wanted(wanted, e)))
             .map(|((_, id), span)| (*id, span))
             .map(|(id, (&start, &len))| {
                 // A manifest that points anywhere but at a whole Arrow
@@ -291,7 +301,7 @@ fn decode_stream(
             break;
         };
         let entity = chunk.entity_path().to_string();
-        if wanted.contains(&entity) {
+        if is_wanted(wanted, &entity) {
             by_entity.entry(entity).or_default().push(Arc::new(chunk));
         }
     }
@@ -490,6 +500,33 @@ pub fn read_with_dataframe(path: &Path, options: ReadOptions) -> Result<Archived
     )
 }
 
+/// The order map and waterfall of each of `a`'s signals, from their
+/// tensors (left empty where the file has none).
+fn fill_orders(source: &Source, a: &mut crate::sim::orders::OrderAnalysis) {
+    let windows = a.speeds_hz.len();
+    for s in &mut a.signals {
+        for (array, columns) in [
+            (ORDER_ARRAYS[0], a.orders.len()),
+            (ORDER_ARRAYS[1], a.frequencies_hz.len()),
+        ] {
+            let entity = format!("{ORDERS}/data/{}/{array}", s.name);
+            let values = source
+                .statics(&entity)
+                .iter()
+                .filter(|(k, _)| k == "data")
+                .find_map(|(_, list)| tensor_f64_at(list, 0))
+                .filter(|(dims, _)| *dims == (windows, columns))
+                .map(|(_, v)| v)
+                .unwrap_or_default();
+            if array == ORDER_ARRAYS[0] {
+                s.order_amplitude = values;
+            } else {
+                s.frequency_amplitude = values;
+            }
+        }
+    }
+}
+
 fn read_from(
     path: &Path,
     source: Source,
@@ -525,6 +562,19 @@ fn read_from(
             serde_json::from_str(&json).map_err(|e| unreadable(path, format!("study: {e}")))?,
         )));
     }
+    if kind == "orders" {
+        let json =
+            take(key::ORDERS_JSON).ok_or_else(|| missing("an order analysis without its axes"))?;
+        let mut runup: crate::sim::orders::TableRunup =
+            serde_json::from_str(&json).map_err(|e| unreadable(path, format!("orders: {e}")))?;
+        fill_orders(&source, &mut runup.orders);
+        return Ok(Archived::Orders(Box::new(ArchivedOrders {
+            variant: take(key::VARIANT).unwrap_or_default(),
+            gearbounce_version: version,
+            status,
+            runup,
+        })));
+    }
     if kind == "sweep" {
         let points = take(key::POINTS_JSON).ok_or_else(|| missing("a sweep without points"))?;
         return Ok(Archived::Sweep(ArchivedSweep {
@@ -539,8 +589,11 @@ fn read_from(
         }));
     }
     let summary_json = take(key::SUMMARY_JSON).ok_or_else(|| missing("it has no summary"))?;
-    let summary: RunSummary = serde_json::from_str(&summary_json)
+    let mut summary: RunSummary = serde_json::from_str(&summary_json)
         .map_err(|e| unreadable(path, format!("summary: {e}")))?;
+    if let Some(a) = summary.runup.as_mut().and_then(|r| r.orders.as_mut()) {
+        fill_orders(&source, a);
+    }
     let rows = source.scalar_rows("", summary.time_step_s);
     // Interference tensors, of the drive flanks and (with backlash) the
     // back flanks.

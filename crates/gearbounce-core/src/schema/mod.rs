@@ -68,6 +68,31 @@ pub const TOOTH_FIGURES: [&str; 6] = [
 /// amplitudes per bin) and `/shaft/revolution/pinion|wheel` (angle and the
 /// two forces per bin).
 pub const SHAFT: &str = "/shaft";
+/// A run-up's order analysis: in the `.rrd`, the pictures `/orders/map`
+/// and `/orders/waterfall`, the plots `/orders/tracks/<signal>`, and the
+/// numbers `/orders/data/<signal>/order_map|waterfall` (tensors, window ×
+/// order and window × frequency); in the `.mcap`, the arrays
+/// `/orders/<signal>/order_map|waterfall` at the end. The axes and the
+/// tracks are in the summary.
+pub const ORDERS: &str = "/orders";
+/// Root of the contact pattern on the flank: `/flank/drive`, `/flank/back`
+/// (the pictures), `/flank/data/<flank>/<quantity>` (the cells); in the
+/// `.mcap` the topics `/flank/<flank>/<quantity>`.
+pub const FLANK: &str = "/flank";
+/// The cell quantities of the flank pattern, as named in its arrays and CSV.
+pub const FLANK_QUANTITIES: [&str; 3] = ["mean_load_n", "peak_load_n", "contact_share"];
+/// The columns of `run --pattern-csv` (led by `flank` in a design with
+/// backlash).
+pub const FLANK_CSV_COLUMNS: [&str; 6] = [
+    "slice",
+    "face_position_mm",
+    "path_position_mm",
+    "mean_load_n",
+    "peak_load_n",
+    "contact_share",
+];
+/// The two arrays of each signal's order analysis, by leaf name.
+pub const ORDER_ARRAYS: [&str; 2] = ["order_map", "waterfall"];
 
 /// The final summary (and a sweep's points) as JSON (`.mcap`).
 pub const SUMMARY_TOPIC: &str = "/gearbounce/summary";
@@ -91,7 +116,7 @@ pub const MCAP_CONFIG_ATTACHMENT: &str = "config.toml";
 /// Keys of the [`PROPERTY_GEARBOUNCE`] property and of the MCAP summary
 /// message.
 pub mod key {
-    /// `run`, `sweep` or `study`.
+    /// `run`, `sweep`, `study` or `orders`.
     pub const KIND: &str = "kind";
     /// `complete`, `interrupted` or `diverged`.
     pub const STATUS: &str = "status";
@@ -109,6 +134,8 @@ pub mod key {
     pub const DETAIL: &str = "detail";
     /// A study's designs, metrics and ranks, as JSON.
     pub const STUDY_JSON: &str = "study_json";
+    /// A table's run-up and its order analysis (axes and tracks), as JSON.
+    pub const ORDERS_JSON: &str = "orders_json";
 }
 
 /// Colours given to loads (sweep curves), to variants (compare overlays)

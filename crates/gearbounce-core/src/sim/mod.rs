@@ -3,6 +3,7 @@
 //! book or exact phase. Outputs watch through [`Observer`]; the stepping
 //! code itself writes nothing anywhere.
 
+pub mod flank;
 pub mod observer;
 pub mod orders;
 pub mod runup;
@@ -471,7 +472,11 @@ impl Simulation {
         let dt = self.time_step_s;
         let n_steps = self.total_steps;
         let info = self.info();
-        let want_pattern = observer.wants_interference();
+        // The flank pattern is built from every slice's interference.
+        let mut flank = observer
+            .wants_flank_pattern()
+            .then(|| flank::FlankBuilder::new(&self.contact));
+        let want_pattern = observer.wants_interference() || flank.is_some();
         let values = info.slices * info.contact_lines;
         let back = self.contact.backlash_m();
         let mut pattern = vec![0.0; if want_pattern { values } else { 0 }];
@@ -829,6 +834,17 @@ impl Simulation {
                     },
                 );
             }
+            // The window of the peak force: the forces that drive the
+            // steps after settling.
+            if let (Some(f), true) = (flank.as_mut(), k + 1 >= settle && !is_last) {
+                f.add(
+                    shift,
+                    &pattern,
+                    back.is_some().then_some(back_pattern.as_slice()),
+                    ccpv,
+                    contact.force_n,
+                );
+            }
             let sample = Sample {
                 index: k,
                 time_s: (first_step + k) as f64 * dt,
@@ -872,7 +888,8 @@ impl Simulation {
                 termination = Termination::Interrupted { steps_taken: k };
             }
         }
-        let summary = summarizer.finish(k);
+        let mut summary = summarizer.finish(k);
+        summary.flank_pattern = flank.map(|f| Box::new(f.finish()));
         observer
             .finish(termination, &summary)
             .map_err(|cause| SimError::Observer { step: k, cause })?;

@@ -116,6 +116,12 @@ pub trait Observer {
     fn wants_order_analysis(&self) -> bool {
         false
     }
+    /// Whether the run's summary should carry the contact pattern on the
+    /// flank (every slice's load at every instant after settling, binned
+    /// along the path of contact: see [`crate::sim::flank`]).
+    fn wants_flank_pattern(&self) -> bool {
+        false
+    }
     /// Called once before the first sample.
     fn begin(&mut self, _info: &RunInfo) -> Result<(), ObserverError> {
         Ok(())
@@ -168,6 +174,9 @@ impl Observer for Fanout<'_> {
     }
     fn wants_order_analysis(&self) -> bool {
         self.observers.iter().any(|o| o.wants_order_analysis())
+    }
+    fn wants_flank_pattern(&self) -> bool {
+        self.observers.iter().any(|o| o.wants_flank_pattern())
     }
     fn begin(&mut self, info: &RunInfo) -> Result<(), ObserverError> {
         self.observers.iter_mut().try_for_each(|o| o.begin(info))

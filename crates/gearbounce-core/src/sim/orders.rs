@@ -11,7 +11,9 @@
 //!   instants (Catmull–Rom on the phase), so that an order keeps its
 //!   amplitude whatever the speed.
 //! - **Windows.** The angle samples are cut into windows of
-//!   [`WINDOW_MESHES`] meshes, half overlapping; each is transformed whole
+//!   [`WINDOW_MESHES`] meshes (whole pinion revolutions with the teeth
+//!   numbered, [`window_meshes`]), starting at equal steps of time at
+//!   most half the shortest window apart; each is transformed whole
 //!   (rustfft), with no taper: an order that turns a whole number of times
 //!   in a window (orders in steps of `1/WINDOW_MESHES`) falls on one bin
 //!   with its amplitude, `2·|X_k|/N`. A window's speed is its mean mesh
@@ -33,6 +35,14 @@ pub const SAMPLES_PER_MESH: usize = 32;
 pub const WINDOW_MESHES: usize = 16;
 /// Most frequencies of the waterfall: a wider range is binned coarser.
 pub const MAX_FREQUENCY_BINS: usize = 512;
+/// The signals of a simulated run-up analysed, by the names the trace
+/// files give them: the contact force, the pinion bearing force and the
+/// pitch-point interference.
+pub const RUNUP_SIGNALS: [&str; 3] = [
+    "contact_force_n",
+    "pinion_bearing_force_n",
+    "pitch_interference_um",
+];
 /// The orders tracked against speed (mesh orders).
 pub const TRACKED_ORDERS: [f64; 3] = [1.0, 2.0, 3.0];
 /// Highest mesh order kept in the map.
@@ -252,12 +262,28 @@ pub fn analyse(
             needed: window_meshes,
         });
     }
-    // Window starts, in mesh cycles from the first instant, half a window
-    // apart, or spread evenly when there would be too many.
+    // Window starts equally spaced in time (so that a linear ramp's speed
+    // axis is linear too), half the shortest window apart, or spread
+    // evenly when there would be too many; each window a whole
+    // `window_meshes` of phase from its start.
     let span = window_meshes as f64;
-    let room = turned - span;
-    let step = (span / 2.0).max(room / MAX_WINDOWS.max(1) as f64);
-    let windows = (room / step).floor() as usize + 1;
+    let mut hint = 0usize;
+    let mut time_at = |phase: f64| cubic_at(mesh_cycles, time_s, phase, &mut hint);
+    let (p0, p_end) = (mesh_cycles[0], mesh_cycles[n - 1]);
+    let (t_first, t_last) = (time_s[0], time_at(p_end - span));
+    let shortest = (time_at(p0 + span) - t_first).min(time_s[n - 1] - t_last);
+    let room = (t_last - t_first).max(0.0);
+    let mut windows = if shortest > 0.0 {
+        (room / (0.5 * shortest)).floor() as usize + 1
+    } else {
+        1
+    };
+    windows = windows.clamp(1, MAX_WINDOWS.max(1));
+    let step_s = if windows > 1 {
+        room / (windows - 1) as f64
+    } else {
+        0.0
+    };
     let per_window = window_meshes * SAMPLES_PER_MESH;
     let order_bins = (MAX_ORDER * window_meshes as f64).round() as usize + 1;
     let orders: Vec<f64> = (0..order_bins)
@@ -267,12 +293,17 @@ pub fn analyse(
     let mut buf = Vec::with_capacity(per_window);
     let mut speeds_hz = Vec::with_capacity(windows);
     let mut window_start_s = Vec::with_capacity(windows);
-    // Each window's instants in time, and its speed.
+    // Each window's start phase and instants in time, and its speed.
     let mut spans = Vec::with_capacity(windows);
+    let mut hint_p = 0usize;
     let mut hint_t = 0usize;
     for w in 0..windows {
-        let start = mesh_cycles[0] + w as f64 * step;
-        let t0 = cubic_at(mesh_cycles, time_s, start, &mut hint_t);
+        let t0 = t_first + w as f64 * step_s;
+        let start = if w == 0 {
+            p0
+        } else {
+            cubic_at(time_s, mesh_cycles, t0, &mut hint_p).min(p_end - span)
+        };
         let t1 = cubic_at(mesh_cycles, time_s, start + span, &mut hint_t);
         speeds_hz.push(span / (t1 - t0));
         window_start_s.push(t0);
@@ -399,6 +430,261 @@ pub fn phase_of_tacho(time_s: &[f64], tacho: &[f64]) -> Vec<f64> {
     // From the first instant.
     let first = out.first().copied().unwrap_or(0.0);
     out.iter().map(|p| p - first).collect()
+}
+
+/// A table of numbers read from a file: column names and values, every
+/// column as long as the others.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Table {
+    /// Column names, as in the header.
+    pub names: Vec<String>,
+    /// Values, column-major.
+    pub columns: Vec<Vec<f64>>,
+}
+
+impl Table {
+    /// The values of the column called `name`.
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.columns[i].as_slice())
+    }
+}
+
+/// How the mesh phase of a table is known.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhaseSource {
+    /// Integrated from a `mesh_frequency_hz` column.
+    MeshFrequency,
+    /// From the rising edges of a once-per-mesh pulse column.
+    Tacho(String),
+}
+
+/// The column of a table's mesh frequency.
+pub const MESH_FREQUENCY_COLUMN: &str = "mesh_frequency_hz";
+/// The column of a table's time.
+pub const TIME_COLUMN: &str = "time_s";
+/// The column whose zeros are the teeth apart, when a table has it.
+pub const CONTACT_FORCE_COLUMN: &str = "contact_force_n";
+
+/// A run-up read from a table (measured on a rig, or a simulation's own
+/// trace) and analysed as a simulated one is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TableRunup {
+    /// The file it was read from, as given.
+    pub source: String,
+    /// How its mesh phase is known.
+    pub phase: PhaseSource,
+    /// Instants analysed.
+    pub instants: usize,
+    /// Mesh frequency at the first and the last instant (Hz).
+    pub from_hz: f64,
+    /// Mesh frequency at the last instant (Hz).
+    pub to_hz: f64,
+    /// Pinion teeth, when given (windows of whole pinion revolutions, and
+    /// the speed in rpm).
+    pub pinion_teeth: Option<u32>,
+    /// The bands where the teeth were apart (Hz, in the order met), from a
+    /// `contact_force_n` column: `None` when the table has none.
+    pub bounce_bands_hz: Option<Vec<[f64; 2]>>,
+    /// The order analysis of the chosen signals.
+    pub orders: OrderAnalysis,
+}
+
+/// Why a table cannot be analysed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TableError {
+    /// A column needed is not there.
+    #[error("has no column {wanted}; its columns are {found}")]
+    MissingColumn {
+        /// What was looked for.
+        wanted: String,
+        /// The columns it has.
+        found: String,
+    },
+    /// A signal's name ends in no unit.
+    #[error("column {0}: a signal's name must end in its unit (contact_force_n, accel_m_s2, ...)")]
+    NoUnit(String),
+    /// No signals to analyse.
+    #[error("has no signal columns with a unit in their names besides time_s, the mesh frequency and the tacho")]
+    NoSignals,
+    /// The analysis refused the record.
+    #[error(transparent)]
+    Orders(#[from] OrderError),
+}
+
+/// The order analysis of `table`: time from [`TIME_COLUMN`], the phase
+/// from `tacho` (a once-per-mesh pulse column) when given, else from
+/// [`MESH_FREQUENCY_COLUMN`], else from a column whose name starts with
+/// `tacho`; the `signals` named, or every other column whose name ends in
+/// a unit (the step count, rpm and tooth numbers left out).
+pub fn analyse_table(
+    table: &Table,
+    source: &str,
+    signals: &[String],
+    tacho: Option<&str>,
+    pinion_teeth: Option<u32>,
+) -> Result<TableRunup, TableError> {
+    let listed = || table.names.join(", ");
+    let need = |name: &str| {
+        table.column(name).ok_or_else(|| TableError::MissingColumn {
+            wanted: name.to_string(),
+            found: listed(),
+        })
+    };
+    let time_s = need(TIME_COLUMN)?;
+    let tacho_name = tacho.map(str::to_string).or_else(|| {
+        table
+            .column(MESH_FREQUENCY_COLUMN)
+            .is_none()
+            .then(|| {
+                table
+                    .names
+                    .iter()
+                    .find(|n| n.to_ascii_lowercase().starts_with("tacho"))
+                    .cloned()
+            })
+            .flatten()
+    });
+    let (phase, mesh_cycles) = match &tacho_name {
+        Some(t) => (
+            PhaseSource::Tacho(t.clone()),
+            phase_of_tacho(time_s, need(t)?),
+        ),
+        None => {
+            let hz = table.column(MESH_FREQUENCY_COLUMN).ok_or_else(|| {
+                TableError::MissingColumn {
+                    wanted: format!("{MESH_FREQUENCY_COLUMN} (or a once-per-mesh tacho column, named with --tacho)"),
+                    found: listed(),
+                }
+            })?;
+            (PhaseSource::MeshFrequency, phase_of_frequency(time_s, hz))
+        }
+    };
+    let skip = |n: &str| {
+        n == TIME_COLUMN
+            || n == MESH_FREQUENCY_COLUMN
+            || Some(n) == tacho_name.as_deref()
+            || n == "step"
+            || n.ends_with("_rpm")
+            || n.ends_with("_tooth")
+    };
+    let chosen: Vec<String> = if signals.is_empty() {
+        table
+            .names
+            .iter()
+            .filter(|n| !skip(n) && describe_signal(n).is_some())
+            .cloned()
+            .collect()
+    } else {
+        signals.to_vec()
+    };
+    if chosen.is_empty() {
+        return Err(TableError::NoSignals);
+    }
+    let mut picked = Vec::with_capacity(chosen.len());
+    for name in &chosen {
+        if describe_signal(name).is_none() {
+            return Err(TableError::NoUnit(name.clone()));
+        }
+        picked.push(Signal {
+            name: name.as_str(),
+            values: need(name)?,
+        });
+    }
+    let window = window_meshes(pinion_teeth);
+    let orders = analyse(time_s, &mesh_cycles, &picked, window)?;
+    // The frequency at each instant, from the phase.
+    let n = time_s.len();
+    let hz_at = |i: usize| -> f64 {
+        let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+        if b > a {
+            (mesh_cycles[b] - mesh_cycles[a]) / (time_s[b] - time_s[a])
+        } else {
+            0.0
+        }
+    };
+    let bounce_bands_hz = table
+        .column(CONTACT_FORCE_COLUMN)
+        .map(|force| apart_bands(&mesh_cycles, force, &hz_at));
+    Ok(TableRunup {
+        source: source.to_string(),
+        phase,
+        instants: n,
+        from_hz: hz_at(0),
+        to_hz: hz_at(n - 1),
+        pinion_teeth,
+        bounce_bands_hz,
+        orders,
+    })
+}
+
+/// The bands (Hz) where `force_n` is zero or below (the teeth apart): each
+/// from the frequency at the first instant apart to the one at the first
+/// instant back in contact, merged with the next when fewer than
+/// [`crate::sim::BAND_GAP_MESHES`] meshes of contact lie between.
+fn apart_bands(
+    mesh_cycles: &[f64],
+    force_n: &[f64],
+    hz_at: &dyn Fn(usize) -> f64,
+) -> Vec<[f64; 2]> {
+    let mut bands: Vec<[f64; 2]> = Vec::new();
+    let mut last_end: Option<f64> = None;
+    let mut start: Option<usize> = None;
+    let n = force_n.len().min(mesh_cycles.len());
+    for i in 0..=n {
+        let apart = i < n && force_n[i] <= 0.0;
+        match (apart, start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                let end = i.min(n - 1);
+                let close =
+                    last_end.is_some_and(|c| mesh_cycles[s] - c < crate::sim::BAND_GAP_MESHES);
+                match bands.last_mut() {
+                    Some(b) if close => b[1] = hz_at(end),
+                    _ => bands.push([hz_at(s), hz_at(end)]),
+                }
+                last_end = Some(mesh_cycles[end]);
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    bands
+}
+
+/// Units a column or signal name may end in (`_n` for newtons), and how
+/// they are written.
+pub const UNIT_SUFFIXES: [(&str, &str); 14] = [
+    ("_m_s2", "m/s²"),
+    ("_m_per_s2", "m/s²"),
+    ("_m_s", "m/s"),
+    ("_m_per_s", "m/s"),
+    ("_um", "µm"),
+    ("_mm", "mm"),
+    ("_nm", "N·m"),
+    ("_m", "m"),
+    ("_n", "N"),
+    ("_g", "g"),
+    ("_pa", "Pa"),
+    ("_v", "V"),
+    ("_rad", "rad"),
+    ("_db", "dB"),
+];
+
+/// A signal's name in words and its unit, from the unit it ends in (the
+/// longest suffix first: `_nm` before `_m`)
+/// (`pinion_bearing_force_n` is "pinion bearing force", "N"); `None` when
+/// the name ends in no known unit.
+pub fn describe_signal(name: &str) -> Option<(String, &'static str)> {
+    let lower = name.to_ascii_lowercase();
+    UNIT_SUFFIXES.iter().find_map(|(suffix, unit)| {
+        let stem = lower.strip_suffix(suffix)?;
+        (!stem.is_empty()).then(|| (stem.replace('_', " "), *unit))
+    })
 }
 
 #[cfg(test)]

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::Teeth;
 use crate::linear::CampbellLine;
 use crate::model::ToothPair;
-use crate::sim::orders::{OrderAnalysis, Signal};
+use crate::sim::orders::{OrderAnalysis, Signal, RUNUP_SIGNALS};
 use crate::sim::shaft::{Gear, ShaftAnalysis};
 
 /// What the march knows of an instant beyond its figures: the pair of
@@ -249,6 +249,10 @@ pub struct RunSummary {
     /// not stored in the summary.
     #[serde(skip)]
     pub shaft: Option<Box<ShaftAnalysis>>,
+    /// The contact pattern on the flank after settling, when an observer
+    /// wanted it (see [`crate::sim::flank`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flank_pattern: Option<Box<crate::sim::flank::FlankPattern>>,
 }
 
 /// The teeth's share of a run's figures.
@@ -675,20 +679,12 @@ impl Summarizer {
         let (window_meshes, campbell) = self.ramp_analysis.take().unwrap_or_default();
         let analysed = self.ramp_record.take().map(|r| {
             let n = r.time_s.len().min(r.mesh_cycles.len());
-            let signals = [
-                Signal {
-                    name: "contact_force_n",
-                    values: &r.force_n[..n],
-                },
-                Signal {
-                    name: "pinion_bearing_force_n",
-                    values: &r.bearing_n[..n],
-                },
-                Signal {
-                    name: "pitch_interference_um",
-                    values: &r.pitch_um[..n],
-                },
-            ];
+            let values = [&r.force_n[..n], &r.bearing_n[..n], &r.pitch_um[..n]];
+            let signals: Vec<Signal<'_>> = RUNUP_SIGNALS
+                .iter()
+                .zip(values)
+                .map(|(&name, values)| Signal { name, values })
+                .collect();
             crate::sim::orders::analyse(
                 &r.time_s[..n],
                 &r.mesh_cycles[..n],
@@ -719,6 +715,7 @@ impl Summarizer {
             })
         });
         RunSummary {
+            flank_pattern: None,
             runup,
             steps,
             time_step_s: self.time_step_s,

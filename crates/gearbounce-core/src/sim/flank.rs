@@ -1,0 +1,332 @@
+//! The contact pattern on the flank, built up over a run after settling:
+//! the load every part of a tooth flank carries, in the flank's own
+//! coordinates (across the face and along the path of contact), as a
+//! marking-compound test shows it.
+//!
+//! Every contact line carries a tooth, and every tooth of an ideal pair has
+//! the same flank, so each slice of each line at each instant is a point of
+//! "the" flank: slice `i` across the face, at path position
+//! `y_ij = x_i·w·tanβb + u·pb + o_j·pb` from the pitch point (positive
+//! towards the pinion's tip, the way the lines move as the mesh goes on).
+//! The path is cut into bins of [`BINS_PER_PITCH`] to a base pitch, from
+//! the lowest position a modelled slice reaches to the highest; a cell is
+//! one slice in one bin. Per cell, over the instants after settling (the
+//! window of the peak figures):
+//!
+//! - `mean_load_n`: the load it carries, `k_t·w·(δ + c_t·ccpv/k_t)` where
+//!   `δ > 0`, summed and divided by the instants of the window, so that the
+//!   cells add up to the mean contact force;
+//! - `peak_load_n`: the largest of those loads (0 for a cell never in
+//!   contact);
+//! - `contact_share`: of the instants a contact line crosses the cell, the
+//!   share it is in contact (1 for a cell that touches whenever it is in
+//!   mesh, 0 for one that never does or is never in mesh).
+//!
+//! The back flanks, in a design with backlash, get a pattern of their own
+//! on the same cells, with their own closing velocity `−ccpv`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::ContactModel;
+
+/// Bins along the path of contact in one base pitch (0.885 mm on the
+/// book's 17.7 mm pitch, about a sixth of its 5 mm slices).
+pub const BINS_PER_PITCH: usize = 20;
+
+/// One flank's cells, bin-major: cell `b·slices + i` is slice `i` in bin
+/// `b`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlankCells {
+    /// Mean load of each cell over the window (N): they add up to the mean
+    /// contact force of the flank.
+    pub mean_load_n: Vec<f64>,
+    /// Largest load of each cell (N).
+    pub peak_load_n: Vec<f64>,
+    /// Share of the instants a line crosses the cell that it is in contact
+    /// (0 to 1).
+    pub contact_share: Vec<f64>,
+}
+
+/// The flank pattern of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlankPattern {
+    /// Position of each slice's centre across the face (mm from the face
+    /// centre, with the sign of the slice positions `x_i`).
+    pub face_position_mm: Vec<f64>,
+    /// Position of each bin's centre along the path of contact (mm from the
+    /// pitch point, positive towards the pinion's tip).
+    pub path_position_mm: Vec<f64>,
+    /// Width of a bin along the path (mm).
+    pub bin_width_mm: f64,
+    /// Instants in the window.
+    pub window_instants: u64,
+    /// Mean drive-flank contact force over the window (N).
+    pub mean_contact_force_n: f64,
+    /// Start of the tip relief from the pitch point (mm), to mark on the
+    /// picture.
+    pub relief_start_mm: f64,
+    /// The drive flanks.
+    pub drive: FlankCells,
+    /// The back flanks, in a design with backlash.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub back: Option<FlankCells>,
+}
+
+/// Where a flank's load is centred, and how large its largest cell load is.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LoadCentre {
+    /// Across the face (mm from the face centre).
+    pub face_mm: f64,
+    /// Along the path of contact (mm from the pitch point).
+    pub path_mm: f64,
+    /// Sum of the cells' mean loads (N).
+    pub total_n: f64,
+    /// Largest peak load of a cell (N).
+    pub peak_load_n: f64,
+}
+
+impl FlankPattern {
+    /// Slices across the face.
+    pub fn slices(&self) -> usize {
+        self.face_position_mm.len()
+    }
+
+    /// Bins along the path.
+    pub fn bins(&self) -> usize {
+        self.path_position_mm.len()
+    }
+
+    /// The load-weighted centre of `cells` and its largest peak load; `None`
+    /// when the flank carried no load.
+    pub fn centre(&self, cells: &FlankCells) -> Option<LoadCentre> {
+        let s = self.slices();
+        let (mut total, mut face, mut path) = (0.0, 0.0, 0.0);
+        for (n, &load) in cells.mean_load_n.iter().enumerate() {
+            total += load;
+            face += load * self.face_position_mm[n % s];
+            path += load * self.path_position_mm[n / s];
+        }
+        let peak = cells.peak_load_n.iter().fold(0.0f64, |m, v| m.max(*v));
+        (total > 0.0).then(|| LoadCentre {
+            face_mm: face / total,
+            path_mm: path / total,
+            total_n: total,
+            peak_load_n: peak,
+        })
+    }
+
+    /// The bins where a slice of either flank was ever in contact, with
+    /// those of the relief starts and `margin` bins either side: the part
+    /// of the flank worth drawing (all of it without relief).
+    pub fn active_bins(&self, margin: usize) -> std::ops::Range<usize> {
+        let s = self.slices().max(1);
+        let mut touched = (0..self.bins()).filter(|&b| {
+            std::iter::once(&self.drive)
+                .chain(self.back.as_ref())
+                .any(|c| c.contact_share[b * s..(b + 1) * s].iter().any(|v| *v > 0.0))
+                || self.relief_start_mm > 0.0
+                    && (self.path_position_mm[b].abs() - self.relief_start_mm).abs()
+                        <= 0.5 * self.bin_width_mm
+        });
+        let Some(first) = touched.next() else {
+            return 0..self.bins();
+        };
+        let last = touched.last().unwrap_or(first);
+        first.saturating_sub(margin)..(last + 1 + margin).min(self.bins())
+    }
+
+    /// Share of the flank's load carried at path positions beyond
+    /// `beyond_mm` from the pitch point, either way (0 to 1).
+    pub fn share_beyond(&self, cells: &FlankCells, beyond_mm: f64) -> f64 {
+        let s = self.slices();
+        let (mut total, mut out) = (0.0, 0.0);
+        for (n, &load) in cells.mean_load_n.iter().enumerate() {
+            total += load;
+            if self.path_position_mm[n / s].abs() > beyond_mm {
+                out += load;
+            }
+        }
+        if total > 0.0 {
+            out / total
+        } else {
+            0.0
+        }
+    }
+}
+
+/// One flank's sums while the run goes on.
+#[derive(Debug, Clone)]
+struct Sums {
+    load_n: Vec<f64>,
+    peak_n: Vec<f64>,
+    crossed: Vec<u64>,
+    touching: Vec<u64>,
+}
+
+impl Sums {
+    fn new(cells: usize) -> Sums {
+        Sums {
+            load_n: vec![0.0; cells],
+            peak_n: vec![0.0; cells],
+            crossed: vec![0; cells],
+            touching: vec![0; cells],
+        }
+    }
+
+    fn cells(&self, instants: u64) -> FlankCells {
+        let per = if instants > 0 {
+            1.0 / instants as f64
+        } else {
+            0.0
+        };
+        FlankCells {
+            mean_load_n: self.load_n.iter().map(|l| l * per).collect(),
+            peak_load_n: self.peak_n.clone(),
+            contact_share: self
+                .crossed
+                .iter()
+                .zip(&self.touching)
+                .map(|(&c, &t)| if c > 0 { t as f64 / c as f64 } else { 0.0 })
+                .collect(),
+        }
+    }
+}
+
+/// Builds a run's flank pattern from the interference of every slice at
+/// every instant.
+#[derive(Debug, Clone)]
+pub struct FlankBuilder {
+    slices: usize,
+    lines: usize,
+    bins: usize,
+    /// Each slice of each line's position less the lowest, in bins, with
+    /// the lines at no shift (line-major).
+    base_bins: Vec<f64>,
+    bins_per_m: f64,
+    lowest_m: f64,
+    /// `k_t·w` (N/m) and `c_t/k_t` (s).
+    stiffness_n_per_m: f64,
+    damping_s: f64,
+    instants: u64,
+    force_sum_n: f64,
+    drive: Sums,
+    back: Option<Sums>,
+    face_position_mm: Vec<f64>,
+    relief_start_mm: f64,
+    bin_of: Vec<usize>,
+}
+
+impl FlankBuilder {
+    /// A builder for the contact of `c`.
+    pub fn new(c: &ContactModel) -> FlankBuilder {
+        let (slices, lines) = (c.slices(), c.lines());
+        let pb = c.base_pitch_m();
+        let fold = |v: &[f64], f: fn(f64, f64) -> f64, start: f64| v.iter().copied().fold(start, f);
+        let helix = c.helix_shift_m();
+        let line = c.line_shift_m();
+        let lowest_m = fold(helix, f64::min, f64::INFINITY) + fold(line, f64::min, f64::INFINITY);
+        let highest_m =
+            fold(helix, f64::max, f64::NEG_INFINITY) + fold(line, f64::max, f64::NEG_INFINITY) + pb;
+        let bins_per_m = BINS_PER_PITCH as f64 / pb;
+        let bins = (((highest_m - lowest_m) * bins_per_m).ceil() as usize).max(1);
+        let mut base_bins = Vec::with_capacity(slices * lines);
+        for l in line.iter().take(lines) {
+            for h in helix.iter().take(slices) {
+                base_bins.push((h + l - lowest_m) * bins_per_m);
+            }
+        }
+        let cells = slices * bins;
+        FlankBuilder {
+            slices,
+            lines,
+            bins,
+            base_bins,
+            bins_per_m,
+            lowest_m,
+            stiffness_n_per_m: c.tooth_stiffness_n_per_m2() * c.slice_width_m(),
+            damping_s: c.tooth_damping_n_s_per_m2() / c.tooth_stiffness_n_per_m2(),
+            instants: 0,
+            force_sum_n: 0.0,
+            drive: Sums::new(cells),
+            back: c.backlash_m().map(|_| Sums::new(cells)),
+            face_position_mm: c
+                .slice_offset()
+                .iter()
+                .map(|x| x * c.slice_width_m() * 1e3)
+                .collect(),
+            relief_start_mm: c.relief_start_m() * 1e3,
+            bin_of: vec![0; slices * lines],
+        }
+    }
+
+    /// Adds one instant: the lines at `mesh_shift_m`, the signed
+    /// interference of every slice of the drive flanks (and of the back
+    /// flanks with backlash), the relative velocity `ccpv_m_per_s` and the
+    /// drive-flank contact force `force_n`.
+    pub fn add(
+        &mut self,
+        mesh_shift_m: f64,
+        interference_m: &[f64],
+        back_interference_m: Option<&[f64]>,
+        ccpv_m_per_s: f64,
+        force_n: f64,
+    ) {
+        let shift = mesh_shift_m * self.bins_per_m;
+        let top = self.bins - 1;
+        for (b, base) in self.bin_of.iter_mut().zip(&self.base_bins) {
+            *b = ((base + shift).max(0.0) as usize).min(top);
+        }
+        self.instants += 1;
+        self.force_sum_n += force_n;
+        let (k, s) = (self.stiffness_n_per_m, self.slices);
+        let flanks = [
+            (Some(&mut self.drive), Some(interference_m), ccpv_m_per_s),
+            (self.back.as_mut(), back_interference_m, -ccpv_m_per_s),
+        ];
+        for (sums, delta, closing) in flanks {
+            let (Some(sums), Some(delta)) = (sums, delta) else {
+                continue;
+            };
+            let damping = self.damping_s * closing;
+            for (n, (&d, &bin)) in delta.iter().zip(&self.bin_of).enumerate() {
+                let cell = bin * s + n % s;
+                sums.crossed[cell] += 1;
+                if d > 0.0 {
+                    let load = k * (d + damping);
+                    sums.touching[cell] += 1;
+                    sums.load_n[cell] += load;
+                    if load > sums.peak_n[cell] {
+                        sums.peak_n[cell] = load;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The pattern of the instants added.
+    pub fn finish(&self) -> FlankPattern {
+        let width_m = 1.0 / self.bins_per_m;
+        FlankPattern {
+            face_position_mm: self.face_position_mm.clone(),
+            // To the nanometre, so that the positions print as they are.
+            path_position_mm: (0..self.bins)
+                .map(|b| ((self.lowest_m + (b as f64 + 0.5) * width_m) * 1e9).round() * 1e-6)
+                .collect(),
+            bin_width_mm: width_m * 1e3,
+            window_instants: self.instants,
+            mean_contact_force_n: if self.instants > 0 {
+                self.force_sum_n / self.instants as f64
+            } else {
+                0.0
+            },
+            relief_start_mm: self.relief_start_mm,
+            drive: self.drive.cells(self.instants),
+            back: self.back.as_ref().map(|b| b.cells(self.instants)),
+        }
+    }
+
+    /// Contact lines (for the layout of the interference it is given).
+    pub fn lines(&self) -> usize {
+        self.lines
+    }
+}

@@ -1,0 +1,491 @@
+//! The `.rrd` views of a run-up's order analysis, simulated or measured:
+//! the order map (speed × mesh order, with the natural frequencies in
+//! contact crossing it), the waterfall (speed × frequency, with the
+//! Campbell lines of the natural frequencies in contact and apart and of
+//! the mesh harmonics), and the order tracks of every signal against
+//! speed, with where the teeth were apart. The speed axis is the mesh
+//! frequency (Hz), and the pinion's rpm with the teeth numbered; it rises
+//! left to right for a coast-down too. The numbers behind the pictures go
+//! in as tensors (`/orders/data/…`), which the readers take back.
+
+use rerun::blueprint::{ContainerLike, Horizontal, Spatial2DView, Vertical};
+use rerun::{RecordingStream, Tensor, TensorData};
+
+use crate::format::rrd::map::{Colouring, LabelledMap, MapLine};
+use crate::format::rrd::plot::{nice_ticks, Plot, Series};
+use crate::format::rrd::TensorBuffer;
+use crate::format::RecordError;
+use crate::linear::{CampbellLine, SEPARATED_CASE};
+use crate::schema::{ORDERS, ORDER_ARRAYS};
+use crate::sim::orders::{describe_signal, OrderAnalysis, SignalOrders, MAX_ORDER};
+
+/// Colours of the tracked orders 1, 2 and 3.
+const TRACK_RGB: [[u8; 3]; 3] = [[220, 50, 47], [38, 139, 210], [133, 153, 0]];
+/// Colour of the stretches where the teeth are apart.
+const APART_RGB: [u8; 3] = [203, 75, 22];
+/// Colour of the natural frequencies in contact, apart, and of the mesh
+/// harmonics, over the maps.
+const IN_CONTACT_RGB: [u8; 3] = [255, 255, 255];
+const APART_LINE_RGB: [u8; 3] = [255, 150, 60];
+const HARMONIC_RGB: [u8; 3] = [170, 170, 170];
+/// Share of a map's cells below the top of its colour scale.
+const SCALE_QUANTILE: f64 = 0.995;
+/// Most points of a line drawn over a map.
+const MAX_LINE_POINTS: usize = 200;
+
+/// The signal's name in words with its unit (`contact force (N)`).
+pub(crate) fn signal_title(name: &str) -> String {
+    match describe_signal(name) {
+        Some((words, unit)) => format!("{words} ({unit})"),
+        None => name.to_string(),
+    }
+}
+
+/// The entity of one signal's plot of tracks.
+fn tracks_entity(signal: &str) -> String {
+    format!("{ORDERS}/tracks/{signal}")
+}
+
+/// The entity of one of a signal's arrays ([`ORDER_ARRAYS`]).
+pub(crate) fn data_entity(signal: &str, array: &str) -> String {
+    format!("{ORDERS}/data/{signal}/{array}")
+}
+
+/// The Orders tab: the order map and the waterfall of the first signal
+/// above, the order tracks of every signal below.
+pub(crate) fn view(signals: &[String]) -> ContainerLike {
+    let first = signals
+        .first()
+        .map_or("the signal".to_string(), |s| signal_title(s));
+    let maps = Horizontal::new([
+        Spatial2DView::new(format!("Order map of the {first}: speed × mesh order"))
+            .with_origin(format!("{ORDERS}/map"))
+            .into(),
+        Spatial2DView::new(format!(
+            "Waterfall of the {first} with the Campbell lines: speed × frequency"
+        ))
+        .with_origin(format!("{ORDERS}/waterfall"))
+        .into(),
+    ]);
+    let tracks: Vec<ContainerLike> = signals
+        .iter()
+        .map(|s| {
+            Spatial2DView::new(format!("Order tracks of the {}", signal_title(s)))
+                .with_origin(tracks_entity(s))
+                .into()
+        })
+        .collect();
+    Vertical::new([maps.into(), Horizontal::new(tracks).into()])
+        .with_row_shares([3.0, 2.0])
+        .with_name("Orders")
+        .into()
+}
+
+/// Window indices in order of rising speed.
+fn by_speed(a: &OrderAnalysis) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..a.speeds_hz.len()).collect();
+    idx.sort_by(|&i, &j| a.speeds_hz[i].total_cmp(&a.speeds_hz[j]));
+    idx
+}
+
+/// The column position (in columns from the left edge) of speed `hz` on
+/// the rising speeds `sorted`: fractional between window centres.
+fn column_of(sorted: &[f64], hz: f64) -> f64 {
+    let n = sorted.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let k = sorted.partition_point(|&s| s < hz);
+    if k == 0 {
+        return 0.5;
+    }
+    if k >= n {
+        return n as f64 - 0.5;
+    }
+    let (a, b) = (sorted[k - 1], sorted[k]);
+    let u = if b > a { (hz - a) / (b - a) } else { 0.0 };
+    k as f64 - 0.5 + u
+}
+
+/// The top of a colour scale: the [`SCALE_QUANTILE`] of `values`.
+fn scale_top(mut values: Vec<f64>) -> f64 {
+    values.retain(|v| v.is_finite());
+    if values.is_empty() {
+        return 1.0;
+    }
+    values.sort_by(f64::total_cmp);
+    let at = ((values.len() - 1) as f64 * SCALE_QUANTILE).round() as usize;
+    let top = values[at.min(values.len() - 1)];
+    if top > 0.0 {
+        top
+    } else {
+        1.0
+    }
+}
+
+/// The speed axis of a map over the rising speeds `sorted`: a label for
+/// each column, the columns nearest round speeds to show them at, and the
+/// axis title (Hz, and the pinion's rpm below with its teeth known).
+fn speed_axis(sorted: &[f64], teeth: Option<u32>) -> (Vec<String>, Vec<usize>, String) {
+    let mut labels = vec![String::new(); sorted.len()];
+    let mut picks = Vec::new();
+    let (lo, hi) = match (sorted.first(), sorted.last()) {
+        (Some(&a), Some(&b)) => (a, b),
+        _ => (0.0, 0.0),
+    };
+    for f in nice_ticks(lo, hi) {
+        if f < lo || f > hi {
+            continue;
+        }
+        let j = sorted.partition_point(|&s| s < f).min(sorted.len() - 1);
+        let j = if j > 0 && (sorted[j - 1] - f).abs() < (sorted[j] - f).abs() {
+            j - 1
+        } else {
+            j
+        };
+        if picks.contains(&j) {
+            continue;
+        }
+        picks.push(j);
+        labels[j] = match teeth {
+            Some(z) => format!("{f:.0}\n{:.0} rpm", 60.0 * f / f64::from(z)),
+            None => format!("{f:.0}"),
+        };
+    }
+    let title = match teeth {
+        Some(z) => format!("speed: mesh frequency (Hz), and the pinion's rpm (60 f / {z})"),
+        None => "speed: mesh frequency (Hz)".to_string(),
+    };
+    (labels, picks, title)
+}
+
+/// The order map of `signal`: orders up the side (highest on top), speed
+/// across; with the natural frequencies in contact drawn as the orders
+/// they excite at each speed (`f_n / speed`), and the bands apart along
+/// the top.
+fn order_map(
+    a: &OrderAnalysis,
+    signal: &SignalOrders,
+    campbell: &[CampbellLine],
+    bands: &[[f64; 2]],
+    teeth: Option<u32>,
+) -> LabelledMap {
+    let idx = by_speed(a);
+    let sorted: Vec<f64> = idx.iter().map(|&w| a.speeds_hz[w]).collect();
+    let bins = a.orders.len();
+    let rows = bins;
+    let cols = idx.len();
+    let mut values = vec![f64::NAN; rows * cols];
+    for (j, &w) in idx.iter().enumerate() {
+        for k in 0..bins {
+            values[(bins - 1 - k) * cols + j] = signal
+                .order_amplitude
+                .get(w * bins + k)
+                .copied()
+                .unwrap_or(f64::NAN);
+        }
+    }
+    // The scale from the orders above the lowest bin (the mean is off).
+    let top = scale_top(
+        values
+            .chunks(cols.max(1))
+            .take(rows.saturating_sub(1))
+            .flatten()
+            .copied()
+            .collect(),
+    );
+    let per_order = a.window_meshes as f64;
+    let row_of_order = |o: f64| (bins as f64 - 1.0 - o * per_order) + 0.5;
+    let mut labelled_rows = Vec::new();
+    let mut row_labels = vec![String::new(); rows];
+    for (k, &o) in a.orders.iter().enumerate() {
+        let halves = o * 2.0;
+        if (halves - halves.round()).abs() < 1e-9 {
+            let i = bins - 1 - k;
+            labelled_rows.push(i);
+            row_labels[i] = match teeth {
+                Some(z) if (o - o.round()).abs() < 1e-9 && o > 0.0 => {
+                    format!("{o} = {} p", (o * f64::from(z)).round())
+                }
+                _ => format!("{o}"),
+            };
+        }
+    }
+    let mut overlays = Vec::new();
+    for l in campbell.iter().filter(|l| l.case != SEPARATED_CASE) {
+        let points: Vec<[f64; 2]> = sorted
+            .iter()
+            .enumerate()
+            .step_by(cols.div_ceil(MAX_LINE_POINTS).max(1))
+            .map(|(j, &s)| (j, l.frequency_hz / s))
+            .filter(|(_, o)| *o <= MAX_ORDER)
+            .map(|(j, o)| [j as f64 + 0.5, row_of_order(o)])
+            .collect();
+        if points.len() >= 2 {
+            overlays.push(MapLine {
+                points,
+                label: format!("mode {} in contact, {:.0} Hz", l.mode, l.frequency_hz),
+                rgb: IN_CONTACT_RGB,
+            });
+        }
+    }
+    for (k, b) in bands.iter().enumerate() {
+        let (lo, hi) = (b[0].min(b[1]), b[0].max(b[1]));
+        overlays.push(MapLine {
+            points: vec![[column_of(&sorted, lo), 0.3], [column_of(&sorted, hi), 0.3]],
+            label: if k == 0 {
+                "teeth apart".to_string()
+            } else {
+                String::new()
+            },
+            rgb: APART_RGB,
+        });
+    }
+    let (column_labels, column_picks, column_title) = speed_axis(&sorted, teeth);
+    LabelledMap {
+        row_labels,
+        column_labels,
+        column_values: sorted,
+        column_title,
+        row_title: match teeth {
+            Some(_) => "mesh order (= pinion orders p)".to_string(),
+            None => "mesh order".to_string(),
+        },
+        values,
+        colouring: Colouring::Scale {
+            low: 0.0,
+            high: top,
+            name: format!("amplitude, {}", signal_title(&signal.name)),
+        },
+        marks: Vec::new(),
+        labelled_rows: Some(labelled_rows),
+        labelled_columns: Some(column_picks),
+        overlays,
+    }
+}
+
+/// The waterfall of `signal`: frequency up the side, speed across, with
+/// the natural frequencies (level lines) and the mesh harmonics (rising
+/// lines) over it.
+fn waterfall(
+    a: &OrderAnalysis,
+    signal: &SignalOrders,
+    campbell: &[CampbellLine],
+    teeth: Option<u32>,
+) -> LabelledMap {
+    let idx = by_speed(a);
+    let sorted: Vec<f64> = idx.iter().map(|&w| a.speeds_hz[w]).collect();
+    let bins = a.frequencies_hz.len();
+    let cols = idx.len();
+    let mut values = vec![f64::NAN; bins * cols];
+    for (j, &w) in idx.iter().enumerate() {
+        for k in 0..bins {
+            values[(bins - 1 - k) * cols + j] = signal
+                .frequency_amplitude
+                .get(w * bins + k)
+                .copied()
+                .unwrap_or(f64::NAN);
+        }
+    }
+    let top = scale_top(
+        values
+            .chunks(cols.max(1))
+            .take(bins.saturating_sub(1))
+            .flatten()
+            .copied()
+            .collect(),
+    );
+    let df = a
+        .frequencies_hz
+        .get(1)
+        .map_or(1.0, |f1| f1 - a.frequencies_hz[0]);
+    let top_hz = a.frequencies_hz.last().copied().unwrap_or(0.0);
+    let row_of = |f: f64| (bins as f64 - 1.0 - f / df) + 0.5;
+    let mut row_labels = vec![String::new(); bins];
+    let mut labelled_rows = Vec::new();
+    for f in nice_ticks(0.0, top_hz) {
+        let k = (f / df).round() as usize;
+        if k < bins {
+            let i = bins - 1 - k;
+            labelled_rows.push(i);
+            row_labels[i] = format!("{f:.0}");
+        }
+    }
+    let mut overlays = Vec::new();
+    // Level lines, labelled at their left end (their points run right to
+    // left); those in the lowest tenth of the range share one label.
+    let ends = [cols as f64, 0.0];
+    let low_hz = 0.1 * top_hz;
+    let drawn: Vec<&CampbellLine> = campbell
+        .iter()
+        .filter(|l| l.frequency_hz <= top_hz)
+        .collect();
+    let mut low = Vec::new();
+    for l in &drawn {
+        let apart = l.case == SEPARATED_CASE;
+        let label = if l.frequency_hz < low_hz {
+            low.push(format!(
+                "{:.0}{}",
+                l.frequency_hz,
+                if apart { " apart" } else { "" }
+            ));
+            String::new()
+        } else if apart {
+            format!("mode {} apart: {:.0} Hz", l.mode, l.frequency_hz)
+        } else {
+            format!("mode {} in contact: {:.0} Hz", l.mode, l.frequency_hz)
+        };
+        overlays.push(MapLine {
+            points: ends.iter().map(|&x| [x, row_of(l.frequency_hz)]).collect(),
+            label,
+            rgb: if apart {
+                APART_LINE_RGB
+            } else {
+                IN_CONTACT_RGB
+            },
+        });
+    }
+    if !low.is_empty() {
+        overlays.push(MapLine {
+            points: vec![[0.0, row_of(low_hz)]],
+            label: format!("low modes (Hz): {}", low.join(", ")),
+            rgb: IN_CONTACT_RGB,
+        });
+    }
+    for h in 1..=(MAX_ORDER as usize) {
+        let points: Vec<[f64; 2]> = sorted
+            .iter()
+            .enumerate()
+            .step_by(cols.div_ceil(MAX_LINE_POINTS).max(1))
+            .chain(sorted.iter().enumerate().last())
+            .filter(|(_, &s)| h as f64 * s <= top_hz)
+            .map(|(j, &s)| [j as f64 + 0.5, row_of(h as f64 * s)])
+            .collect();
+        if points.len() >= 2 {
+            overlays.push(MapLine {
+                points,
+                label: format!("{h}× mesh"),
+                rgb: HARMONIC_RGB,
+            });
+        }
+    }
+    let (column_labels, column_picks, column_title) = speed_axis(&sorted, teeth);
+    LabelledMap {
+        row_labels,
+        column_labels,
+        column_values: sorted,
+        column_title,
+        row_title: "frequency (Hz)".to_string(),
+        values,
+        colouring: Colouring::Scale {
+            low: 0.0,
+            high: top,
+            name: format!("amplitude, {}", signal_title(&signal.name)),
+        },
+        marks: Vec::new(),
+        labelled_rows: Some(labelled_rows),
+        labelled_columns: Some(column_picks),
+        overlays,
+    }
+}
+
+/// The tracks of `signal`'s tracked orders against speed, with the bands
+/// apart along the bottom.
+fn tracks(a: &OrderAnalysis, signal: &SignalOrders, bands: &[[f64; 2]]) -> Plot {
+    let idx = by_speed(a);
+    let mut series: Vec<Series> = a
+        .tracked_orders
+        .iter()
+        .zip(&signal.tracks)
+        .enumerate()
+        .map(|(k, (o, track))| Series {
+            name: format!("order {o}"),
+            rgb: TRACK_RGB[k % TRACK_RGB.len()],
+            line: true,
+            points: idx
+                .iter()
+                .map(|&w| (a.speeds_hz[w], track.get(w).copied().unwrap_or(f64::NAN)))
+                .collect(),
+        })
+        .collect();
+    let mut picks = Vec::new();
+    // The bands wide enough to hold their label are named; all are drawn.
+    let range = match (idx.first(), idx.last()) {
+        (Some(&first), Some(&last)) => (a.speeds_hz[last] - a.speeds_hz[first]).abs(),
+        _ => 0.0,
+    };
+    for b in bands {
+        let (lo, hi) = (b[0].min(b[1]), b[0].max(b[1]));
+        series.push(Series {
+            name: String::new(),
+            rgb: APART_RGB,
+            line: true,
+            points: vec![(lo, 0.0), (hi, 0.0)],
+        });
+        if hi - lo >= 0.15 * range {
+            picks.push(((0.5 * (lo + hi), 0.0), format!("apart {lo:.0}–{hi:.0} Hz")));
+        }
+    }
+    Plot {
+        x_title: "speed: mesh frequency (Hz)".to_string(),
+        y_title: format!("order amplitude, {}", signal_title(&signal.name)),
+        series,
+        picks,
+        y_max: None,
+    }
+}
+
+/// Logs the order analysis `a`: the map and the waterfall of its first
+/// signal, the tracks of each, and every signal's numbers as tensors.
+pub(crate) fn log(
+    rec: &RecordingStream,
+    path: &std::path::Path,
+    a: &OrderAnalysis,
+    campbell: &[CampbellLine],
+    bands: &[[f64; 2]],
+    teeth: Option<u32>,
+) -> Result<(), RecordError> {
+    let e = |x: rerun::RecordingStreamError| RecordError::rerun(path, x);
+    if let Some(first) = a.signals.first() {
+        order_map(a, first, campbell, bands, teeth)
+            .log(rec, &format!("{ORDERS}/map"))
+            .map_err(e)?;
+        waterfall(a, first, campbell, teeth)
+            .log(rec, &format!("{ORDERS}/waterfall"))
+            .map_err(e)?;
+    }
+    let windows = a.speeds_hz.len() as u64;
+    for s in &a.signals {
+        tracks(a, s, bands)
+            .log(rec, &tracks_entity(&s.name))
+            .map_err(e)?;
+        for (array, values, columns) in [
+            (ORDER_ARRAYS[0], &s.order_amplitude, a.orders.len()),
+            (
+                ORDER_ARRAYS[1],
+                &s.frequency_amplitude,
+                a.frequencies_hz.len(),
+            ),
+        ] {
+            rec.log_static(
+                data_entity(&s.name, array),
+                &Tensor::new(
+                    TensorData::new(
+                        vec![windows, columns as u64],
+                        TensorBuffer::F64(values.clone().into()),
+                    )
+                    .with_dim_names([
+                        "window",
+                        if array == ORDER_ARRAYS[0] {
+                            "order"
+                        } else {
+                            "frequency"
+                        },
+                    ]),
+                ),
+            )
+            .map_err(e)?;
+        }
+    }
+    Ok(())
+}
