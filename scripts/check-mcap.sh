@@ -30,7 +30,8 @@ trap 'rm -rf "$out"' EXIT
 ./target/release/gearbounce runup configs/runup.toml --from 400 --to 1400 --seconds 2 --rrd "$out/runup.rrd" --csv "$out/runup.csv" >/dev/null
 ./target/release/gearbounce orders "$out/runup.csv" --pinion-teeth 37 --rrd "$out/orders.rrd" >/dev/null
 ./target/release/gearbounce run configs/pitch-errors.toml --rrd "$out/teeth.rrd" --no-mcap >/dev/null
-for rrd in book back map study/study runup orders teeth; do
+./target/release/gearbounce tour --out "$out/tour" >/dev/null
+for rrd in book back map study/study runup orders teeth tour/tour; do
   for v in "$venv" "$newest"; do
     echo "rerun $("$v/bin/rerun" --version 2>/dev/null | head -1 | awk '{print $2}') rrd verify $rrd.rrd"
     "$v/bin/rerun" rrd verify "$out/$rrd.rrd"

@@ -332,6 +332,7 @@ fn a_study_of_0_2_equals_the_same_study_run_today() {
         ranks: &ranks,
         status: "complete",
         shard: Shard::WHOLE,
+        patterns: &[],
     };
     let table = std::fs::read_to_string(folder.join("designs.csv")).expect("designs.csv");
     assert_eq!(product.designs_csv(), table, "designs.csv byte for byte");

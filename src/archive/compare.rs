@@ -165,6 +165,62 @@ pub struct Comparison {
     /// tables), in file order.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub runups: Vec<RunupRow>,
+    /// Each run's flank pattern against the first's (runs that carry one),
+    /// drive flank then back flank.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub patterns: Vec<PatternRow>,
+}
+
+/// How one run's contact pattern on a flank differs from the first run's.
+#[derive(Debug, Clone, Serialize)]
+pub struct PatternRow {
+    /// File.
+    pub label: String,
+    /// `drive` or `back`.
+    pub flank: String,
+    /// The first run's load centre, when its flank carried load.
+    pub first: Option<crate::sim::flank::LoadCentre>,
+    /// This run's.
+    pub centre: Option<crate::sim::flank::LoadCentre>,
+    /// How far the centre moved across the face (mm, this run less the
+    /// first).
+    pub face_move_mm: Option<f64>,
+    /// How far it moved along the path of contact (mm, positive towards
+    /// the pinion's tip).
+    pub path_move_mm: Option<f64>,
+    /// Change of the largest cell's peak load (%).
+    pub peak_change_percent: Option<f64>,
+}
+
+/// The flank patterns of `r` against `first`'s, flank by flank.
+fn pattern_rows(label: &str, first: &ArchivedRun, r: &ArchivedRun) -> Vec<PatternRow> {
+    let (Some(a), Some(b)) = (&first.summary.flank_pattern, &r.summary.flank_pattern) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for (flank, ca, cb) in [
+        ("drive", Some(&a.drive), Some(&b.drive)),
+        ("back", a.back.as_ref(), b.back.as_ref()),
+    ] {
+        if ca.is_none() && cb.is_none() {
+            continue;
+        }
+        let first = ca.and_then(|c| a.centre(c));
+        let centre = cb.and_then(|c| b.centre(c));
+        let both = first.zip(centre);
+        out.push(PatternRow {
+            label: label.to_string(),
+            flank: flank.to_string(),
+            first,
+            centre,
+            face_move_mm: both.map(|(x, y)| y.face_mm - x.face_mm),
+            path_move_mm: both.map(|(x, y)| y.path_mm - x.path_mm),
+            peak_change_percent: both
+                .filter(|(x, _)| x.peak_load_n > 0.0)
+                .map(|(x, y)| 100.0 * (y.peak_load_n - x.peak_load_n) / x.peak_load_n),
+        });
+    }
+    out
 }
 
 /// One run-up of a comparison: where its teeth part and where each
@@ -276,6 +332,9 @@ pub enum CompareError {
         /// The other file.
         other: PathBuf,
     },
+    /// The tour is not compared.
+    #[error("{0} is the tour: compare runs, sweeps, studies or run-ups")]
+    Tour(PathBuf),
     /// A study against a run or a sweep.
     #[error("{study} is a study and {other} is not: compare studies with studies")]
     MixedStudy {
@@ -429,6 +488,7 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
     }
     let mut back_events = Vec::new();
     let mut pair_events = Vec::new();
+    let mut patterns = Vec::new();
     let first = runs[0];
     let mut traces = Vec::new();
     let mut different = Vec::new();
@@ -491,6 +551,7 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
         if first.summary.teeth.is_some() && r.summary.teeth.is_some() {
             pair_events.extend(match_pairs(label, &first.summary, &r.summary));
         }
+        patterns.extend(pattern_rows(label, first, r));
         let (ours, theirs) = (of(first), of(r));
         for i in 0..ours.len().max(theirs.len()) {
             let (a, b) = (ours.get(i), theirs.get(i));
@@ -523,6 +584,7 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
         bounce_ranges: Vec::new(),
         study_rows: Vec::new(),
         runups: Vec::new(),
+        patterns,
     }
 }
 
@@ -612,6 +674,7 @@ fn compare_sweeps(files: &[(&str, &ArchivedSweep)]) -> Comparison {
         bounce_ranges: ranges,
         study_rows: Vec::new(),
         runups: Vec::new(),
+        patterns: Vec::new(),
     }
 }
 
@@ -732,6 +795,7 @@ fn compare_studies(files: &[(&str, &StudySummary)]) -> Comparison {
         bounce_ranges: Vec::new(),
         study_rows,
         runups: Vec::new(),
+        patterns: Vec::new(),
     }
 }
 
@@ -756,6 +820,12 @@ pub fn compare(files: &[Labelled]) -> Result<Comparison, CompareError> {
             study: find(true),
             other: find(false),
         });
+    }
+    if let Some(t) = files
+        .iter()
+        .find(|f| matches!(f.archived, Archived::Tour(_)))
+    {
+        return Err(CompareError::Tour(t.path.clone()));
     }
     let runups: Vec<RunupRow> = files
         .iter()
@@ -785,6 +855,7 @@ pub fn compare(files: &[Labelled]) -> Result<Comparison, CompareError> {
             bounce_ranges: Vec::new(),
             study_rows: Vec::new(),
             runups,
+            patterns: Vec::new(),
         });
     }
     let runs: Vec<(&str, &ArchivedRun)> = files

@@ -388,6 +388,26 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
                 s.pinion_bearing_force_pp_n
             );
             println!("  loss-of-contact events: {}", s.loss_of_contact_events);
+            if let Some(p) = &s.flank_pattern {
+                let flanks = std::iter::once(("drive", Some(&p.drive)))
+                    .chain(p.back.as_ref().map(|b| ("back", Some(b))));
+                for (flank, cells) in flanks {
+                    match cells.and_then(|c| p.centre(c)) {
+                        Some(c) => println!(
+                            "  contact pattern on the {flank} flank ({} slices × {} bins of {:.3} mm, after settling): load centre {:+.2} mm across the face, {:+.2} mm along the path; largest cell peak load {:.0} N; {:.1} % of the load beyond the relief start (±{:.2} mm)",
+                            p.slices(),
+                            p.bins(),
+                            p.bin_width_mm,
+                            c.face_mm,
+                            c.path_mm,
+                            c.peak_load_n,
+                            100.0 * cells.map_or(0.0, |x| p.share_beyond(x, p.relief_start_mm)),
+                            p.relief_start_mm
+                        ),
+                        None => println!("  contact pattern on the {flank} flank: it carried no load after settling"),
+                    }
+                }
+            }
             if let Some(u) = &s.runup {
                 let z = design_value(&r, "pinion_teeth");
                 let z = (z.is_finite() && z >= 1.0).then_some(z as u32);
@@ -527,6 +547,16 @@ pub fn inspect(args: &InspectArgs) -> Result<()> {
                 None => {}
             }
         }
+        Archived::Tour(chapters) => {
+            println!(
+                "{}: the gearbounce tour, {} chapters",
+                file.display(),
+                chapters.len()
+            );
+            for c in &chapters {
+                println!("  {c}");
+            }
+        }
         Archived::Orders(o) => {
             if args.event.is_some() {
                 anyhow::bail!(
@@ -615,6 +645,34 @@ fn print_comparison(c: &Comparison) {
         &c.back_events,
     );
     print_pair_matches(&c.pair_events, 12);
+    if !c.patterns.is_empty() {
+        println!("\ncontact pattern on the flank against [1] (load centre across the face / along the path, mm; largest cell peak load, N):");
+        let at = |c: &Option<gearbounce::sim::flank::LoadCentre>| match c {
+            Some(c) => format!(
+                "{:+.2} / {:+.2}, peak {:.0}",
+                c.face_mm, c.path_mm, c.peak_load_n
+            ),
+            None => "no load".to_string(),
+        };
+        for p in &c.patterns {
+            let moved = match (p.face_move_mm, p.path_move_mm) {
+                (Some(f), Some(y)) => format!(
+                    "; centre moved {f:+.2} mm across the face ({}), {y:+.2} mm along the path ({}); peak {:+.1} %",
+                    if f >= 0.0 { "to +x" } else { "to −x" },
+                    if y >= 0.0 { "towards the pinion tip" } else { "towards its root" },
+                    p.peak_change_percent.unwrap_or(f64::NAN)
+                ),
+                _ => String::new(),
+            };
+            println!(
+                "  {:<24} {:<5} [1] {}  |  {}{moved}",
+                p.label,
+                p.flank,
+                at(&p.first),
+                at(&p.centre)
+            );
+        }
+    }
     if !c.runups.is_empty() {
         println!("\nrun-ups: where the teeth part, and where each tracked order peaks:");
         for r in &c.runups {
@@ -805,8 +863,20 @@ pub fn compare_files(args: &CompareArgs) -> Result<()> {
             anyhow::bail!("--rrd overlays runs; sweeps are compared in the tables only");
         }
         let mut outputs = plan.open()?;
+        let patterns: Vec<(&str, &gearbounce::sim::flank::FlankPattern)> = files
+            .iter()
+            .filter_map(|f| {
+                Some((
+                    f.label.as_str(),
+                    f.archived.as_run()?.summary.flank_pattern.as_deref()?,
+                ))
+            })
+            .collect();
         gearbounce::products::save_rrd(
-            &OverlayProduct { runs: &runs },
+            &OverlayProduct {
+                runs: &runs,
+                patterns: &patterns,
+            },
             outputs.take_file(id)?,
             &path,
         )?;

@@ -10,6 +10,7 @@ mod runup;
 mod signals;
 mod study;
 mod sweep;
+mod tour;
 
 use std::path::PathBuf;
 
@@ -57,6 +58,9 @@ pub enum Command {
     Study(study::StudyArgs),
     /// Merge the shards of a study into the whole study's outputs.
     Merge(study::MergeArgs),
+    /// Write the narrated tour for teaching: one recording, a chapter per
+    /// tab, each quoting the figures of its own runs.
+    Tour(tour::TourArgs),
 }
 
 /// A count given as a whole number or in scientific notation (`2e9`).
@@ -267,5 +271,6 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Compare(a) => archive::compare_files(&a),
         Command::Study(a) => study::study(&a, &limits),
         Command::Merge(a) => study::merge(&a),
+        Command::Tour(a) => tour::tour(&a),
     }
 }

@@ -169,6 +169,69 @@ fn print_best(study: &Study, designs: &[DesignResult], ranks: &[Option<usize>]) 
     }
 }
 
+/// The flank patterns of the best and the worst ranked designs, each at
+/// its own worst operating point (its largest dynamic factor), run once
+/// more from the static start: what the ranking means on the flank.
+fn best_and_worst_patterns(
+    study: &Study,
+    designs: &[DesignResult],
+    ranks: &[Option<usize>],
+) -> Vec<(String, gearbounce::sim::flank::FlankPattern)> {
+    let ranked: Vec<(&DesignResult, usize)> = designs
+        .iter()
+        .zip(ranks)
+        .filter_map(|(d, r)| Some((d, (*r)?)))
+        .collect();
+    let best = ranked.iter().min_by_key(|(_, r)| *r);
+    let worst = ranked.iter().max_by_key(|(_, r)| *r);
+    let mut picked = Vec::new();
+    for (what, pick) in [("best", best), ("worst", worst)] {
+        let Some(&(d, rank)) = pick else { continue };
+        if picked.iter().any(|(_, n, _)| *n == d.design) {
+            continue;
+        }
+        picked.push((what, d.design, (d, rank)));
+    }
+    let mut out = Vec::new();
+    for (what, _, (d, rank)) in picked {
+        let Some(p) = d
+            .points
+            .iter()
+            .max_by(|a, b| a.dynamic_factor.total_cmp(&b.dynamic_factor))
+        else {
+            continue;
+        };
+        let pattern = study.design(d.design).ok().and_then(|(_, design)| {
+            let design = design.ok()?;
+            let at: Vec<gearbounce::config::Override> = [
+                format!("run.mean_load_n={}", p.mean_load_n),
+                format!("run.mesh_frequency_hz={}", p.mesh_frequency_hz),
+            ]
+            .iter()
+            .filter_map(|o| o.parse().ok())
+            .collect();
+            let design = design.with_overrides(&at).ok()?;
+            gearbounce::sim::flank::pattern_of(&design).ok()
+        });
+        match pattern {
+            Some(pattern) => out.push((
+                format!(
+                    "{what} (rank {rank}): design {} at {} N, {} Hz",
+                    d.design,
+                    gearbounce::config::trim_number(p.mean_load_n),
+                    gearbounce::config::trim_number(p.mesh_frequency_hz)
+                ),
+                pattern,
+            )),
+            None => eprintln!(
+                "warning: the flank pattern of design {} could not be run; the study recording leaves it out",
+                d.design
+            ),
+        }
+    }
+    out
+}
+
 /// Runs `gearbounce study`.
 pub fn study(args: &StudyArgs, limits: &Limits) -> Result<()> {
     // A signal while the inputs are read ends the command at once; from
@@ -266,15 +329,19 @@ pub fn study(args: &StudyArgs, limits: &Limits) -> Result<()> {
             ""
         }
     );
-    if whole {
+    let patterns = if whole {
         print_best(&study, &outcome.designs, &ranks);
-    }
+        best_and_worst_patterns(&study, &outcome.designs, &ranks)
+    } else {
+        Vec::new()
+    };
     let product = StudyProduct {
         study: &study,
         results: &outcome.designs,
         ranks: &ranks,
         status,
         shard,
+        patterns: &patterns,
     };
     let written = write(outputs, &declared, &product, completion)?;
     super::print_written("table", &written);
@@ -334,12 +401,14 @@ pub fn merge(args: &MergeArgs) -> Result<()> {
         designs.len()
     );
     print_best(&study, &designs, &ranks);
+    let patterns = best_and_worst_patterns(&study, &designs, &ranks);
     let product = StudyProduct {
         study: &study,
         results: &designs,
         ranks: &ranks,
         status: "complete",
         shard: Shard::WHOLE,
+        patterns: &patterns,
     };
     let written = write(outputs, &declared, &product, Completion::Complete)?;
     super::print_written("table", &written);

@@ -296,6 +296,8 @@ pub enum Archived {
     Study(Box<crate::study::StudySummary>),
     /// The order analysis of a table.
     Orders(Box<ArchivedOrders>),
+    /// The narrated tour: its chapters, numbered, in order.
+    Tour(Vec<String>),
 }
 
 impl Archived {
@@ -315,6 +317,10 @@ impl Archived {
                 path: path.to_path_buf(),
                 why: "it is the order analysis of a table, not a run".to_string(),
             }),
+            Archived::Tour(_) => Err(ArchiveError::NotGearbounce {
+                path: path.to_path_buf(),
+                why: "it is the tour, not a run".to_string(),
+            }),
         }
     }
 
@@ -322,7 +328,9 @@ impl Archived {
     pub fn as_run(&self) -> Option<&ArchivedRun> {
         match self {
             Archived::Run(r) => Some(r),
-            Archived::Sweep(_) | Archived::Study(_) | Archived::Orders(_) => None,
+            Archived::Sweep(_) | Archived::Study(_) | Archived::Orders(_) | Archived::Tour(_) => {
+                None
+            }
         }
     }
 
@@ -330,7 +338,7 @@ impl Archived {
     pub fn as_sweep(&self) -> Option<&ArchivedSweep> {
         match self {
             Archived::Sweep(s) => Some(s),
-            Archived::Run(_) | Archived::Study(_) | Archived::Orders(_) => None,
+            Archived::Run(_) | Archived::Study(_) | Archived::Orders(_) | Archived::Tour(_) => None,
         }
     }
 
@@ -340,7 +348,7 @@ impl Archived {
         match self {
             Archived::Run(r) => r.truncated,
             Archived::Sweep(s) => s.truncated,
-            Archived::Study(_) | Archived::Orders(_) => false,
+            Archived::Study(_) | Archived::Orders(_) | Archived::Tour(_) => false,
         }
     }
 
@@ -348,7 +356,7 @@ impl Archived {
     pub fn as_study(&self) -> Option<&crate::study::StudySummary> {
         match self {
             Archived::Study(s) => Some(s),
-            Archived::Run(_) | Archived::Sweep(_) | Archived::Orders(_) => None,
+            Archived::Run(_) | Archived::Sweep(_) | Archived::Orders(_) | Archived::Tour(_) => None,
         }
     }
 
@@ -356,7 +364,7 @@ impl Archived {
     pub fn as_orders(&self) -> Option<&ArchivedOrders> {
         match self {
             Archived::Orders(o) => Some(o),
-            Archived::Run(_) | Archived::Sweep(_) | Archived::Study(_) => None,
+            Archived::Run(_) | Archived::Sweep(_) | Archived::Study(_) | Archived::Tour(_) => None,
         }
     }
 }

@@ -10,6 +10,7 @@ pub mod orders;
 pub mod overlay;
 pub mod study;
 pub mod sweep;
+pub mod tour;
 
 use std::fs::File;
 use std::path::Path;

@@ -8,6 +8,7 @@ use rerun::{Color, Scalars, SeriesLines, TimeColumn};
 use super::Product;
 use crate::record::{RecordError, RrdStream};
 use crate::schema::{TraceRow, PALETTE, SCALAR_TRACES};
+use crate::sim::flank::FlankPattern;
 
 /// The entity leaf of a trace: `/mesh/contact_force_n` → `mesh_contact_force_n`.
 fn leaf(entity: &str) -> String {
@@ -19,6 +20,119 @@ fn leaf(entity: &str) -> String {
 pub struct OverlayProduct<'a> {
     /// (label, trace rows) per run, in order.
     pub runs: &'a [(&'a str, &'a [TraceRow])],
+    /// (label, flank pattern) of the runs that carry one: drawn side by
+    /// side, and each against the first as a difference where their cells
+    /// match.
+    pub patterns: &'a [(&'a str, &'a FlankPattern)],
+}
+
+/// Whether two patterns have the same cells (slices and bins).
+fn same_cells(a: &FlankPattern, b: &FlankPattern) -> bool {
+    a.face_position_mm == b.face_position_mm && a.path_position_mm == b.path_position_mm
+}
+
+/// The entity of one file's pattern picture, or of its difference.
+fn pattern_entity(i: usize, what: &str) -> String {
+    format!("/compare/flank/{}_{what}", i + 1)
+}
+
+impl OverlayProduct<'_> {
+    /// The views of the patterns: each run's, then each difference.
+    fn pattern_views(&self) -> Vec<rerun::blueprint::ContainerLike> {
+        let mut side = Vec::new();
+        let mut diff = Vec::new();
+        for (i, (label, p)) in self.patterns.iter().enumerate() {
+            side.push(
+                rerun::blueprint::Spatial2DView::new(format!(
+                    "[{}] {label}: drive-flank pattern, mean load (N)",
+                    i + 1
+                ))
+                .with_origin(pattern_entity(i, "pattern"))
+                .into(),
+            );
+            if i > 0 && same_cells(self.patterns[0].1, p) {
+                diff.push(
+                    rerun::blueprint::Spatial2DView::new(format!(
+                        "[{}] less [1]: change of mean load (N)",
+                        i + 1
+                    ))
+                    .with_origin(pattern_entity(i, "difference"))
+                    .into(),
+                );
+            }
+        }
+        let mut rows = vec![rerun::blueprint::Horizontal::new(side).into()];
+        if !diff.is_empty() {
+            rows.push(rerun::blueprint::Horizontal::new(diff).into());
+        }
+        rows
+    }
+
+    /// Logs the patterns and their differences.
+    fn log_patterns(&self, out: &RrdStream) -> Result<(), RecordError> {
+        use crate::record::flank::{picture, ACTIVE_MARGIN_BINS};
+        let (rec, path) = (out.rec(), out.path());
+        let Some((_, first)) = self.patterns.first() else {
+            return Ok(());
+        };
+        // One colour scale and one stretch of the path for all that match
+        // the first, so that the pictures read against each other.
+        let matching: Vec<&FlankPattern> = self
+            .patterns
+            .iter()
+            .map(|p| p.1)
+            .filter(|p| same_cells(first, p))
+            .collect();
+        let top = matching
+            .iter()
+            .flat_map(|p| p.drive.mean_load_n.iter().copied())
+            .fold(0.0f64, f64::max);
+        let shown = matching
+            .iter()
+            .map(|p| p.active_bins(ACTIVE_MARGIN_BINS))
+            .reduce(|a, b| a.start.min(b.start)..a.end.max(b.end))
+            .unwrap_or(0..first.bins());
+        let e = |x: rerun::RecordingStreamError| RecordError::rerun(path, x);
+        for (i, (_, p)) in self.patterns.iter().enumerate() {
+            let centre = p.centre(&p.drive).map(|c| (c.face_mm, c.path_mm));
+            let same = same_cells(first, p);
+            let range = if same {
+                shown.clone()
+            } else {
+                p.active_bins(ACTIVE_MARGIN_BINS)
+            };
+            picture(
+                p,
+                &p.drive.mean_load_n,
+                same.then_some(top),
+                "mean load per cell (N)",
+                centre,
+                range,
+            )
+            .log(rec, &pattern_entity(i, "pattern"))
+            .map_err(e)?;
+            if i > 0 && same {
+                let d: Vec<f64> = p
+                    .drive
+                    .mean_load_n
+                    .iter()
+                    .zip(&first.drive.mean_load_n)
+                    .map(|(b, a)| b - a)
+                    .collect();
+                picture(
+                    p,
+                    &d,
+                    None,
+                    "change of mean load (N)",
+                    centre,
+                    shown.clone(),
+                )
+                .log(rec, &pattern_entity(i, "difference"))
+                .map_err(e)?;
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Product for OverlayProduct<'_> {
@@ -35,10 +149,19 @@ impl Product for OverlayProduct<'_> {
                     .into()
             })
             .collect();
-        Blueprint::new(Vertical::new(views))
+        if self.patterns.is_empty() {
+            return Blueprint::new(Vertical::new(views));
+        }
+        Blueprint::new(rerun::blueprint::Tabs::new([
+            Vertical::new(views).with_name("Traces").into(),
+            Vertical::new(self.pattern_views())
+                .with_name("Flank patterns")
+                .into(),
+        ]))
     }
 
     fn write_rrd(&self, out: &RrdStream) -> Result<(), RecordError> {
+        self.log_patterns(out)?;
         let (rec, path, runs) = (out.rec(), out.path(), self.runs);
         let e = |x: rerun::RecordingStreamError| RecordError::rerun(path, x);
         let se = |x: rerun::SerializationError| RecordError::rerun(path, x);

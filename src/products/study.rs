@@ -60,6 +60,9 @@ pub struct StudyProduct<'a> {
     pub status: &'a str,
     /// Which shard (1/1 for the whole study).
     pub shard: Shard,
+    /// The flank patterns of the best and worst designs (label, pattern),
+    /// drawn side by side on one colour scale; none in a shard.
+    pub patterns: &'a [(String, crate::sim::flank::FlankPattern)],
 }
 
 /// How a factor's values read: a scale into the unit shown, the unit, and
@@ -684,10 +687,25 @@ impl Product for StudyProduct<'_> {
                 .into()
             })
             .collect();
+        let mut bottom: Vec<rerun::blueprint::ContainerLike> =
+            vec![Tabs::new(maps).into(), Tabs::new(curves).into()];
+        if !self.patterns.is_empty() {
+            let views: Vec<rerun::blueprint::ContainerLike> = self
+                .patterns
+                .iter()
+                .enumerate()
+                .map(|(i, (label, _))| {
+                    Spatial2DView::new(format!("Drive-flank pattern of the {label}"))
+                        .with_origin(format!("/study/flank/{}", i + 1))
+                        .into()
+                })
+                .collect();
+            bottom.push(Tabs::new(views).into());
+        }
         let layout = Vertical::new([
             Horizontal::new(top).into(),
             harris.into(),
-            Horizontal::new([Tabs::new(maps).into(), Tabs::new(curves).into()]).into(),
+            Horizontal::new(bottom).into(),
         ])
         .with_row_shares([1.0, 1.4, 1.2]);
         crate::format::rrd::collapsed_panels(Blueprint::new(layout)).with_time_panel(
@@ -713,6 +731,25 @@ impl Product for StudyProduct<'_> {
         self.log_objective_plots(out).map_err(e)?;
         self.log_harris(out).map_err(e)?;
         self.log_maps_and_curves(out)?;
+        // The best and worst designs' flank patterns, on one scale.
+        let top = self
+            .patterns
+            .iter()
+            .flat_map(|(_, p)| p.drive.mean_load_n.iter().copied())
+            .fold(0.0f64, f64::max);
+        for (i, (_, p)) in self.patterns.iter().enumerate() {
+            let centre = p.centre(&p.drive).map(|c| (c.face_mm, c.path_mm));
+            crate::record::flank::picture(
+                p,
+                &p.drive.mean_load_n,
+                Some(top),
+                "mean load per cell (N)",
+                centre,
+                p.active_bins(crate::record::flank::ACTIVE_MARGIN_BINS),
+            )
+            .log(rec, &format!("/study/flank/{}", i + 1))
+            .map_err(e)?;
+        }
         let summary = self.study.summary(self.results, self.ranks, self.status);
         let json = serde_json::to_string(&summary).map_err(|x| RecordError::rerun(path, x))?;
         let text = |s: &str| [rerun::components::Text::from(s)];

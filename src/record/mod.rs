@@ -18,6 +18,7 @@ pub use crate::format::rrd::RrdStream;
 pub use crate::format::{DependencyError, RecordError};
 pub use crate::schema::MemoryRecorder;
 pub(crate) use orders::{log as log_orders, signal_title, view as orders_view};
+pub(crate) use teeth::{log as log_teeth, views as teeth_views};
 
 /// What a run recording says about itself.
 #[derive(Debug, Clone)]

@@ -562,6 +562,13 @@ fn read_from(
             serde_json::from_str(&json).map_err(|e| unreadable(path, format!("study: {e}")))?,
         )));
     }
+    if kind == "tour" {
+        let json =
+            take(key::CHAPTERS_JSON).ok_or_else(|| missing("a tour without its chapters"))?;
+        return Ok(Archived::Tour(
+            serde_json::from_str(&json).map_err(|e| unreadable(path, format!("chapters: {e}")))?,
+        ));
+    }
     if kind == "orders" {
         let json =
             take(key::ORDERS_JSON).ok_or_else(|| missing("an order analysis without its axes"))?;

@@ -136,6 +136,8 @@ pub mod key {
     pub const STUDY_JSON: &str = "study_json";
     /// A table's run-up and its order analysis (axes and tracks), as JSON.
     pub const ORDERS_JSON: &str = "orders_json";
+    /// A tour's chapter titles as a JSON list (`.rrd` properties).
+    pub const CHAPTERS_JSON: &str = "chapters_json";
 }
 
 /// Colours given to loads (sweep curves), to variants (compare overlays)

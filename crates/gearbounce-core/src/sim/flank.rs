@@ -330,3 +330,25 @@ impl FlankBuilder {
         self.lines
     }
 }
+
+/// Wants the flank pattern and nothing else (beside other observers in a
+/// [`crate::sim::Fanout`], it asks for the pattern on their behalf).
+#[derive(Debug, Default, Clone, Copy)]
+pub struct PatternOnly;
+
+impl crate::sim::Observer for PatternOnly {
+    fn wants_flank_pattern(&self) -> bool {
+        true
+    }
+}
+
+/// The flank pattern of one steady run of `design` from the static start.
+pub fn pattern_of(design: &crate::config::Design) -> Result<FlankPattern, crate::sim::SimError> {
+    let sim = crate::sim::Simulation::new(design);
+    let out = sim.run(&mut PatternOnly, None)?;
+    // The march builds it whenever an observer wants it.
+    Ok(out
+        .summary
+        .flank_pattern
+        .map_or_else(|| FlankBuilder::new(sim.contact()).finish(), |p| *p))
+}
