@@ -66,11 +66,9 @@ fn run(dir: &Path, args: &[&str], stdin_from: Option<&str>) -> (Option<i32>, Str
 fn children_peak_rss_kib() -> i64 {
     // SAFETY: getrusage fills the struct it is given.
     let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    // SAFETY: as above, with a valid pointer.
-    assert_eq!(
-        unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut usage) },
-        0
-    );
+    // SAFETY: as above, with a valid pointer to a struct this function owns.
+    let status = unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut usage) };
+    assert_eq!(status, 0);
     usage.ru_maxrss
 }
 

@@ -117,7 +117,7 @@ pub struct TourProduct {
 /// Frames of the line animation over one mesh cycle.
 const SWEEP_FRAMES: usize = 40;
 /// The load of a slice drawn at full colour (N).
-const FULL_LOAD_N: f64 = 500.0;
+const FULL_LOAD_N: f64 = 1500.0;
 
 /// Loads a config of the tour with overrides.
 fn design(configs: &Path, name: &str, sets: &[String]) -> Result<Design, TourError> {
@@ -224,11 +224,14 @@ fn line_sweep(m: &MemoryRecorder, d: &Design) -> LineSweep {
     }
 }
 
-/// A plot of one quantity of each run's rows against time (ms).
+/// A named, coloured curve of a plot.
+type Curve = (String, [u8; 3], Vec<(f64, f64)>);
+
+/// A plot of one quantity of each run's rows against an axis.
 fn time_plot(
     x_title: &str,
     y_title: &str,
-    series: Vec<(String, [u8; 3], Vec<(f64, f64)>)>,
+    series: Vec<Curve>,
     picks: Vec<((f64, f64), String)>,
 ) -> Plot {
     Plot {
@@ -283,10 +286,17 @@ fn across_face(p: &FlankPattern) -> Vec<f64> {
 
 const RED: [u8; 3] = [220, 50, 47];
 const BLUE: [u8; 3] = [38, 139, 210];
-const ORANGE: [u8; 3] = [203, 75, 22];
 
 fn chapter_1(configs: &Path) -> Result<Chapter, TourError> {
-    let at = sets(&["run.mesh_frequency_hz=50", "run.meshes=3", "run.phase=book"]);
+    // Heavily loaded and aligned, so that every line carries load where it
+    // can and the hand-over from tooth to tooth shows.
+    let at = sets(&[
+        "run.mean_load_n=20000",
+        "mesh.misalignment_m=0",
+        "run.mesh_frequency_hz=50",
+        "run.meshes=3",
+        "run.phase=book",
+    ]);
     let helical = design(configs, "smith-helical.toml", &at)?;
     let spur = design(configs, "spur-no-helix.toml", &at)?;
     let (mh, _) = run(1, &helical, true)?;
@@ -640,6 +650,7 @@ fn chapter_6(configs: &Path) -> Result<Chapter, TourError> {
             "run.mean_load_n=500",
             "run.mesh_frequency_hz=1150",
             "run.phase=exact",
+            "run.meshes=80",
         ]),
     )?;
     let single = design(
@@ -683,10 +694,10 @@ fn chapter_6(configs: &Path) -> Result<Chapter, TourError> {
     let text = format!(
         "# 6. Backlash and the back flank\n\n\
 Real teeth have a gap behind them: **backlash** ({:.0} µm here). Lightly loaded ({} N) and fast ({} Hz), the pair bounces so hard that it crosses the gap and strikes the **back flanks**, the coast side of the teeth.\n\n\
-**Look at** the two forces: drive flank (red) and back flank (orange). Each orange spike is a back-flank impact, and it throws the pair back onto the drive flanks.\n\n\
+**Look at** the two forces: drive flank (red) and back flank (blue). Each blue spike is a back-flank impact, and it throws the pair back onto the drive flanks.\n\n\
 **The figures of this run:**\n\n\
 - back-flank impacts: **{}**, the largest back-flank force **{:.0} N**, the back flanks in contact **{:.1} %** of the time;\n\
-- the back flanks carried a mean of {back_load:.1} N, in the pattern on the right (rows the teeth never reached are left out);\n\
+- the back flanks carried a mean of {back_load:.1} N, in the pattern below: at the −x end, because the misalignment that closes the drive flanks at +x opens them there and closes the back flanks instead;\n\
 - the book's case with the same backlash ({} N, {} Hz) bounces too, but only on the drive flanks: **{}** back-flank impacts. That is the difference between a *single-sided* and a *double-sided* impact regime, and `sweep --loads ...` maps where each occurs.\n",
         double.mesh().backlash_m().unwrap_or(0.0) * 1e6,
         double.run().mean_load_n(),
@@ -705,7 +716,7 @@ Real teeth have a gap behind them: **backlash** ({:.0} µm here). Lightly loaded
             "contact force (N)",
             vec![
                 ("drive flank".into(), RED, drive),
-                ("back flank".into(), ORANGE, coast),
+                ("back flank".into(), BLUE, coast),
             ],
             Vec::new(),
         )),

@@ -36,6 +36,10 @@ use crate::schema::{
 use crate::sim::orders::RUNUP_SIGNALS;
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
 
+/// An array written at the end of a run: its channel, its dimensions
+/// (label, size) and its values.
+type Array = (u16, Vec<(&'static str, u32)>, Vec<f64>);
+
 /// Instants per block handed to the writer thread.
 const BLOCK: usize = 4096;
 
@@ -96,7 +100,7 @@ struct RunEnd {
     events: Vec<(f64, u8, String)>,
     /// Arrays written at the end: (channel, dims (label, size), values
     /// row-major).
-    arrays: Vec<(u16, Vec<(&'static str, u32)>, Vec<f64>)>,
+    arrays: Vec<Array>,
     /// The summary message (JSON) and its log time (ns).
     summary_json: String,
     end_ns: u64,
@@ -220,10 +224,7 @@ pub struct McapRecorder {
 
 /// The flank pattern's cells for `channels` (flank-major,
 /// [`FLANK_QUANTITIES`] within), each bins × slices.
-fn flank_arrays(
-    channels: &[u16],
-    summary: &RunSummary,
-) -> Vec<(u16, Vec<(&'static str, u32)>, Vec<f64>)> {
+fn flank_arrays(channels: &[u16], summary: &RunSummary) -> Vec<Array> {
     let Some(p) = &summary.flank_pattern else {
         return Vec::new();
     };
@@ -240,10 +241,7 @@ fn flank_arrays(
 
 /// The arrays of an order analysis for `channels` (signal-major,
 /// [`ORDER_ARRAYS`] within).
-fn order_arrays(
-    channels: &[u16],
-    summary: &RunSummary,
-) -> Vec<(u16, Vec<(&'static str, u32)>, Vec<f64>)> {
+fn order_arrays(channels: &[u16], summary: &RunSummary) -> Vec<Array> {
     let Some(a) = summary.runup.as_ref().and_then(|r| r.orders.as_ref()) else {
         return Vec::new();
     };
@@ -269,10 +267,7 @@ fn order_arrays(
 
 /// The per-tooth tables, the spectrum and the revolution averages of a
 /// summary, as arrays for `channels` (see [`Channels::teeth`]).
-fn teeth_arrays(
-    channels: [u16; 5],
-    summary: &RunSummary,
-) -> Vec<(u16, Vec<(&'static str, u32)>, Vec<f64>)> {
+fn teeth_arrays(channels: [u16; 5], summary: &RunSummary) -> Vec<Array> {
     let mut out = Vec::new();
     if let Some(t) = &summary.teeth {
         for (channel, rows) in [

@@ -357,7 +357,7 @@ fn waterfall(
             .iter()
             .enumerate()
             .step_by(cols.div_ceil(MAX_LINE_POINTS).max(1))
-            .chain(sorted.iter().enumerate().last())
+            .chain(sorted.iter().enumerate().next_back())
             .filter(|(_, &s)| h as f64 * s <= top_hz)
             .map(|(j, &s)| [j as f64 + 0.5, row_of(h as f64 * s)])
             .collect();

@@ -2,7 +2,9 @@
 //! relief pattern alone, whole runs of the book case with no observer (time
 //! per step = time per run / steps), the bearing-force spectra of the book
 //! sweep's windows (from the expected bins, and by whole FFT), and the book
-//! sweep itself and the 200-frequency × 20-load map (in process).
+//! sweep itself and the 200-frequency × 20-load map (in process); a 2 s
+//! run-up of the book pair (40,000 steps) bare, with its order analysis,
+//! and with the flank pattern, so that each one's share shows.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use gearbounce_core::config::{self, Override};
@@ -182,5 +184,42 @@ fn map(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, contact, stepping, teeth, spectra, sweep, map);
+/// Wants what its flags say, nothing else.
+struct Wants {
+    orders: bool,
+    flank: bool,
+}
+
+impl gearbounce_core::sim::Observer for Wants {
+    fn wants_order_analysis(&self) -> bool {
+        self.orders
+    }
+    fn wants_flank_pattern(&self) -> bool {
+        self.flank
+    }
+}
+
+/// The 2 s run-up of the book pair from 400 to 1400 Hz at 3 kN: the march
+/// alone, with the order analysis (the signals kept, resampled and
+/// transformed at the end), and with the flank pattern.
+fn runup(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/smith-helical.toml");
+    let design = config::load(&path, &[]).expect("book config");
+    let r = gearbounce_core::sim::runup::Runup::new(&design, 400.0, 1400.0, 2.0).expect("ramp");
+    let sim = r.simulation();
+    let mut g = c.benchmark_group("runup_2s");
+    g.sample_size(10);
+    for (name, orders, flank) in [
+        ("march_only", false, false),
+        ("with_order_analysis", true, false),
+        ("with_flank_pattern", false, true),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(sim.run(&mut Wants { orders, flank }, None).expect("run")))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, contact, stepping, teeth, spectra, sweep, map, runup);
 criterion_main!(benches);

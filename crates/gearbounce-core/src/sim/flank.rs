@@ -131,7 +131,7 @@ impl FlankPattern {
         let Some(first) = touched.next() else {
             return 0..self.bins();
         };
-        let last = touched.last().unwrap_or(first);
+        let last = touched.next_back().unwrap_or(first);
         first.saturating_sub(margin)..(last + 1 + margin).min(self.bins())
     }
 

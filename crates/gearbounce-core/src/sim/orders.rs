@@ -636,7 +636,7 @@ fn apart_bands(
     let mut start: Option<usize> = None;
     let n = force_n.len().min(mesh_cycles.len());
     for i in 0..=n {
-        let apart = i < n && force_n[i] <= 0.0;
+        let apart = i < n && force_n.get(i).is_some_and(|f| *f <= 0.0);
         match (apart, start) {
             (true, None) => start = Some(i),
             (false, Some(s)) => {
