@@ -159,7 +159,6 @@ impl FlankPattern {
 struct Sums {
     load_n: Vec<f64>,
     peak_n: Vec<f64>,
-    crossed: Vec<u64>,
     touching: Vec<u64>,
 }
 
@@ -168,12 +167,13 @@ impl Sums {
         Sums {
             load_n: vec![0.0; cells],
             peak_n: vec![0.0; cells],
-            crossed: vec![0; cells],
             touching: vec![0; cells],
         }
     }
 
-    fn cells(&self, instants: u64) -> FlankCells {
+    /// The cells, over `instants`, with `crossed` instants a line crossed
+    /// each.
+    fn cells(&self, instants: u64, crossed: &[u64]) -> FlankCells {
         let per = if instants > 0 {
             1.0 / instants as f64
         } else {
@@ -182,8 +182,7 @@ impl Sums {
         FlankCells {
             mean_load_n: self.load_n.iter().map(|l| l * per).collect(),
             peak_load_n: self.peak_n.clone(),
-            contact_share: self
-                .crossed
+            contact_share: crossed
                 .iter()
                 .zip(&self.touching)
                 .map(|(&c, &t)| if c > 0 { t as f64 / c as f64 } else { 0.0 })
@@ -194,14 +193,27 @@ impl Sums {
 
 /// Builds a run's flank pattern from the interference of every slice at
 /// every instant.
+///
+/// A slice's bin is `⌊b_n + s⌋` for its position `b_n` with no shift and
+/// the lines' shift `s` (both in bins): with `s = k + f` (`k` whole) that
+/// is `⌊b_n⌋ + k + [f ≥ 1 − frac(b_n)]`. So an instant is placed by `k`
+/// and by how many of the few distinct thresholds `1 − frac(b_n)` its `f`
+/// reaches, and the instants every cell is crossed by a line follow at the
+/// end from a histogram of those two numbers: per instant the builder
+/// touches only the slices in contact, not every cell a line crosses.
 #[derive(Debug, Clone)]
 pub struct FlankBuilder {
     slices: usize,
     lines: usize,
     bins: usize,
-    /// Each slice of each line's position less the lowest, in bins, with
-    /// the lines at no shift (line-major).
-    base_bins: Vec<f64>,
+    /// `⌊b_n⌋` of each slice of each line (line-major).
+    floor_bins: Vec<usize>,
+    /// Index in `thresholds` of each slice's `1 − frac(b_n)`.
+    threshold_of: Vec<usize>,
+    /// The distinct thresholds, rising.
+    thresholds: Vec<f64>,
+    /// Instants by whole shift `k` (row) and thresholds reached (column).
+    shifts: Vec<u64>,
     bins_per_m: f64,
     lowest_m: f64,
     /// `k_t·w` (N/m) and `c_t/k_t` (s).
@@ -213,8 +225,11 @@ pub struct FlankBuilder {
     back: Option<Sums>,
     face_position_mm: Vec<f64>,
     relief_start_mm: f64,
-    bin_of: Vec<usize>,
 }
+
+/// Whole-bin shifts the histogram keeps: the lines move at most a base
+/// pitch within a cycle.
+const SHIFT_ROWS: usize = BINS_PER_PITCH + 2;
 
 impl FlankBuilder {
     /// A builder for the contact of `c`.
@@ -229,18 +244,32 @@ impl FlankBuilder {
             fold(helix, f64::max, f64::NEG_INFINITY) + fold(line, f64::max, f64::NEG_INFINITY) + pb;
         let bins_per_m = BINS_PER_PITCH as f64 / pb;
         let bins = (((highest_m - lowest_m) * bins_per_m).ceil() as usize).max(1);
-        let mut base_bins = Vec::with_capacity(slices * lines);
+        let mut floor_bins = Vec::with_capacity(slices * lines);
+        let mut raw_thresholds = Vec::with_capacity(slices * lines);
         for l in line.iter().take(lines) {
             for h in helix.iter().take(slices) {
-                base_bins.push((h + l - lowest_m) * bins_per_m);
+                let b = ((h + l - lowest_m) * bins_per_m).max(0.0);
+                floor_bins.push(b.floor() as usize);
+                raw_thresholds.push(1.0 - (b - b.floor()));
             }
         }
+        let mut thresholds = raw_thresholds.clone();
+        thresholds.sort_by(f64::total_cmp);
+        thresholds.dedup();
+        let threshold_of = raw_thresholds
+            .iter()
+            .map(|t| thresholds.partition_point(|x| x < t))
+            .collect();
         let cells = slices * bins;
+        let columns = thresholds.len() + 1;
         FlankBuilder {
             slices,
             lines,
             bins,
-            base_bins,
+            floor_bins,
+            threshold_of,
+            thresholds,
+            shifts: vec![0; SHIFT_ROWS * columns],
             bins_per_m,
             lowest_m,
             stiffness_n_per_m: c.tooth_stiffness_n_per_m2() * c.slice_width_m(),
@@ -255,14 +284,22 @@ impl FlankBuilder {
                 .map(|x| x * c.slice_width_m() * 1e3)
                 .collect(),
             relief_start_mm: c.relief_start_m() * 1e3,
-            bin_of: vec![0; slices * lines],
         }
+    }
+
+    /// The bin of slice `n` at whole shift `k` with `reached` thresholds.
+    #[inline]
+    fn bin(&self, n: usize, k: usize, reached: usize) -> usize {
+        let up = usize::from(self.threshold_of[n] < reached);
+        (self.floor_bins[n] + k + up).min(self.bins - 1)
     }
 
     /// Adds one instant: the lines at `mesh_shift_m`, the signed
     /// interference of every slice of the drive flanks (and of the back
     /// flanks with backlash), the relative velocity `ccpv_m_per_s` and the
-    /// drive-flank contact force `force_n`.
+    /// drive-flank contact force `force_n`. Kept out of line: the march's
+    /// loop stays as small as it is without a pattern.
+    #[inline(never)]
     pub fn add(
         &mut self,
         mesh_shift_m: f64,
@@ -271,41 +308,69 @@ impl FlankBuilder {
         ccpv_m_per_s: f64,
         force_n: f64,
     ) {
-        let shift = mesh_shift_m * self.bins_per_m;
-        let top = self.bins - 1;
-        for (b, base) in self.bin_of.iter_mut().zip(&self.base_bins) {
-            *b = ((base + shift).max(0.0) as usize).min(top);
-        }
+        let shift = (mesh_shift_m * self.bins_per_m).max(0.0);
+        let k = (shift.floor() as usize).min(SHIFT_ROWS - 1);
+        let f = shift - shift.floor();
+        let reached = self.thresholds.partition_point(|t| *t <= f);
+        self.shifts[k * (self.thresholds.len() + 1) + reached] += 1;
         self.instants += 1;
         self.force_sum_n += force_n;
-        let (k, s) = (self.stiffness_n_per_m, self.slices);
-        let flanks = [
-            (Some(&mut self.drive), Some(interference_m), ccpv_m_per_s),
-            (self.back.as_mut(), back_interference_m, -ccpv_m_per_s),
-        ];
-        for (sums, delta, closing) in flanks {
-            let (Some(sums), Some(delta)) = (sums, delta) else {
-                continue;
+        let (stiffness, s) = (self.stiffness_n_per_m, self.slices);
+        for back in [false, true] {
+            let (delta, closing) = if back {
+                match back_interference_m {
+                    Some(d) if self.back.is_some() => (d, -ccpv_m_per_s),
+                    _ => continue,
+                }
+            } else {
+                (interference_m, ccpv_m_per_s)
             };
             let damping = self.damping_s * closing;
-            for (n, (&d, &bin)) in delta.iter().zip(&self.bin_of).enumerate() {
-                let cell = bin * s + n % s;
-                sums.crossed[cell] += 1;
+            for (n, &d) in delta.iter().enumerate().take(self.floor_bins.len()) {
                 if d > 0.0 {
-                    let load = k * (d + damping);
-                    sums.touching[cell] += 1;
-                    sums.load_n[cell] += load;
-                    if load > sums.peak_n[cell] {
-                        sums.peak_n[cell] = load;
+                    let cell = self.bin(n, k, reached) * s + n % s;
+                    let load = stiffness * (d + damping);
+                    let sums = if back {
+                        self.back.as_mut()
+                    } else {
+                        Some(&mut self.drive)
+                    };
+                    if let Some(sums) = sums {
+                        sums.touching[cell] += 1;
+                        sums.load_n[cell] += load;
+                        if load > sums.peak_n[cell] {
+                            sums.peak_n[cell] = load;
+                        }
                     }
                 }
             }
         }
     }
 
+    /// The instants a contact line crossed each cell, from the histogram
+    /// of the shifts.
+    fn crossed(&self) -> Vec<u64> {
+        let s = self.slices;
+        let columns = self.thresholds.len() + 1;
+        let mut out = vec![0u64; s * self.bins];
+        for k in 0..SHIFT_ROWS {
+            for reached in 0..columns {
+                let count = self.shifts[k * columns + reached];
+                if count == 0 {
+                    continue;
+                }
+                for n in 0..self.floor_bins.len() {
+                    out[self.bin(n, k, reached) * s + n % s] += count;
+                }
+            }
+        }
+        out
+    }
+
     /// The pattern of the instants added.
     pub fn finish(&self) -> FlankPattern {
         let width_m = 1.0 / self.bins_per_m;
+        let crossed = self.crossed();
         FlankPattern {
             face_position_mm: self.face_position_mm.clone(),
             // To the nanometre, so that the positions print as they are.
@@ -320,14 +385,71 @@ impl FlankBuilder {
                 0.0
             },
             relief_start_mm: self.relief_start_mm,
-            drive: self.drive.cells(self.instants),
-            back: self.back.as_ref().map(|b| b.cells(self.instants)),
+            drive: self.drive.cells(self.instants, &crossed),
+            back: self.back.as_ref().map(|b| b.cells(self.instants, &crossed)),
         }
     }
 
     /// Contact lines (for the layout of the interference it is given).
     pub fn lines(&self) -> usize {
         self.lines
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bins of every slice, the direct way: `⌊b_n + s⌋`; none when a
+    /// slice lies within a millionth of a bin of an edge (where the two
+    /// ways may round apart).
+    fn direct_bins(b: &FlankBuilder, c: &ContactModel, shift_m: f64) -> Option<Vec<usize>> {
+        let mut out = Vec::new();
+        for j in 0..c.lines() {
+            for i in 0..c.slices() {
+                let y = c.position_m(j, i, shift_m);
+                let raw = ((y - b.lowest_m) * b.bins_per_m).max(0.0);
+                let frac = raw - raw.floor();
+                if !(1e-6..=1.0 - 1e-6).contains(&frac) {
+                    return None;
+                }
+                out.push((raw.floor() as usize).min(b.bins - 1));
+            }
+        }
+        Some(out)
+    }
+
+    #[test]
+    fn the_histogram_places_every_slice_where_its_position_falls() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../configs/smith-helical.toml");
+        let design = crate::config::load(&path, &[]).expect("book config");
+        let c = ContactModel::new(design.mesh());
+        let mut b = FlankBuilder::new(&c);
+        let values = c.slices() * c.lines();
+        let mut crossed = vec![0u64; c.slices() * b.bins];
+        // Shifts over a cycle, off and on the bin edges.
+        let pb = c.base_pitch_m();
+        let mut added = 0u64;
+        for step in 1..=997u32 {
+            let shift = pb * f64::from(step) / 997.0;
+            let Some(direct) = direct_bins(&b, &c, shift) else {
+                continue;
+            };
+            b.add(shift, &vec![0.0; values], None, 0.0, 0.0);
+            added += 1;
+            for (n, bin) in direct.iter().enumerate() {
+                crossed[bin * c.slices() + n % c.slices()] += 1;
+            }
+        }
+        assert!(added > 900, "{added} shifts off the edges");
+        let built = b.crossed();
+        let differ = built.iter().zip(&crossed).filter(|(x, y)| x != y).count();
+        assert_eq!(
+            differ, 0,
+            "cells whose crossings differ from the direct count"
+        );
+        assert_eq!(built.iter().sum::<u64>(), added * values as u64);
     }
 }
 

@@ -461,8 +461,30 @@ impl Simulation {
 
     /// The time march, always inlined into its caller: the portable build
     /// in [`Simulation::run_from`], the AVX2 build in the wrapper above.
+    /// One loop is compiled for each of: teeth numbered or not, steady
+    /// clock or ramp, so that the book's case carries none of the others'
+    /// branches (the same operations in each: the same bits).
     #[inline(always)]
     fn march<O: Observer + ?Sized>(
+        &self,
+        start: State,
+        first_step: u64,
+        observer: &mut O,
+        stop: Option<&AtomicBool>,
+    ) -> Result<RunOutcome, SimError> {
+        let ramp = matches!(self.clock, MeshClock::Ramp { .. });
+        match (self.teeth.is_some(), ramp) {
+            (false, false) => self.march_with::<false, false, O>(start, first_step, observer, stop),
+            (true, false) => self.march_with::<true, false, O>(start, first_step, observer, stop),
+            (false, true) => self.march_with::<false, true, O>(start, first_step, observer, stop),
+            (true, true) => self.march_with::<true, true, O>(start, first_step, observer, stop),
+        }
+    }
+
+    /// [`Simulation::march`] for a design with numbered teeth (`TEETH`) or
+    /// without, on a ramp (`RAMP`) or a steady clock.
+    #[inline(always)]
+    fn march_with<const TEETH: bool, const RAMP: bool, O: Observer + ?Sized>(
         &self,
         start: State,
         first_step: u64,
@@ -507,7 +529,7 @@ impl Simulation {
             n_steps,
             &self.expected_response_hz(),
         );
-        let ramp = matches!(self.clock, MeshClock::Ramp { .. });
+        let ramp = RAMP;
         if let MeshClock::Ramp { .. } = self.clock {
             let seconds = n_steps as f64 * dt;
             // The order analysis, when wanted: windows of whole pinion
@@ -541,7 +563,7 @@ impl Simulation {
         let mut k: u64 = 0;
         let c = &self.contact;
         let lines = info.contact_lines;
-        let teeth = self.teeth.as_ref();
+        let teeth = if TEETH { self.teeth.as_ref() } else { None };
         // With numbered teeth the evaluation adds each line's pitch error
         // (zeros without errors: the same bits) and gives each line's force.
         let teeth_on = teeth.is_some();
