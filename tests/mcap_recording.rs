@@ -31,6 +31,7 @@ fn mcap_decodes_and_matches_the_csv() {
     let mut force = Vec::new();
     let mut interference = 0;
     let mut warn = 0;
+    let mut flank_arrays: Vec<(String, Vec<f64>)> = Vec::new();
     let mut decoded = 0u64;
     let mut summary_json = None;
     for m in mcap::MessageStream::new(&bytes).expect("stream") {
@@ -63,6 +64,15 @@ fn mcap_decodes_and_matches_the_csv() {
                 }
             }
             "/gearbounce/summary" => summary_json = Some(r.string().expect("json")),
+            flank if flank.starts_with("/flank/drive/") => {
+                let dims = r.layout().expect("layout");
+                assert_eq!(dims.len(), 2, "{flank}");
+                assert_eq!(dims[0].0, "bin");
+                assert_eq!(dims[1], ("slice".to_string(), 21));
+                let cells = r.f64s().expect("data");
+                assert_eq!(cells.len() as u32, dims[0].1 * 21, "{flank}");
+                flank_arrays.push((flank.to_string(), cells));
+            }
             other => {
                 assert!(
                     other.starts_with("/mesh/")
@@ -79,6 +89,9 @@ fn mcap_decodes_and_matches_the_csv() {
     }
     let stats = summary.stats.expect("statistics");
     assert_eq!(decoded, stats.message_count);
+    // The flank pattern's three arrays, the mean loads adding up to the
+    // mean contact force the summary gives.
+    assert_eq!(flank_arrays.len(), 3, "{:?}", flank_arrays.iter().map(|f| &f.0).collect::<Vec<_>>());
     let want: Vec<f64> = trace.iter().map(|r| r.contact_force_n).collect();
     assert_eq!(force, want);
     assert_eq!(interference, trace.len());
@@ -89,6 +102,15 @@ fn mcap_decodes_and_matches_the_csv() {
         Some(warn)
     );
     assert_eq!(json["status"], "complete");
+    let mean_force = json["summary"]["flank_pattern"]["mean_contact_force_n"]
+        .as_f64()
+        .expect("the pattern's mean force");
+    let (_, loads) = flank_arrays
+        .iter()
+        .find(|f| f.0 == "/flank/drive/mean_load_n")
+        .expect("mean loads");
+    let sum: f64 = loads.iter().sum();
+    assert!(((sum - mean_force) / mean_force).abs() < 1e-9, "{sum} against {mean_force}");
     assert!(summary
         .attachment_indexes
         .iter()
