@@ -91,7 +91,12 @@ fn mcap_decodes_and_matches_the_csv() {
     assert_eq!(decoded, stats.message_count);
     // The flank pattern's three arrays, the mean loads adding up to the
     // mean contact force the summary gives.
-    assert_eq!(flank_arrays.len(), 3, "{:?}", flank_arrays.iter().map(|f| &f.0).collect::<Vec<_>>());
+    assert_eq!(
+        flank_arrays.len(),
+        3,
+        "{:?}",
+        flank_arrays.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
     let want: Vec<f64> = trace.iter().map(|r| r.contact_force_n).collect();
     assert_eq!(force, want);
     assert_eq!(interference, trace.len());
@@ -110,7 +115,10 @@ fn mcap_decodes_and_matches_the_csv() {
         .find(|f| f.0 == "/flank/drive/mean_load_n")
         .expect("mean loads");
     let sum: f64 = loads.iter().sum();
-    assert!(((sum - mean_force) / mean_force).abs() < 1e-9, "{sum} against {mean_force}");
+    assert!(
+        ((sum - mean_force) / mean_force).abs() < 1e-9,
+        "{sum} against {mean_force}"
+    );
     assert!(summary
         .attachment_indexes
         .iter()

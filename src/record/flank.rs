@@ -258,7 +258,7 @@ pub fn csv(p: &FlankPattern) -> String {
     out
 }
 
-/// Writes a run's flank pattern as CSV ([`csv`]) into a file it is handed,
+/// Writes a run's flank pattern as CSV ([`csv()`]) into a file it is handed,
 /// when the run ends (interrupted: the instants computed).
 pub struct PatternCsvRecorder {
     path: std::path::PathBuf,
