@@ -127,8 +127,9 @@ pub struct BounceRange {
     pub to_hz: f64,
 }
 
-/// The whole comparison.
-#[derive(Debug, Clone, Serialize)]
+/// The whole comparison (each kind fills its own parts; the rest stay
+/// empty).
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct Comparison {
     /// `run` or `sweep`.
     pub kind: String,
@@ -580,11 +581,8 @@ fn compare_runs(files: &[(&str, &ArchivedRun)]) -> Comparison {
         events,
         back_events,
         pair_events,
-        sweep_rows: Vec::new(),
-        bounce_ranges: Vec::new(),
-        study_rows: Vec::new(),
-        runups: Vec::new(),
         patterns,
+        ..Comparison::default()
     }
 }
 
@@ -664,17 +662,9 @@ fn compare_sweeps(files: &[(&str, &ArchivedSweep)]) -> Comparison {
                 .map(|f| f.1.config_toml.as_str())
                 .collect::<Vec<_>>(),
         ),
-        figures: Vec::new(),
-        traces: Vec::new(),
-        different_time_base: Vec::new(),
-        events: Vec::new(),
-        back_events: Vec::new(),
-        pair_events: Vec::new(),
         sweep_rows: rows,
         bounce_ranges: ranges,
-        study_rows: Vec::new(),
-        runups: Vec::new(),
-        patterns: Vec::new(),
+        ..Comparison::default()
     }
 }
 
@@ -784,18 +774,9 @@ fn compare_studies(files: &[(&str, &StudySummary)]) -> Comparison {
     Comparison {
         kind: "study".into(),
         files: files.iter().map(|f| f.0.to_string()).collect(),
-        design_differences: Vec::new(),
         figures,
-        traces: Vec::new(),
-        different_time_base: Vec::new(),
-        events: Vec::new(),
-        back_events: Vec::new(),
-        pair_events: Vec::new(),
-        sweep_rows: Vec::new(),
-        bounce_ranges: Vec::new(),
         study_rows,
-        runups: Vec::new(),
-        patterns: Vec::new(),
+        ..Comparison::default()
     }
 }
 
@@ -844,18 +825,8 @@ pub fn compare(files: &[Labelled]) -> Result<Comparison, CompareError> {
         return Ok(Comparison {
             kind: "run-up".into(),
             files: files.iter().map(|f| f.label.clone()).collect(),
-            design_differences: Vec::new(),
-            figures: Vec::new(),
-            traces: Vec::new(),
-            different_time_base: Vec::new(),
-            events: Vec::new(),
-            back_events: Vec::new(),
-            pair_events: Vec::new(),
-            sweep_rows: Vec::new(),
-            bounce_ranges: Vec::new(),
-            study_rows: Vec::new(),
             runups,
-            patterns: Vec::new(),
+            ..Comparison::default()
         });
     }
     let runs: Vec<(&str, &ArchivedRun)> = files

@@ -826,7 +826,10 @@ pub fn compare_files(args: &CompareArgs) -> Result<()> {
         print_comparison(&c);
     }
     if let Some((id, path)) = overlay {
-        if !c.runups.is_empty() {
+        // Run-ups overlay their order tracks; runs their traces and flank
+        // patterns.
+        let (tracks, traces);
+        let product: &dyn gearbounce::products::Product = if !c.runups.is_empty() {
             let runups: Vec<(&str, &gearbounce::sim::orders::OrderAnalysis)> = files
                 .iter()
                 .filter_map(|f| {
@@ -841,45 +844,33 @@ pub fn compare_files(args: &CompareArgs) -> Result<()> {
             if runups.len() != files.len() {
                 anyhow::bail!("--rrd overlays the order tracks of run-ups, and some of these have no order analysis");
             }
-            let mut outputs = plan.open()?;
-            gearbounce::products::save_rrd(
-                &TracksOverlayProduct { runups: &runups },
-                outputs.take_file(id)?,
-                &path,
-            )?;
-            let written = outputs.commit(Completion::Complete, &[])?;
-            if !args.json {
-                for w in written {
-                    println!("\noverlay recording: {}", w.display());
-                }
+            tracks = runups;
+            &TracksOverlayProduct { runups: &tracks }
+        } else {
+            let runs: Vec<(&str, &[TraceRow])> = files
+                .iter()
+                .filter_map(|f| Some((f.label.as_str(), f.archived.as_run()?.rows.as_slice())))
+                .collect();
+            if runs.len() != files.len() {
+                anyhow::bail!("--rrd overlays runs; sweeps are compared in the tables only");
             }
-            return Ok(());
-        }
-        let runs: Vec<(&str, &[TraceRow])> = files
-            .iter()
-            .filter_map(|f| Some((f.label.as_str(), f.archived.as_run()?.rows.as_slice())))
-            .collect();
-        if runs.len() != files.len() {
-            anyhow::bail!("--rrd overlays runs; sweeps are compared in the tables only");
-        }
-        let mut outputs = plan.open()?;
-        let patterns: Vec<(&str, &gearbounce::sim::flank::FlankPattern)> = files
-            .iter()
-            .filter_map(|f| {
-                Some((
-                    f.label.as_str(),
-                    f.archived.as_run()?.summary.flank_pattern.as_deref()?,
-                ))
-            })
-            .collect();
-        gearbounce::products::save_rrd(
+            let patterns: Vec<(&str, &gearbounce::sim::flank::FlankPattern)> = files
+                .iter()
+                .filter_map(|f| {
+                    Some((
+                        f.label.as_str(),
+                        f.archived.as_run()?.summary.flank_pattern.as_deref()?,
+                    ))
+                })
+                .collect();
+            traces = (runs, patterns);
             &OverlayProduct {
-                runs: &runs,
-                patterns: &patterns,
-            },
-            outputs.take_file(id)?,
-            &path,
-        )?;
+                runs: &traces.0,
+                patterns: &traces.1,
+            }
+        };
+        let mut outputs = plan.open()?;
+        gearbounce::products::save_rrd(product, outputs.take_file(id)?, &path)?;
         let written = outputs.commit(Completion::Complete, &[])?;
         if !args.json {
             for w in written {

@@ -16,7 +16,7 @@ use super::Product;
 use crate::format::cdr::Cdr;
 use crate::format::mcap::{McapFile, Schema};
 use crate::record::{RecordError, RrdStream};
-use crate::schema::{key, ORDERS, ORDER_ARRAYS, PROPERTY_GEARBOUNCE, SUMMARY_TOPIC};
+use crate::schema::{key, PROPERTY_GEARBOUNCE, SUMMARY_TOPIC};
 use crate::sim::orders::TableRunup;
 
 /// A table's run-up and its analysis, ready to be written.
@@ -83,26 +83,13 @@ impl Product for OrdersProduct<'_> {
     fn write_mcap(&self, w: &mut McapFile) -> Result<(), RecordError> {
         let f64_schema = w.add_schema(Schema::Float64MultiArray)?;
         let string_schema = w.add_schema(Schema::String)?;
-        let a = &self.runup.orders;
-        let windows = a.speeds_hz.len() as u32;
         let mut c = Cdr::new();
-        for s in &a.signals {
-            for (array, dim, n, values) in [
-                (ORDER_ARRAYS[0], "order", a.orders.len(), &s.order_amplitude),
-                (
-                    ORDER_ARRAYS[1],
-                    "frequency",
-                    a.frequencies_hz.len(),
-                    &s.frequency_amplitude,
-                ),
-            ] {
-                let channel =
-                    w.add_channel(f64_schema, &format!("{ORDERS}/{}/{array}", s.name), None)?;
-                c.clear();
-                c.layout(&[("window", windows), (dim, n as u32)]);
-                c.f64s(values);
-                w.write(channel, 0, c.bytes())?;
-            }
+        for (topic, dims, values) in crate::record::mcap::order_array_layout(&self.runup.orders) {
+            let channel = w.add_channel(f64_schema, &topic, None)?;
+            c.clear();
+            c.layout(&dims);
+            c.f64s(values);
+            w.write(channel, 0, c.bytes())?;
         }
         w.write_design(self.variant, &[], "")?;
         let mut json = serde_json::Map::new();

@@ -239,29 +239,47 @@ fn flank_arrays(channels: &[u16], summary: &RunSummary) -> Vec<Array> {
         .collect()
 }
 
-/// The arrays of an order analysis for `channels` (signal-major,
-/// [`ORDER_ARRAYS`] within).
-fn order_arrays(channels: &[u16], summary: &RunSummary) -> Vec<Array> {
-    let Some(a) = summary.runup.as_ref().and_then(|r| r.orders.as_ref()) else {
-        return Vec::new();
-    };
+/// An array by topic: its topic, its dimensions (label, size) and values.
+pub(crate) type NamedArray<'a> = (String, Vec<(&'static str, u32)>, &'a [f64]);
+
+/// An order analysis's arrays as the `.mcap` carries them, signal-major
+/// ([`ORDER_ARRAYS`] within): topic, dimensions, values. The run recorder
+/// and a table's product both write these.
+pub(crate) fn order_array_layout(a: &crate::sim::orders::OrderAnalysis) -> Vec<NamedArray<'_>> {
     let windows = a.speeds_hz.len() as u32;
     a.signals
         .iter()
         .flat_map(|s| {
             [
-                ("order", a.orders.len(), &s.order_amplitude),
-                ("frequency", a.frequencies_hz.len(), &s.frequency_amplitude),
+                (ORDER_ARRAYS[0], "order", a.orders.len(), &s.order_amplitude),
+                (
+                    ORDER_ARRAYS[1],
+                    "frequency",
+                    a.frequencies_hz.len(),
+                    &s.frequency_amplitude,
+                ),
             ]
+            .map(|(array, dim, n, values)| {
+                (
+                    format!("{ORDERS}/{}/{array}", s.name),
+                    vec![("window", windows), (dim, n as u32)],
+                    values.as_slice(),
+                )
+            })
         })
+        .collect()
+}
+
+/// The arrays of a run-up's order analysis for `channels` (opened for
+/// [`RUNUP_SIGNALS`] in the order of [`order_array_layout`]).
+fn order_arrays(channels: &[u16], summary: &RunSummary) -> Vec<Array> {
+    let Some(a) = summary.runup.as_ref().and_then(|r| r.orders.as_ref()) else {
+        return Vec::new();
+    };
+    order_array_layout(a)
+        .into_iter()
         .zip(channels)
-        .map(|((dim, n, values), &channel)| {
-            (
-                channel,
-                vec![("window", windows), (dim, n as u32)],
-                values.clone(),
-            )
-        })
+        .map(|((_, dims, values), &channel)| (channel, dims, values.to_vec()))
         .collect()
 }
 

@@ -159,6 +159,45 @@ fn speed_axis(sorted: &[f64], teeth: Option<u32>) -> (Vec<String>, Vec<usize>, S
     (labels, picks, title)
 }
 
+/// A signal's map (window-major `amplitude`, `bins` a window) laid out for
+/// a picture: the windows by rising speed across, the bins up the side
+/// (the first at the bottom).
+struct SpeedGrid {
+    /// The speeds of the columns, rising (Hz).
+    sorted: Vec<f64>,
+    /// The cells, row-major, the top row first.
+    values: Vec<f64>,
+    /// The top of the colour scale, from the rows above the lowest bin
+    /// (the mean, order or frequency 0, is left out).
+    top: f64,
+}
+
+fn speed_grid(a: &OrderAnalysis, amplitude: &[f64], bins: usize) -> SpeedGrid {
+    let idx = by_speed(a);
+    let sorted: Vec<f64> = idx.iter().map(|&w| a.speeds_hz[w]).collect();
+    let cols = idx.len();
+    let mut values = vec![f64::NAN; bins * cols];
+    for (j, &w) in idx.iter().enumerate() {
+        for k in 0..bins {
+            values[(bins - 1 - k) * cols + j] =
+                amplitude.get(w * bins + k).copied().unwrap_or(f64::NAN);
+        }
+    }
+    let top = scale_top(
+        values
+            .chunks(cols.max(1))
+            .take(bins.saturating_sub(1))
+            .flatten()
+            .copied()
+            .collect(),
+    );
+    SpeedGrid {
+        sorted,
+        values,
+        top,
+    }
+}
+
 /// The order map of `signal`: orders up the side (highest on top), speed
 /// across; with the natural frequencies in contact drawn as the orders
 /// they excite at each speed (`f_n / speed`), and the bands apart along
@@ -170,30 +209,14 @@ fn order_map(
     bands: &[[f64; 2]],
     teeth: Option<u32>,
 ) -> LabelledMap {
-    let idx = by_speed(a);
-    let sorted: Vec<f64> = idx.iter().map(|&w| a.speeds_hz[w]).collect();
     let bins = a.orders.len();
     let rows = bins;
-    let cols = idx.len();
-    let mut values = vec![f64::NAN; rows * cols];
-    for (j, &w) in idx.iter().enumerate() {
-        for k in 0..bins {
-            values[(bins - 1 - k) * cols + j] = signal
-                .order_amplitude
-                .get(w * bins + k)
-                .copied()
-                .unwrap_or(f64::NAN);
-        }
-    }
-    // The scale from the orders above the lowest bin (the mean is off).
-    let top = scale_top(
-        values
-            .chunks(cols.max(1))
-            .take(rows.saturating_sub(1))
-            .flatten()
-            .copied()
-            .collect(),
-    );
+    let SpeedGrid {
+        sorted,
+        values,
+        top,
+    } = speed_grid(a, &signal.order_amplitude, bins);
+    let cols = sorted.len();
     let per_order = a.window_meshes as f64;
     let row_of_order = |o: f64| (bins as f64 - 1.0 - o * per_order) + 0.5;
     let mut labelled_rows = Vec::new();
@@ -273,28 +296,13 @@ fn waterfall(
     campbell: &[CampbellLine],
     teeth: Option<u32>,
 ) -> LabelledMap {
-    let idx = by_speed(a);
-    let sorted: Vec<f64> = idx.iter().map(|&w| a.speeds_hz[w]).collect();
     let bins = a.frequencies_hz.len();
-    let cols = idx.len();
-    let mut values = vec![f64::NAN; bins * cols];
-    for (j, &w) in idx.iter().enumerate() {
-        for k in 0..bins {
-            values[(bins - 1 - k) * cols + j] = signal
-                .frequency_amplitude
-                .get(w * bins + k)
-                .copied()
-                .unwrap_or(f64::NAN);
-        }
-    }
-    let top = scale_top(
-        values
-            .chunks(cols.max(1))
-            .take(bins.saturating_sub(1))
-            .flatten()
-            .copied()
-            .collect(),
-    );
+    let SpeedGrid {
+        sorted,
+        values,
+        top,
+    } = speed_grid(a, &signal.frequency_amplitude, bins);
+    let cols = sorted.len();
     let df = a
         .frequencies_hz
         .get(1)

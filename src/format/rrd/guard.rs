@@ -386,47 +386,12 @@ pub(crate) fn recording_manifest(bytes: &[u8]) -> Option<RrdManifest> {
         .and_then(|raw| RrdManifest::try_new(&raw).ok())
 }
 
-/// Row `i` of a `Tensor:data` list: its (lines, slices) shape and values.
-pub(crate) fn tensor_at(list: &ListArray, i: usize) -> Option<((usize, usize), Vec<f32>)> {
-    if list.is_null(i) {
-        return None;
-    }
-    let v = list.value(i);
-    let st = v.as_struct_opt()?;
-    if st.is_empty() {
-        return None;
-    }
-    let dims = st.column(0).as_list_opt::<i32>()?.value(0);
-    let d = dims.as_primitive_opt::<UInt64Type>()?;
-    if d.len() != 2 {
-        return None;
-    }
-    // The buffer is a union; take its F16 (or F32) child.
-    let u = st
-        .column(st.num_columns() - 1)
-        .as_any()
-        .downcast_ref::<rerun::external::arrow::array::UnionArray>()?;
-    let values = u
-        .child(u.type_id(0))
-        .as_list_opt::<i32>()?
-        .value(u.value_offset(0));
-    let out = if let Some(h) = values.as_any().downcast_ref::<Float16Array>() {
-        let mut f = vec![0.0f32; h.len()];
-        h.values().convert_to_f32_slice(&mut f);
-        f
-    } else {
-        values
-            .as_any()
-            .downcast_ref::<Float32Array>()?
-            .values()
-            .to_vec()
-    };
-    Some(((d.value(0) as usize, d.value(1) as usize), out))
-}
-
-/// Row `i` of a `Tensor:data` list of 64-bit floats (the order analysis's
-/// arrays): its two dimensions and values; `None` for any other layout.
-pub(crate) fn tensor_f64_at(list: &ListArray, i: usize) -> Option<((usize, usize), Vec<f64>)> {
+/// Row `i` of a `Tensor:data` list: its two dimensions and its buffer's
+/// values (the union's child in use); `None` for any other layout.
+fn tensor_parts(
+    list: &ListArray,
+    i: usize,
+) -> Option<((usize, usize), rerun::external::arrow::array::ArrayRef)> {
     if i >= list.len() || list.is_null(i) {
         return None;
     }
@@ -448,11 +413,36 @@ pub(crate) fn tensor_f64_at(list: &ListArray, i: usize) -> Option<((usize, usize
         .child(u.type_id(0))
         .as_list_opt::<i32>()?
         .value(u.value_offset(0));
+    Some(((d.value(0) as usize, d.value(1) as usize), values))
+}
+
+/// Row `i` of a `Tensor:data` list: its (lines, slices) shape and values,
+/// from its F16 (or F32) buffer.
+pub(crate) fn tensor_at(list: &ListArray, i: usize) -> Option<((usize, usize), Vec<f32>)> {
+    let (shape, values) = tensor_parts(list, i)?;
+    let out = if let Some(h) = values.as_any().downcast_ref::<Float16Array>() {
+        let mut f = vec![0.0f32; h.len()];
+        h.values().convert_to_f32_slice(&mut f);
+        f
+    } else {
+        values
+            .as_any()
+            .downcast_ref::<Float32Array>()?
+            .values()
+            .to_vec()
+    };
+    Some((shape, out))
+}
+
+/// Row `i` of a `Tensor:data` list of 64-bit floats (the order analysis's
+/// arrays): its two dimensions and values; `None` for any other layout or
+/// a buffer whose length is not their product.
+pub(crate) fn tensor_f64_at(list: &ListArray, i: usize) -> Option<((usize, usize), Vec<f64>)> {
+    let (shape, values) = tensor_parts(list, i)?;
     let out = values
         .as_any()
         .downcast_ref::<rerun::external::arrow::array::Float64Array>()?
         .values()
         .to_vec();
-    let shape = (d.value(0) as usize, d.value(1) as usize);
     (shape.0.checked_mul(shape.1) == Some(out.len())).then_some((shape, out))
 }

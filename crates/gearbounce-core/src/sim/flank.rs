@@ -204,7 +204,6 @@ impl Sums {
 #[derive(Debug, Clone)]
 pub struct FlankBuilder {
     slices: usize,
-    lines: usize,
     bins: usize,
     /// `⌊b_n⌋` of each slice of each line (line-major).
     floor_bins: Vec<usize>,
@@ -264,7 +263,6 @@ impl FlankBuilder {
         let columns = thresholds.len() + 1;
         FlankBuilder {
             slices,
-            lines,
             bins,
             floor_bins,
             threshold_of,
@@ -388,11 +386,6 @@ impl FlankBuilder {
             drive: self.drive.cells(self.instants, &crossed),
             back: self.back.as_ref().map(|b| b.cells(self.instants, &crossed)),
         }
-    }
-
-    /// Contact lines (for the layout of the interference it is given).
-    pub fn lines(&self) -> usize {
-        self.lines
     }
 }
 
