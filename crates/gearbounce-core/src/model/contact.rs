@@ -84,7 +84,9 @@ type ActiveLines = [usize; crate::config::MAX_CONTACT_LINES as usize];
 /// m), and returns their number. Lines that cannot touch add exactly +0 to
 /// every column, so they are skipped, unless every value is wanted
 /// (`keep_all`); `max_i` takes their largest interference, `ccp − gap` to
-/// rounding.
+/// rounding. With `OFFSETS` each line's pitch interference is
+/// `ccp_m + offsets_m[j]` (m), written for each active line into
+/// `active_pitch_m`.
 #[inline(always)]
 fn active_lines<const OFFSETS: bool>(
     ccp_m: f64,
@@ -92,14 +94,18 @@ fn active_lines<const OFFSETS: bool>(
     offsets_m: &[f64],
     keep_all: bool,
     active: &mut ActiveLines,
+    active_pitch_m: &mut [f64; crate::config::MAX_CONTACT_LINES as usize],
     max_i: &mut f64,
 ) -> usize {
     let mut n_active = 0;
     let mut take = |j: usize, pitch_m: f64, gap: f64| {
         if !keep_all && pitch_m < gap - LINE_SKIP_MARGIN_M {
             *max_i = larger(*max_i, pitch_m - gap);
-        } else {
-            active[n_active] = j;
+        } else if let Some(a) = active.get_mut(n_active) {
+            *a = j;
+            if let (true, Some(p)) = (OFFSETS, active_pitch_m.get_mut(n_active)) {
+                *p = pitch_m;
+            }
             n_active += 1;
         }
     };
@@ -663,22 +669,19 @@ impl ContactModel {
         let s = self.slices;
         let mut max_i = f64::NEG_INFINITY;
         let mut active: ActiveLines = [0; crate::config::MAX_CONTACT_LINES as usize];
+        // The lines that may touch, with each one's pitch interference
+        // (`pitch_m`, or with `TEETH` its pair's `pitch_m + offset`).
+        let mut active_pitch = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
         let n_active = active_lines::<TEETH>(
             pitch_m,
             line_gap_m,
             offsets_m,
             STORE,
             &mut active,
+            &mut active_pitch,
             &mut max_i,
         );
         let active = &active[..n_active];
-        // Each active line's pitch interference, when `TEETH`.
-        let mut active_pitch = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
-        if TEETH {
-            for (p, &j) in active_pitch.iter_mut().zip(active) {
-                *p = pitch_m + offsets_m.get(j).copied().unwrap_or(0.0);
-            }
-        }
         let active_pitch = &active_pitch[..n_active];
         let mut lanes_max = [f64::NEG_INFINITY; 4];
         let mut touching = [0u64; 4];

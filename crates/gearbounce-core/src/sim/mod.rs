@@ -473,18 +473,22 @@ impl Simulation {
         stop: Option<&AtomicBool>,
     ) -> Result<RunOutcome, SimError> {
         let ramp = matches!(self.clock, MeshClock::Ramp { .. });
-        match (self.teeth.is_some(), ramp) {
-            (false, false) => self.march_with::<false, false, O>(start, first_step, observer, stop),
-            (true, false) => self.march_with::<true, false, O>(start, first_step, observer, stop),
-            (false, true) => self.march_with::<false, true, O>(start, first_step, observer, stop),
-            (true, true) => self.march_with::<true, true, O>(start, first_step, observer, stop),
+        let (s, f) = (start, first_step);
+        match (self.teeth.as_ref().map(ToothMesh::has_errors), ramp) {
+            (None, false) => self.march_with::<false, false, false, O>(s, f, observer, stop),
+            (Some(false), false) => self.march_with::<true, false, false, O>(s, f, observer, stop),
+            (Some(true), false) => self.march_with::<true, true, false, O>(s, f, observer, stop),
+            (None, true) => self.march_with::<false, false, true, O>(s, f, observer, stop),
+            (Some(false), true) => self.march_with::<true, false, true, O>(s, f, observer, stop),
+            (Some(true), true) => self.march_with::<true, true, true, O>(s, f, observer, stop),
         }
     }
 
     /// [`Simulation::march`] for a design with numbered teeth (`TEETH`) or
-    /// without, on a ramp (`RAMP`) or a steady clock.
+    /// without, with tooth errors (`ERRORS`, only with `TEETH`) or without,
+    /// on a ramp (`RAMP`) or a steady clock.
     #[inline(always)]
-    fn march_with<const TEETH: bool, const RAMP: bool, O: Observer + ?Sized>(
+    fn march_with<const TEETH: bool, const ERRORS: bool, const RAMP: bool, O: Observer + ?Sized>(
         &self,
         start: State,
         first_step: u64,
@@ -567,7 +571,7 @@ impl Simulation {
         // With numbered teeth the evaluation adds each line's pitch error
         // (zeros without errors: the same bits) and gives each line's force.
         let teeth_on = teeth.is_some();
-        let errors_on = teeth.is_some_and(ToothMesh::has_errors);
+        let errors_on = TEETH && ERRORS;
         let runout_on = errors_on && teeth.is_some_and(|t| !t.runout_is_zero());
         // Each line's force, for each tooth's largest load, when asked.
         let line_loads = teeth_on && observer.wants_tooth_analysis();
@@ -784,26 +788,10 @@ impl Simulation {
                     (f, contact.force_n - f.force_n)
                 }
             };
-            // The numbered pairs: the one on the pitch line, and the one
-            // that loses or makes contact at a change of contact.
+            // The numbered pair on the pitch line.
             let mut tooth_pair = None;
-            let mut event_pair = None;
-            let mut back_event_pair = None;
             if teeth_on {
                 tooth_pair = Some(pitch_pairs[usize::from(position > half_cycle)]);
-                // A line's deepest slice is where its relief less the
-                // misalignment is least (its gap): the line nearest to
-                // touching, or touching deepest, is the one of the largest
-                // `pitch + error − gap`.
-                if (contact.slices_in_contact > 0) != summarizer.in_contact() {
-                    event_pair = Some(line_pairs[deepest(pitch, offsets, gap)]);
-                }
-                if let Some(bp) = back_pitch {
-                    if (back_contact.slices_in_contact > 0) != summarizer.back_in_contact() {
-                        let gap = step_pattern.back_line_gap_m;
-                        back_event_pair = Some(line_pairs[deepest(bp, back_offsets, gap)]);
-                    }
-                }
             }
             let mesh_frequency_hz = if ramp {
                 self.mesh_frequency_at_hz(first_step + k)
@@ -811,7 +799,7 @@ impl Simulation {
                 f0
             };
             let is_last = k == n_steps || termination != Termination::Completed;
-            summarizer.sample(
+            let changed = summarizer.sample(
                 k,
                 contact.force_n,
                 contact.slices_in_contact,
@@ -820,11 +808,17 @@ impl Simulation {
                 state.pinion_lateral_m,
                 is_last,
                 Context {
-                    pair: event_pair,
                     mesh_frequency_hz: ramp.then_some(mesh_frequency_hz),
                     mesh_cycles: ramp.then(|| self.clock_steps(first_step + k) / p_steps),
                 },
             );
+            // The numbered pair that lost or made contact: the line of
+            // the largest `pitch + error − gap`, its deepest slice (where
+            // its relief less the misalignment, its gap, is least) the
+            // nearest to touching or touching deepest.
+            if teeth_on && changed {
+                summarizer.name_change(line_pairs[deepest(pitch, offsets, gap)]);
+            }
             if ramp {
                 summarizer.sample_ramp(
                     (first_step + k) as f64 * dt,
@@ -842,19 +836,22 @@ impl Simulation {
                     summarizer.tooth_peaks(&line_pairs[..lines], &line_peak[..lines]);
                 }
             }
-            if let Some(b) = back {
-                summarizer.sample_back(
+            if let (Some(b), Some(bp)) = (back, back_pitch) {
+                let changed = summarizer.sample_back(
                     k,
                     b,
                     back_contact.force_n,
                     back_contact.slices_in_contact,
                     -ccpv,
                     Context {
-                        pair: back_event_pair,
                         mesh_frequency_hz: ramp.then_some(mesh_frequency_hz),
                         mesh_cycles: None,
                     },
                 );
+                if teeth_on && changed {
+                    let gap = step_pattern.back_line_gap_m;
+                    summarizer.name_back_change(line_pairs[deepest(bp, back_offsets, gap)]);
+                }
             }
             // The window of the peak force: the forces that drive the
             // steps after settling.

@@ -29,8 +29,6 @@ use crate::sim::shaft::{Gear, ShaftAnalysis};
 /// frequency.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(crate) struct Context {
-    /// The pair that lost or made contact at this instant.
-    pub pair: Option<ToothPair>,
     /// The mesh frequency (Hz), on a ramp.
     pub mesh_frequency_hz: Option<f64>,
     /// The mesh phase at this instant (mesh cycles from the start), on a
@@ -464,19 +462,6 @@ impl Summarizer {
         }
     }
 
-    /// Whether the drive flanks touched at the last instant taken (true
-    /// before the first).
-    #[inline]
-    pub fn in_contact(&self) -> bool {
-        self.in_contact
-    }
-
-    /// Whether the back flanks touched at the last instant taken.
-    #[inline]
-    pub fn back_in_contact(&self) -> bool {
-        self.back_in_contact
-    }
-
     /// Takes the back flanks at instant `index` of a design with backlash
     /// `backlash_m` (m): their force (N), slices in contact and closing
     /// velocity `−ccpv` (m/s).
@@ -489,9 +474,10 @@ impl Summarizer {
         slices_in_contact: u32,
         closing_velocity_m_per_s: f64,
         context: Context,
-    ) {
+    ) -> bool {
         self.backlash_m = Some(backlash_m);
         let t = index as f64 * self.time_step_s;
+        let was_in_contact = self.back_in_contact;
         self.back_in_contact = slices_in_contact > 0;
         if slices_in_contact > 0 {
             self.back_instants += 1;
@@ -505,7 +491,7 @@ impl Summarizer {
                         release_index: None,
                         release_time_s: None,
                         peak_force_n: force_n,
-                        pair: context.pair,
+                        pair: None,
                         frequency_hz: context.mesh_frequency_hz,
                     })
                 }
@@ -514,6 +500,17 @@ impl Summarizer {
             e.release_index = Some(index);
             e.release_time_s = Some(t);
             self.back_events.push(e);
+        }
+        was_in_contact != self.back_in_contact
+    }
+
+    /// Names the pair of teeth that made the back flanks' contact at the
+    /// instant last taken, when [`Summarizer::sample_back`] said contact
+    /// changed there (a release names no pair).
+    #[cold]
+    pub fn name_back_change(&mut self, pair: ToothPair) {
+        if let (true, Some(e)) = (self.back_in_contact, self.back_open.as_mut()) {
+            e.pair = Some(pair);
         }
     }
 
@@ -532,7 +529,7 @@ impl Summarizer {
         pinion_lateral_m: f64,
         is_last: bool,
         context: Context,
-    ) {
+    ) -> bool {
         if !is_last && index + 1 >= self.settle_steps && force_n > self.max_force_n {
             self.max_force_n = force_n;
             if let Some(f) = context.mesh_frequency_hz {
@@ -582,7 +579,7 @@ impl Summarizer {
                     deepest_separation_m: -max_interference_m,
                     impact_velocity_m_per_s: None,
                     peak_force_after_impact_n: None,
-                    lost_pair: context.pair,
+                    lost_pair: None,
                     impact_pair: None,
                     start_frequency_hz: context.mesh_frequency_hz,
                     impact_frequency_hz: None,
@@ -600,7 +597,6 @@ impl Summarizer {
                     e.duration_s = t - e.start_time_s;
                     e.impact_velocity_m_per_s = Some(relative_velocity_m_per_s);
                     e.peak_force_after_impact_n = Some(force_n);
-                    e.impact_pair = context.pair;
                     e.impact_frequency_hz = context.mesh_frequency_hz;
                 }
             }
@@ -614,7 +610,23 @@ impl Summarizer {
                 }
             }
         }
+        let changed = self.in_contact != touching;
         self.in_contact = touching;
+        changed
+    }
+
+    /// Names the pair of teeth that lost contact, or made it again, at the
+    /// instant last taken, when [`Summarizer::sample`] said contact changed
+    /// there.
+    #[cold]
+    pub fn name_change(&mut self, pair: ToothPair) {
+        if let Some(e) = self.open.as_mut() {
+            if self.in_contact {
+                e.impact_pair = Some(pair);
+            } else {
+                e.lost_pair = Some(pair);
+            }
+        }
     }
 
     /// Finishes the figures; `steps` is the number of steps taken and
@@ -846,15 +858,12 @@ impl PerTooth {
     }
 
     /// The rows of both teeth of `pair`.
-    fn stats_mut(&mut self, pair: ToothPair) -> Vec<&mut ToothStats> {
-        let mut out = Vec::new();
-        if let Some(s) = self.pinion.get_mut(pair.pinion as usize - 1) {
-            out.push(s);
-        }
-        if let Some(s) = self.wheel.get_mut(pair.wheel as usize - 1) {
-            out.push(s);
-        }
-        out
+    fn stats_mut(&mut self, pair: ToothPair) -> impl Iterator<Item = &mut ToothStats> {
+        let pinion = (pair.pinion as usize).checked_sub(1);
+        let wheel = (pair.wheel as usize).checked_sub(1);
+        let pinion = pinion.and_then(|i| self.pinion.get_mut(i));
+        let wheel = wheel.and_then(|i| self.wheel.get_mut(i));
+        pinion.into_iter().chain(wheel)
     }
 
     /// The rows of `gear`.
