@@ -216,3 +216,44 @@ fn a_closed_pipe_ends_the_output_quietly() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+/// `--hunting-periods` replaces `run.meshes`: the settling time may be
+/// longer than the config's own run (20 meshes here), and the run is the
+/// periods after the settling time, in whole meshes.
+#[test]
+fn hunting_periods_replace_the_configs_meshes() {
+    let (ok, out, err) = gearbounce(&[
+        "run",
+        "configs/smith-helical.toml",
+        "--set",
+        "pinion.teeth=37",
+        "--set",
+        "wheel.teeth=59",
+        "--set",
+        "run.settle_s=0.05",
+        "--hunting-periods",
+        "1",
+        "--no-rrd",
+        "--no-mcap",
+    ]);
+    assert!(ok, "{err}");
+    // 0.05 s at 800 Hz is 40 meshes; one period is 37 × 59 = 2183 meshes;
+    // 25 steps a mesh at 5e-5 s.
+    assert!(
+        out.contains(&format!("{} steps", (40 + 37 * 59) * 25)),
+        "{out}"
+    );
+    let (ok, _, err) = gearbounce(&[
+        "run",
+        "configs/smith-helical.toml",
+        "--hunting-periods",
+        "1",
+        "--no-rrd",
+        "--no-mcap",
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("--hunting-periods 1") && err.contains("tooth counts"),
+        "{err}"
+    );
+}

@@ -171,10 +171,17 @@ pub fn print_summary(design: &Design, summary: &RunSummary, termination: Termina
 
 /// Runs the command.
 pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
-    let mut design = args.design.load()?;
-    if let Some(n) = args.hunting_periods {
-        design = with_hunting_periods(design, n)?;
-    }
+    let design = match args.hunting_periods {
+        None => args.design.load()?,
+        Some(n) => {
+            // The periods replace run.meshes, so the settling time is
+            // checked against the periods' length, not the config's.
+            let mut overrides = args.design.overrides()?;
+            overrides.push(format!("run.meshes={}", gearbounce::config::MAX_MESHES).parse()?);
+            let design = gearbounce::config::load(&args.design.config, &overrides)?;
+            with_hunting_periods(design, n)?
+        }
+    };
     let tabs = gearbounce::record::rrd::run_tabs(gearbounce::record::rrd::RunLayout {
         backlash: design.mesh().backlash_m().is_some(),
         teeth: design.teeth().is_some(),
