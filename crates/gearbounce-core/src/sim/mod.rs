@@ -133,6 +133,108 @@ fn deepest(pitch_m: f64, offsets_m: &[f64], line_gap_m: &[f64]) -> usize {
     best.1
 }
 
+/// The pair on the line [`deepest`] finds, out of the march's loop: it is
+/// wanted only where contact changes.
+#[cold]
+#[inline(never)]
+fn deepest_pair(
+    pitch_m: f64,
+    offsets_m: &[f64],
+    line_gap_m: &[f64],
+    pairs: &[ToothPair],
+) -> ToothPair {
+    pairs[deepest(pitch_m, offsets_m, line_gap_m)]
+}
+
+/// Lines per mesh, at most.
+const LINES: usize = crate::config::MAX_CONTACT_LINES as usize;
+
+/// The numbered teeth through a march, moved on once per mesh cycle (out
+/// of the loop of every step).
+struct CycleTeeth {
+    /// The mesh cycle the rest is for (`u64::MAX` before the first).
+    cycle: u64,
+    /// The pair on each contact line.
+    line_pairs: [ToothPair; LINES],
+    /// Each line's pair's pitch deviation (m), added to the drive flanks'
+    /// interference.
+    line_err_m: [f64; LINES],
+    /// The same deviations taken from the back flanks' interference (m).
+    back_line_err_m: [f64; LINES],
+    /// The pairs on the pitch line in the first and second half of the
+    /// cycle.
+    pitch_pairs: [ToothPair; 2],
+    /// Both gears' runout at each whole-step position of the cycle (m),
+    /// from their tables (empty without them).
+    runout_row_m: Vec<f64>,
+}
+
+impl CycleTeeth {
+    /// Nothing yet, with room for `runout_positions` positions of runout.
+    fn new(runout_positions: usize) -> CycleTeeth {
+        let none = ToothPair {
+            pinion: 0,
+            wheel: 0,
+        };
+        CycleTeeth {
+            cycle: u64::MAX,
+            line_pairs: [none; LINES],
+            line_err_m: [0.0; LINES],
+            back_line_err_m: [0.0; LINES],
+            pitch_pairs: [none; 2],
+            runout_row_m: vec![0.0; runout_positions],
+        }
+    }
+
+    /// Moves on to mesh cycle `cycle` of the first `lines` lines of `t`,
+    /// with the runout row summed from `runout_table` (each gear's runout
+    /// per whole-step position of its revolution) when it is given.
+    #[inline(never)]
+    fn enter(
+        &mut self,
+        t: &ToothMesh,
+        cycle: u64,
+        lines: usize,
+        runout_table: Option<&(Vec<f64>, Vec<f64>)>,
+    ) {
+        let lines = lines.clamp(1, LINES);
+        if self.cycle != u64::MAX && cycle == self.cycle + 1 {
+            // The next cycle: every pair moves on a line and the next pair
+            // enters on the first.
+            self.line_pairs.copy_within(0..lines - 1, 1);
+            self.line_err_m.copy_within(0..lines - 1, 1);
+            self.line_pairs[0] = t.next_pair(self.line_pairs[0]);
+            self.line_err_m[0] = t.pitch_deviation_m(self.line_pairs[0]);
+        } else {
+            t.line_errors_m(cycle, &mut self.line_err_m[..lines]);
+            for (j, p) in self.line_pairs.iter_mut().enumerate().take(lines) {
+                *p = t.pair_on_line(cycle, j);
+            }
+        }
+        for (b, e) in self
+            .back_line_err_m
+            .iter_mut()
+            .zip(&self.line_err_m)
+            .take(lines)
+        {
+            *b = -e;
+        }
+        let [first, second] = t.pitch_lines();
+        self.pitch_pairs = [self.line_pairs[first], self.line_pairs[second]];
+        if let Some((pinion, wheel)) = runout_table {
+            let per = self.runout_row_m.len();
+            let a = (cycle % u64::from(t.teeth().pinion())) as usize * per;
+            let b = (cycle % u64::from(t.teeth().wheel())) as usize * per;
+            if let (Some(p), Some(w)) = (pinion.get(a..a + per), wheel.get(b..b + per)) {
+                for (r, (p, w)) in self.runout_row_m.iter_mut().zip(p.iter().zip(w)) {
+                    *r = p + w;
+                }
+            }
+        }
+        self.cycle = cycle;
+    }
+}
+
 /// Largest runout table built per gear (entries).
 const MAX_RUNOUT_TABLE: usize = 1 << 20;
 
@@ -461,9 +563,12 @@ impl Simulation {
 
     /// The time march, always inlined into its caller: the portable build
     /// in [`Simulation::run_from`], the AVX2 build in the wrapper above.
-    /// One loop is compiled for each of: teeth numbered or not, steady
-    /// clock or ramp, so that the book's case carries none of the others'
-    /// branches (the same operations in each: the same bits).
+    /// One loop is compiled for each of: teeth numbered or not, with tooth
+    /// errors or without, steady clock or ramp, so that the book's case
+    /// carries none of the others' branches (the same operations in each:
+    /// the same bits). What happens once per mesh cycle or at a change of
+    /// contact is kept out of the loop ([`CycleTeeth::enter`],
+    /// [`deepest_pair`]).
     #[inline(always)]
     fn march<O: Observer + ?Sized>(
         &self,
@@ -581,31 +686,15 @@ impl Simulation {
         // handed to its pair of teeth when the cycle ends.
         let mut line_peak = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
         let settle = self.design.settle_steps();
-        let mut line_pairs = [ToothPair {
-            pinion: 0,
-            wheel: 0,
-        }; crate::config::MAX_CONTACT_LINES as usize];
         let p_steps = self.steps_per_mesh;
-        // Each line's pitch error for the cycle it was last worked out for.
-        let mut line_err = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
-        let mut back_line_err = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
-        let mut err_cycle = u64::MAX;
-        // Both gears' runout at each position of the cycle, from their
-        // tables: each cycle's row, summed once.
-        let mut runout_row = vec![
-            0.0f64;
-            if runout_on {
-                p_steps.max(1.0) as usize
-            } else {
-                0
-            }
-        ];
-        // The pairs on the pitch line in the first and second half of the
-        // cycle (from the cycle's pairs).
-        let mut pitch_pairs = [ToothPair {
-            pinion: 0,
-            wheel: 0,
-        }; 2];
+        // The numbered pairs on the lines, their pitch errors and both
+        // gears' runout through the cycle, moved on once per cycle.
+        let runout_positions = if runout_on {
+            p_steps.max(1.0) as usize
+        } else {
+            0
+        };
+        let mut track = CycleTeeth::new(runout_positions);
         let half_cycle = 0.5 * p_steps;
         let f0 = self.start_frequency_hz;
         // The index of the position in its cycle, on a steady clock.
@@ -645,47 +734,18 @@ impl Simulation {
             // cycle) and both shafts' runout (tabulated when it can be).
             let mut pitch = ccp;
             if let Some(t) = teeth {
-                if cycle != err_cycle {
-                    if line_loads && err_cycle != u64::MAX {
-                        summarizer.tooth_peaks(&line_pairs[..lines], &line_peak[..lines]);
+                if cycle != track.cycle {
+                    if line_loads && track.cycle != u64::MAX {
+                        summarizer.tooth_peaks(&track.line_pairs[..lines], &line_peak[..lines]);
                         line_peak = [0.0; crate::config::MAX_CONTACT_LINES as usize];
                     }
-                    if err_cycle != u64::MAX && cycle == err_cycle + 1 {
-                        // The next cycle: every pair moves on a line and the
-                        // next pair enters on the first.
-                        line_pairs.copy_within(0..lines - 1, 1);
-                        line_err.copy_within(0..lines - 1, 1);
-                        line_pairs[0] = t.next_pair(line_pairs[0]);
-                        line_err[0] = t.pitch_deviation_m(line_pairs[0]);
-                    } else {
-                        t.line_errors_m(cycle, &mut line_err[..lines]);
-                        for (j, p) in line_pairs.iter_mut().enumerate().take(lines) {
-                            *p = t.pair_on_line(cycle, j);
-                        }
-                    }
-                    for (b, e) in back_line_err.iter_mut().zip(&line_err).take(lines) {
-                        *b = -e;
-                    }
-                    let [first, second] = t.pitch_lines();
-                    pitch_pairs = [line_pairs[first], line_pairs[second]];
-                    if let (true, Some((pinion, wheel))) = (runout_on && steady, &self.runout_table)
-                    {
-                        let per = runout_row.len();
-                        let a = (cycle % u64::from(t.teeth().pinion())) as usize * per;
-                        let b = (cycle % u64::from(t.teeth().wheel())) as usize * per;
-                        for (r, (p, w)) in runout_row
-                            .iter_mut()
-                            .zip(pinion[a..a + per].iter().zip(&wheel[b..b + per]))
-                        {
-                            *r = p + w;
-                        }
-                    }
-                    err_cycle = cycle;
+                    let table = self.runout_table.as_ref().filter(|_| runout_on && steady);
+                    track.enter(t, cycle, lines, table);
                 }
             }
             if let (true, Some(t)) = (runout_on, teeth) {
                 let runout = match &self.runout_table {
-                    Some(_) if steady => runout_row[position_index],
+                    Some(_) if steady => track.runout_row_m[position_index],
                     _ => t.runout_m(cycle, position / p_steps),
                 };
                 pitch = ccp + runout;
@@ -693,7 +753,7 @@ impl Simulation {
             let damping = c.damping_shift_m(ccpv);
             let mis = &c.misalignment_shift_m();
             let (relief, gap) = (step_pattern.relief_m, step_pattern.line_gap_m);
-            let offsets = &line_err[..lines];
+            let offsets = &track.line_err_m[..lines];
             let lf = &mut line_force[..lines];
             let contact = match (want_pattern, errors_on, line_loads) {
                 (true, false, false) => {
@@ -744,7 +804,7 @@ impl Simulation {
                 ),
             };
             // The back flanks, only in a design with backlash.
-            let back_offsets = &back_line_err[..lines];
+            let back_offsets = &track.back_line_err_m[..lines];
             let back_pitch = back.map(|b| -pitch - b);
             let (back_contact, force_n) = match back_pitch {
                 None => (ContactForce::default(), contact.force_n),
@@ -791,7 +851,7 @@ impl Simulation {
             // The numbered pair on the pitch line.
             let mut tooth_pair = None;
             if teeth_on {
-                tooth_pair = Some(pitch_pairs[usize::from(position > half_cycle)]);
+                tooth_pair = Some(track.pitch_pairs[usize::from(position > half_cycle)]);
             }
             let mesh_frequency_hz = if ramp {
                 self.mesh_frequency_at_hz(first_step + k)
@@ -817,7 +877,7 @@ impl Simulation {
             // its relief less the misalignment, its gap, is least) the
             // nearest to touching or touching deepest.
             if teeth_on && changed {
-                summarizer.name_change(line_pairs[deepest(pitch, offsets, gap)]);
+                summarizer.name_change(deepest_pair(pitch, offsets, gap, &track.line_pairs));
             }
             if ramp {
                 summarizer.sample_ramp(
@@ -833,7 +893,7 @@ impl Simulation {
                     }
                 }
                 if is_last {
-                    summarizer.tooth_peaks(&line_pairs[..lines], &line_peak[..lines]);
+                    summarizer.tooth_peaks(&track.line_pairs[..lines], &line_peak[..lines]);
                 }
             }
             if let (Some(b), Some(bp)) = (back, back_pitch) {
@@ -850,7 +910,12 @@ impl Simulation {
                 );
                 if teeth_on && changed {
                     let gap = step_pattern.back_line_gap_m;
-                    summarizer.name_back_change(line_pairs[deepest(bp, back_offsets, gap)]);
+                    summarizer.name_back_change(deepest_pair(
+                        bp,
+                        back_offsets,
+                        gap,
+                        &track.line_pairs,
+                    ));
                 }
             }
             // The window of the peak force: the forces that drive the
