@@ -451,7 +451,7 @@ impl Summarizer {
     }
 
     /// Keeps each tooth's largest load, for a design with `teeth` (see
-    /// [`Summarizer::sample_lines`]).
+    /// [`Summarizer::tooth_peaks`]).
     pub fn count_teeth(&mut self, teeth: Teeth) {
         self.teeth = Some(teeth);
         if self.tooth_peak_n.is_none() {
