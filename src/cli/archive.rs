@@ -240,13 +240,14 @@ fn print_teeth(t: &gearbounce::sim::TeethSummary, back: bool) {
     for gear in [Gear::Pinion, Gear::Wheel] {
         let rows = t.per_tooth.of(gear);
         let hardest = t.per_tooth.hardest(gear).map(|s| s.tooth);
+        let hardest_release = t.per_tooth.hardest_release(gear).map(|s| s.tooth);
         let back_head = if back {
             "  back impacts  peak back force (N)"
         } else {
             ""
         };
         println!(
-            "  {:>6} tooth  impacts  peak load (N)  peak force after impact (N)  time apart (ms){back_head}",
+            "  {:>6} tooth  impacts  peak load (N)  peak force after impact (N)  time apart (ms)  peak force after its release (N){back_head}",
             gear.as_str()
         );
         for r in rows {
@@ -255,17 +256,27 @@ fn print_teeth(t: &gearbounce::sim::TeethSummary, back: bool) {
             } else {
                 String::new()
             };
+            let marks = [
+                (hardest, "hardest striker"),
+                (hardest_release, "hardest impact after its release"),
+            ]
+            .iter()
+            .filter(|(tooth, _)| *tooth == Some(r.tooth))
+            .map(|(_, mark)| *mark)
+            .collect::<Vec<_>>()
+            .join(", ");
             println!(
-                "  {:>12}  {:>7}  {:>13.0}  {:>27.0}  {:>15.3}{back_cols}{}",
+                "  {:>12}  {:>7}  {:>13.0}  {:>27.0}  {:>15.3}  {:>31.0}{back_cols}{}",
                 r.tooth,
                 r.impacts,
                 r.peak_load_n,
                 r.peak_force_n,
                 r.time_apart_s * 1e3,
-                if Some(r.tooth) == hardest {
-                    "  <- hardest striker"
+                r.release_peak_force_n,
+                if marks.is_empty() {
+                    String::new()
                 } else {
-                    ""
+                    format!("  <- {marks}")
                 }
             );
         }

@@ -11,7 +11,7 @@
 //! | `/contact/line_state` | `std_msgs/msg/Float64MultiArray` | 1 in contact / 0 apart per line, at each change |
 //! | `/events/loss_of_contact` | `rcl_interfaces/msg/Log` | WARN when contact is lost, INFO when it returns |
 //! | `/gearbounce/summary` | `std_msgs/msg/String` | the summary figures and events as JSON, at the end |
-//! | `/teeth/pinion`, `/teeth/wheel` | `std_msgs/msg/Float64MultiArray` | with numbered teeth, at the end: tooth × figure (`impacts`, `peak_force_n`, `time_apart_s`, `peak_load_n`, `back_impacts`, `back_peak_force_n`) |
+//! | `/teeth/pinion`, `/teeth/wheel` | `std_msgs/msg/Float64MultiArray` | with numbered teeth, at the end: tooth × figure (`impacts`, `peak_force_n`, `time_apart_s`, `peak_load_n`, `back_impacts`, `back_peak_force_n`, `release_peak_force_n`) |
 //! | `/shaft/spectrum` | `std_msgs/msg/Float64MultiArray` | with numbered teeth, at the end: `frequency_hz`, `contact_force_n`, `bearing_force_n` × bin |
 //! | `/shaft/revolution/pinion`, `/shaft/revolution/wheel` | `std_msgs/msg/Float64MultiArray` | with numbered teeth, at the end: `angle_deg`, `contact_force_n`, `bearing_force_n` × bin, averaged over the revolutions |
 //! | `/orders/<signal>/order_map`, `/orders/<signal>/waterfall` | `std_msgs/msg/Float64MultiArray` | on a run-up, at the end: window × order and window × frequency amplitudes of the contact force, pinion bearing force and pitch-point interference (the axes and the order tracks are in the summary) |
@@ -302,6 +302,7 @@ fn teeth_arrays(channels: [u16; 5], summary: &RunSummary) -> Vec<Array> {
                         s.peak_load_n,
                         f64::from(s.back_impacts),
                         s.back_peak_force_n,
+                        s.release_peak_force_n,
                     ]
                 })
                 .collect();

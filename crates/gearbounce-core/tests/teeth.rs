@@ -384,6 +384,23 @@ fn a_proud_pinion_tooth_in_the_bouncing_book_case_is_named_by_the_teeth_it_makes
         hardest.tooth, hardest.impacts, hardest.peak_force_n
     );
     assert!((8..=11).contains(&hardest.tooth), "{:?}", per_tooth.pinion);
+    // The impact the proud tooth leads to is its release's: the hardest
+    // impact of the run follows tooth 7 leaving, and its own impacts, the
+    // early returns onto it, are the softest.
+    let release = per_tooth.hardest_release(Gear::Pinion).expect("releases");
+    assert_eq!(release.tooth, 7, "{:?}", per_tooth.pinion);
+    assert_eq!(release.release_peak_force_n, hardest.peak_force_n);
+    let proud = &per_tooth.pinion[6];
+    assert!(proud.impacts > 0);
+    assert!(
+        per_tooth
+            .pinion
+            .iter()
+            .filter(|s| s.impacts > 0)
+            .all(|s| s.peak_force_n >= proud.peak_force_n),
+        "{:?}",
+        per_tooth.pinion
+    );
     // Every impact and gap names a pair.
     assert!(summary
         .events

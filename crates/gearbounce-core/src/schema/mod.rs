@@ -53,13 +53,14 @@ pub const LINE_STATE: &str = "/contact/line_state";
 /// `/teeth/pinion` and `/teeth/wheel` (a tooth × figure array).
 pub const TEETH: &str = "/teeth";
 /// The figures of each tooth, in the order of the MCAP array's columns.
-pub const TOOTH_FIGURES: [&str; 6] = [
+pub const TOOTH_FIGURES: [&str; 7] = [
     "impacts",
     "peak_force_n",
     "time_apart_s",
     "peak_load_n",
     "back_impacts",
     "back_peak_force_n",
+    "release_peak_force_n",
 ];
 /// The shaft-order views and topics: `/shaft/spectrum/contact_force`,
 /// `/shaft/spectrum/bearing_force`, `/shaft/sidebands`,

@@ -775,6 +775,14 @@ pub struct ToothStats {
     pub peak_force_n: f64,
     /// Time apart after this tooth's pair was the last in contact (s).
     pub time_apart_s: f64,
+    /// Largest peak force after the impacts that ended those times apart
+    /// (N; 0 without them): what this tooth's release led to, whichever
+    /// pair struck. A proud tooth holds the mesh apart and its follower
+    /// strikes when it leaves: the proud tooth is the one whose release is
+    /// followed by the hardest impact. Absent in files written before it
+    /// was kept (read as 0).
+    #[serde(default)]
+    pub release_peak_force_n: f64,
     /// The largest load the tooth itself carried (N): the force of the
     /// contact line its pair was on.
     pub peak_load_n: f64,
@@ -817,8 +825,10 @@ impl PerTooth {
         };
         for e in events.iter().filter(|e| e.start_index >= settle_steps) {
             if let Some(pair) = e.lost_pair {
+                let after = e.peak_force_after_impact_n.unwrap_or(0.0);
                 for s in t.stats_mut(pair) {
                     s.time_apart_s += e.duration_s;
+                    s.release_peak_force_n = s.release_peak_force_n.max(after);
                 }
             }
             if let Some(pair) = e.impact_pair {
@@ -881,6 +891,16 @@ impl PerTooth {
             .iter()
             .filter(|s| s.impacts > 0)
             .max_by(|a, b| a.peak_force_n.total_cmp(&b.peak_force_n))
+    }
+
+    /// The tooth of `gear` whose release (its pair the last in contact)
+    /// was followed by the largest force, if contact was ever lost and
+    /// made again.
+    pub fn hardest_release(&self, gear: Gear) -> Option<&ToothStats> {
+        self.of(gear)
+            .iter()
+            .filter(|s| s.release_peak_force_n > 0.0)
+            .max_by(|a, b| a.release_peak_force_n.total_cmp(&b.release_peak_force_n))
     }
 
     /// The tooth of `gear` that carried the largest load of its own.
