@@ -794,7 +794,7 @@ fn chapter_8(configs: &Path) -> Result<Chapter, TourError> {
     let text = format!(
         "# 8. Real teeth: which tooth strikes\n\n\
 Real gears are not perfect: every tooth stands a little ahead of or behind its place (pitch error), and each gear turns slightly off its centre (runout). `configs/pitch-errors.toml` gives the book's pair 37 and 59 teeth with the errors of an ISO 1328 grade 6 pair.\n\n\
-**Look at** the per-tooth plots: every tooth's largest load, the peak force after the impacts it struck, and how long it spent apart. The errors make some teeth strike harder than others; below, the forces averaged over one revolution of each gear show the once-per-revolution pattern runout leaves.\n\n\
+**Look at** the per-tooth plots: every tooth's largest load, the peak force after the impacts it struck, how long it spent apart, and the force of the impacts that followed its release. The errors make some teeth strike harder than others, and the tooth to blame is not always the one that strikes: a tooth standing proud holds the mesh apart, and its follower strikes when it leaves; below, the forces averaged over one revolution of each gear show the once-per-revolution pattern runout leaves.\n\n\
 **The figures of this run:** the hardest striker on the pinion is **{}**, on the wheel **{}**; the strongest sideband of the contact force is at {side}. These are what an engineer looks for on a rig when the question is *which tooth, on which gear*.\n",
         tooth(p),
         tooth(w),

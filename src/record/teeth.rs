@@ -1,6 +1,7 @@
 //! The `.rrd` views of a run whose teeth are numbered: the per-tooth table
 //! as labelled plots (each tooth's own peak load, the force after its
-//! impacts, the time apart after it was last in contact), the spectrum of
+//! impacts, the time apart after it was last in contact, the force of the
+//! impacts that followed its release), the spectrum of
 //! the contact and pinion bearing forces with the mesh harmonics and the
 //! strongest shaft-order sidebands named, a close view of the sidebands
 //! round the mesh frequency, and the forces averaged over one revolution of
@@ -28,24 +29,27 @@ type Figure = (
     &'static str,
     fn(&ToothStats) -> f64,
 );
-const FIGURES: [Figure; 3] = [
-    (
-        "peak_load",
-        "largest load the tooth carried",
-        "peak load (N)",
-        |s| s.peak_load_n,
-    ),
+const FIGURES: [Figure; 4] = [
+    ("peak_load", "largest load carried", "peak load (N)", |s| {
+        s.peak_load_n
+    }),
     (
         "impact_force",
-        "peak force after the impacts it struck",
+        "force after its impacts",
         "peak force after impact (N)",
         |s| s.peak_force_n,
     ),
     (
         "time_apart",
-        "time apart after it was last in contact",
+        "time apart after contact",
         "time apart (ms)",
         |s| s.time_apart_s * 1e3,
+    ),
+    (
+        "release_force",
+        "force after its release",
+        "peak force after its release (N)",
+        |s| s.release_peak_force_n,
     ),
 ];
 
@@ -67,7 +71,7 @@ pub(crate) fn views(shaft: bool) -> Vec<ContainerLike> {
             );
         }
     }
-    let teeth = Grid::new(per_tooth).with_grid_columns(3);
+    let teeth = Grid::new(per_tooth).with_grid_columns(FIGURES.len() as u32);
     let revolutions = Grid::new([
         Spatial2DView::new("Forces over one pinion revolution (time-synchronous average)")
             .with_origin(format!("{SHAFT}/revolution/pinion"))
