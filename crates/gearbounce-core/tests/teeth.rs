@@ -3,8 +3,11 @@
 //! for bit); runout on a pair in contact gives the force of the book's
 //! section 5.1 receptance model, in proportion; pitch errors make the
 //! settled response repeat every pinion turn, and with both gears' errors
-//! every hunting period; a proud tooth strikes hardest; and the static
-//! transmission error steps as a hand calculation of the stiffnesses says.
+//! every hunting period; on a bouncing mesh the tooth that stands furthest
+//! back from the tooth before it strikes hardest (a proud tooth's follower,
+//! or a tooth set back), and the table names a proud tooth by its release;
+//! and the static transmission error steps as a hand calculation of the
+//! stiffnesses says.
 
 mod common;
 
@@ -383,7 +386,13 @@ fn a_proud_pinion_tooth_in_the_bouncing_book_case_is_named_by_the_teeth_it_makes
         "hardest striker: pinion tooth {} ({} impacts, peak force after them {:.0} N)",
         hardest.tooth, hardest.impacts, hardest.peak_force_n
     );
-    assert!((8..=11).contains(&hardest.tooth), "{:?}", per_tooth.pinion);
+    assert_eq!(
+        hardest.tooth,
+        deepest_step(d.errors().expect("errors").pinion_pitch_m()),
+        "{:?}",
+        per_tooth.pinion
+    );
+    assert_eq!(hardest.tooth, 8);
     // The impact the proud tooth leads to is its release's: the hardest
     // impact of the run follows tooth 7 leaving, and its own impacts, the
     // early returns onto it, are the softest.
@@ -406,6 +415,53 @@ fn a_proud_pinion_tooth_in_the_bouncing_book_case_is_named_by_the_teeth_it_makes
         .events
         .iter()
         .all(|e| e.lost_pair.is_some() && (e.impact_index.is_none() || e.impact_pair.is_some())));
+}
+
+/// The tooth that stands furthest back from the tooth before it, numbered
+/// from 1: the largest e_(k−1) − e_k of the cumulative deviations `pitch_m`
+/// (tooth 1 follows the last). At the handover from one pair to the next the
+/// new pair must close that step as well as the gap, so on a mesh that
+/// bounces every cycle it comes in fastest: the quasi-static rule for which
+/// tooth strikes hardest, apart from the time march.
+fn deepest_step(pitch_m: &[f64]) -> u32 {
+    let n = pitch_m.len();
+    let step = |k: usize| pitch_m[(k + n - 1) % n] - pitch_m[k];
+    let k = (0..n)
+        .max_by(|&a, &b| step(a).total_cmp(&step(b)))
+        .expect("teeth");
+    k as u32 + 1
+}
+
+#[test]
+fn the_tooth_that_stands_back_from_the_one_before_strikes_hardest() {
+    // Pinion tooth 7 proud by 8 µm or set back by 8 µm on the bouncing book
+    // case, over the top of its bounce band: the step rule names tooth 8
+    // (proud 7 leaves it a step behind) and tooth 7 (set back from tooth 6),
+    // and the per-tooth table names the same teeth, at every speed.
+    for mesh_frequency_hz in [800, 850, 900] {
+        for proud_m in [8e-6, -8e-6] {
+            let f = format!("run.mesh_frequency_hz={mesh_frequency_hz}");
+            let d = proud_tooth(
+                "configs/smith-helical.toml",
+                proud_m,
+                &["run.meshes=2223", f.as_str()],
+            );
+            let rec = run_plain(&d);
+            let summary = rec.summary.as_ref().expect("summary");
+            assert!(summary.loss_of_contact_events > 2000, "it bounces");
+            let per_tooth = &summary.teeth.as_ref().expect("teeth").per_tooth;
+            let hardest = per_tooth.hardest(Gear::Pinion).expect("impacts");
+            let rule = deepest_step(d.errors().expect("errors").pinion_pitch_m());
+            eprintln!(
+                "{mesh_frequency_hz} Hz, tooth 7 at {:+.0} um: the rule names tooth {rule}, \
+                 the table tooth {} ({:.0} N)",
+                proud_m * 1e6,
+                hardest.tooth,
+                hardest.peak_force_n
+            );
+            assert_eq!(hardest.tooth, rule, "{:?}", per_tooth.pinion);
+        }
+    }
 }
 
 #[test]
