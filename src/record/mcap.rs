@@ -30,8 +30,9 @@ use crate::format::mcap::{McapFile, Schema};
 use crate::model::ContactModel;
 use crate::schema::trace::{interference_um, lines_in_contact};
 use crate::schema::{
-    key, TraceRow, BACK_FORCE, BACK_INTERFERENCE, EVENTS, FLANK, FLANK_QUANTITIES, INTERFERENCE,
-    LINE_STATE, ORDERS, ORDER_ARRAYS, SCALAR_TRACES, SHAFT, SUMMARY_TOPIC, TEETH, TOOTH_FIGURES,
+    key, order_array_topic, TraceRow, BACK_FORCE, BACK_INTERFERENCE, EVENTS, FLANK,
+    FLANK_QUANTITIES, INTERFERENCE, LINE_STATE, ORDER_ARRAYS, SCALAR_TRACES, SHAFT, SUMMARY_TOPIC,
+    TEETH, TOOTH_FIGURES,
 };
 use crate::sim::orders::RUNUP_SIGNALS;
 use crate::sim::{Observer, ObserverError, RunInfo, RunSummary, Sample, Termination};
@@ -261,7 +262,7 @@ pub(crate) fn order_array_layout(a: &crate::sim::orders::OrderAnalysis) -> Vec<N
             ]
             .map(|(array, dim, n, values)| {
                 (
-                    format!("{ORDERS}/{}/{array}", s.name),
+                    order_array_topic(&s.name, array),
                     vec![("window", windows), (dim, n as u32)],
                     values.as_slice(),
                 )
@@ -387,11 +388,8 @@ impl McapRecorder {
         if meta.ramp {
             for signal in RUNUP_SIGNALS {
                 for array in ORDER_ARRAYS {
-                    order_channels.push(w.add_channel(
-                        f64_schema,
-                        &format!("{ORDERS}/{signal}/{array}"),
-                        None,
-                    )?);
+                    let topic = order_array_topic(signal, array);
+                    order_channels.push(w.add_channel(f64_schema, &topic, None)?);
                 }
             }
         }

@@ -16,7 +16,7 @@ use crate::format::rrd::plot::{nice_ticks, Plot, Series};
 use crate::format::rrd::TensorBuffer;
 use crate::format::RecordError;
 use crate::linear::{CampbellLine, SEPARATED_CASE};
-use crate::schema::{ORDERS, ORDER_ARRAYS};
+use crate::schema::{order_array_entity, ORDERS, ORDER_ARRAYS};
 use crate::sim::orders::{describe_signal, OrderAnalysis, SignalOrders, MAX_ORDER};
 
 /// Colours of the tracked orders 1, 2 and 3.
@@ -44,11 +44,6 @@ pub(crate) fn signal_title(name: &str) -> String {
 /// The entity of one signal's plot of tracks.
 fn tracks_entity(signal: &str) -> String {
     format!("{ORDERS}/tracks/{signal}")
-}
-
-/// The entity of one of a signal's arrays ([`ORDER_ARRAYS`]).
-pub(crate) fn data_entity(signal: &str, array: &str) -> String {
-    format!("{ORDERS}/data/{signal}/{array}")
 }
 
 /// The Orders tab: the order map and the waterfall of the first signal
@@ -476,7 +471,7 @@ pub(crate) fn log(
             ),
         ] {
             rec.log_static(
-                data_entity(&s.name, array),
+                order_array_entity(&s.name, array),
                 &Tensor::new(
                     TensorData::new(
                         vec![windows, columns as u64],

@@ -19,8 +19,9 @@ use crate::format::read::{
     ArchiveError, Archived, ArchivedOrders, ArchivedRun, ArchivedSweep, LogEntry, ReadOptions,
 };
 use crate::schema::{
-    key, TraceRow, BACK_INTERFERENCE, EVENTS, INTERFERENCE, MCAP_CONFIG_ATTACHMENT,
-    MCAP_DESIGN_METADATA, ORDERS, ORDER_ARRAYS, SCALAR_TRACES, SUMMARY_TOPIC,
+    key, order_array_topic, TraceRow, BACK_INTERFERENCE, EVENTS, INTERFERENCE,
+    MCAP_CONFIG_ATTACHMENT, MCAP_DESIGN_METADATA, ORDERS, ORDER_ARRAYS, SCALAR_TRACES,
+    SUMMARY_TOPIC,
 };
 use crate::sim::RunSummary;
 
@@ -336,7 +337,7 @@ fn fill_orders(
     for s in &mut a.signals {
         let mut take = |array: &str, columns: u32| {
             order_arrays
-                .remove(&format!("{ORDERS}/{}/{array}", s.name))
+                .remove(&order_array_topic(&s.name, array))
                 .filter(|(dims, v)| {
                     *dims == [windows, columns] && v.len() == windows as usize * columns as usize
                 })

@@ -33,8 +33,8 @@ use crate::format::read::{
 };
 use crate::format::rrd::{recording_manifest, scan_frames, tensor_at, tensor_f64_at};
 use crate::schema::{
-    key, property_entity, TraceRow, BACK_INTERFERENCE, CONFIG_ENTITY, EVENTS, INTERFERENCE, ORDERS,
-    ORDER_ARRAYS, PROPERTY_DESIGN, PROPERTY_GEARBOUNCE, SCALAR_TRACES,
+    key, order_array_entity, property_entity, TraceRow, BACK_INTERFERENCE, CONFIG_ENTITY, EVENTS,
+    INTERFERENCE, ORDERS, ORDER_ARRAYS, PROPERTY_DESIGN, PROPERTY_GEARBOUNCE, SCALAR_TRACES,
 };
 use crate::sim::RunSummary;
 
@@ -509,7 +509,7 @@ fn fill_orders(source: &Source, a: &mut crate::sim::orders::OrderAnalysis) {
             (ORDER_ARRAYS[0], a.orders.len()),
             (ORDER_ARRAYS[1], a.frequencies_hz.len()),
         ] {
-            let entity = format!("{ORDERS}/data/{}/{array}", s.name);
+            let entity = order_array_entity(&s.name, array);
             let values = source
                 .statics(&entity)
                 .iter()

@@ -95,6 +95,18 @@ pub const FLANK_CSV_COLUMNS: [&str; 6] = [
 /// The two arrays of each signal's order analysis, by leaf name.
 pub const ORDER_ARRAYS: [&str; 2] = ["order_map", "waterfall"];
 
+/// The MCAP topic of one of a signal's order arrays ([`ORDER_ARRAYS`]):
+/// `/orders/contact_force_n/order_map`.
+pub fn order_array_topic(signal: &str, array: &str) -> String {
+    format!("{ORDERS}/{signal}/{array}")
+}
+
+/// The `.rrd` entity of one of a signal's order arrays ([`ORDER_ARRAYS`]):
+/// `/orders/data/contact_force_n/order_map`.
+pub fn order_array_entity(signal: &str, array: &str) -> String {
+    format!("{ORDERS}/data/{signal}/{array}")
+}
+
 /// The final summary (and a sweep's points) as JSON (`.mcap`).
 pub const SUMMARY_TOPIC: &str = "/gearbounce/summary";
 
