@@ -84,9 +84,9 @@ fn the_per_tooth_table_names_the_proud_tooth_by_its_release_in_both_files() {
         vec![7],
         "{from_mcap}"
     );
-    let striker = marked("hardest striker");
-    assert_eq!(striker.len(), 1);
-    assert!((8..=11).contains(&striker[0]), "{from_mcap}");
+    // Tooth 8, a step behind the proud tooth 7, strikes hardest (the step
+    // rule of the core's teeth tests).
+    assert_eq!(marked("hardest striker"), vec![8], "{from_mcap}");
     // The proud tooth's own impacts are the softest.
     let proud = rows[6].2;
     assert!(rows.iter().all(|r| r.2 >= proud), "{rows:?}");
