@@ -1,6 +1,7 @@
 //! An x–y plot drawn so that it reads without the tool: axes with round
 //! ticks and their values, axis titles, the points (and optionally lines
-//! through groups of them), and one point picked out with its label.
+//! through groups of them), and points picked out with their labels, laid
+//! out so that labels near one another do not cover each other.
 //!
 //! Like [`super::map`], the plot is one white picture with its margins in a
 //! 2D view, in pixels, so that the viewer frames exactly it.
@@ -21,6 +22,17 @@ const MAX_TICKS: usize = 7;
 const MAX_DOTTED_POINTS: usize = 100;
 /// Colour of axes, ticks and labels.
 const INK: [u8; 3] = [40, 40, 40];
+/// Colour of the picked points, their labels and leader lines.
+const PICK_RGB: [u8; 3] = [220, 40, 40];
+/// Radius of a picked point's marker (pixels).
+const PICK_RADIUS_PX: f32 = 5.0;
+/// A pick label's size against the plot where the default layouts draw it
+/// (two plots across a 1600-pixel window): pixels per character, padding
+/// and height. The viewer draws labels at a fixed size on the screen, so in
+/// a larger view they only take less of the plot.
+const LABEL_CHAR_PX: f32 = 12.0;
+const LABEL_PAD_PX: f32 = 12.0;
+const LABEL_HEIGHT_PX: f32 = 42.0;
 
 /// One group of points, drawn in one colour (joined by a line when asked).
 #[derive(Debug, Clone)]
@@ -95,6 +107,118 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
     } else {
         let pad = if lo == 0.0 { 1.0 } else { lo.abs() / 10.0 };
         (lo - pad, lo + pad)
+    }
+}
+
+/// Where a label goes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum LabelPlace {
+    /// Where it wished to be.
+    Own,
+    /// Moved to the place whose top centre is this (pixels), up or down
+    /// from where it wished to be; a leader line joins it to its point.
+    Moved([f32; 2]),
+}
+
+/// A label to lay out.
+#[derive(Debug, Clone, Copy)]
+struct LabelWish<'a> {
+    /// Where it would hang from: the centre of its top edge (pixels).
+    at: [f32; 2],
+    /// Its text.
+    text: &'a str,
+    /// How much of the height above `at` belongs to what it labels (a
+    /// marker's diameter; 0 for a series name): a label moved up clears it.
+    under_px: f32,
+    /// Whether it would rather move up than down.
+    prefer_up: bool,
+}
+
+/// A label's box `[left, top, right, bottom]` in pixels, hanging from
+/// `top` and centred on `x`.
+fn label_box(x: f32, top: f32, text: &str) -> [f32; 4] {
+    let half = 0.5 * (LABEL_CHAR_PX * text.chars().count() as f32 + LABEL_PAD_PX);
+    [x - half, top, x + half, top + LABEL_HEIGHT_PX]
+}
+
+/// Whether two boxes `[left, top, right, bottom]` overlap.
+fn overlaps(a: &[f32; 4], b: &[f32; 4]) -> bool {
+    a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3]
+}
+
+/// The box a picked point's marker covers.
+fn marker_box(m: [f32; 2]) -> [f32; 4] {
+    [
+        m[0] - PICK_RADIUS_PX,
+        m[1] - PICK_RADIUS_PX,
+        m[0] + PICK_RADIUS_PX,
+        m[1] + PICK_RADIUS_PX,
+    ]
+}
+
+/// Lays out `wishes` (pixels, in the top `height` pixels of the picture) in the
+/// order given, so that the first ones keep their places: a label stays
+/// where it wished to be when no label placed before covers that place.
+/// Otherwise it moves up or down to the nearest place, just clear of a
+/// label placed before or of one of the `obstacles` (or just over its own
+/// point), where it covers neither, inside the picture; a label that
+/// prefers up (a peak's: over a peak the plot is empty) takes a place above
+/// its point when there is one. One with no free place stays where it
+/// wished to be.
+fn layout_labels(wishes: &[LabelWish], obstacles: &[[f32; 4]], height: f32) -> Vec<LabelPlace> {
+    const GAP_PX: f32 = 4.0;
+    let mut placed: Vec<[f32; 4]> = Vec::new();
+    let mut places = Vec::new();
+    for w in wishes {
+        let own = label_box(w.at[0], w.at[1], w.text);
+        if !placed.iter().any(|b| overlaps(b, &own)) {
+            placed.push(own);
+            places.push(LabelPlace::Own);
+            continue;
+        }
+        let over_point = w.at[1] - w.under_px - GAP_PX - LABEL_HEIGHT_PX;
+        let mut tops: Vec<f32> = placed
+            .iter()
+            .chain(obstacles)
+            .filter(|b| b[0] < own[2] && own[0] < b[2])
+            .flat_map(|b| [b[1] - GAP_PX - LABEL_HEIGHT_PX, b[3] + GAP_PX])
+            .chain([over_point])
+            .filter(|&top| top >= 0.0 && top + LABEL_HEIGHT_PX <= height)
+            .filter(|&top| {
+                let b = label_box(w.at[0], top, w.text);
+                !placed.iter().chain(obstacles).any(|p| overlaps(p, &b))
+            })
+            .collect();
+        let below = |top: f32| w.prefer_up && top > over_point;
+        tops.sort_by(|a, b| {
+            below(*a)
+                .cmp(&below(*b))
+                .then((a - w.at[1]).abs().total_cmp(&(b - w.at[1]).abs()))
+        });
+        match tops.first() {
+            Some(&top) => {
+                placed.push(label_box(w.at[0], top, w.text));
+                places.push(LabelPlace::Moved([w.at[0], top]));
+            }
+            None => {
+                placed.push(own);
+                places.push(LabelPlace::Own);
+            }
+        }
+    }
+    places
+}
+
+/// The leader line from a point at `from` to its label moved to hang from
+/// `anchor`: to the label's top edge when it is below, its bottom when above.
+fn leader(from: [f32; 2], clear_px: f32, anchor: [f32; 2]) -> Vec<[f32; 2]> {
+    if anchor[1] < from[1] {
+        vec![
+            [from[0], from[1] - clear_px],
+            [anchor[0], anchor[1] + LABEL_HEIGHT_PX],
+        ]
+    } else {
+        vec![[from[0], from[1] + clear_px], anchor]
     }
 }
 
@@ -188,13 +312,60 @@ impl Plot {
                 .with_colors([ink])
                 .with_show_labels(true),
         )?;
-        for (k, s) in self.series.iter().enumerate() {
-            let pts: Vec<[f32; 2]> = s
-                .points
-                .iter()
-                .filter(|p| p.0.is_finite() && p.1.is_finite())
-                .map(|p| to_px(p.0, p.1))
-                .collect();
+        // The picks inside the plot, and each named series' last point.
+        let picks: Vec<([f32; 2], &str)> = self
+            .picks
+            .iter()
+            .filter(|((x, y), _)| *x >= x0 && *x <= x1 && *y >= y0)
+            .map(|((x, y), l)| (to_px(*x, *y), l.as_str()))
+            .collect();
+        let series_px: Vec<Vec<[f32; 2]>> = self
+            .series
+            .iter()
+            .map(|s| {
+                s.points
+                    .iter()
+                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                    .map(|p| to_px(p.0, p.1))
+                    .collect()
+            })
+            .collect();
+        let names: Vec<(usize, [f32; 2])> = self
+            .series
+            .iter()
+            .zip(&series_px)
+            .enumerate()
+            .filter(|(_, (s, _))| !s.name.is_empty())
+            .filter_map(|(k, (_, pts))| pts.last().map(|&last| (k, last)))
+            .collect();
+        // The picks' labels first (they carry values), then the names, to
+        // the right of their lines' ends.
+        let wishes: Vec<LabelWish> = picks
+            .iter()
+            .map(|(m, text)| LabelWish {
+                at: [m[0], m[1] + PICK_RADIUS_PX],
+                text,
+                under_px: 2.0 * PICK_RADIUS_PX,
+                prefer_up: true,
+            })
+            .chain(names.iter().map(|&(k, last)| {
+                let name = self.series[k].name.as_str();
+                LabelWish {
+                    at: [
+                        last[0] + 6.0 + 3.6 * name.chars().count() as f32,
+                        last[1] - 8.0,
+                    ],
+                    text: name,
+                    under_px: 0.0,
+                    prefer_up: false,
+                }
+            }))
+            .collect();
+        let markers: Vec<[f32; 4]> = picks.iter().map(|(m, _)| marker_box(*m)).collect();
+        // Moved labels stay above the horizontal axis and its ticks.
+        let places = layout_labels(&wishes, &markers, TOP + HEIGHT);
+        let (pick_places, name_places) = places.split_at(picks.len());
+        for (k, (s, pts)) in self.series.iter().zip(&series_px).enumerate() {
             let colour = Color::from_rgb(s.rgb[0], s.rgb[1], s.rgb[2]);
             if s.line && pts.len() > 1 {
                 rec.log_static(
@@ -206,47 +377,205 @@ impl Plot {
             }
             // A long line is drawn as a line alone: its points would hide it.
             let dotted = !(s.line && pts.len() > MAX_DOTTED_POINTS);
-            let mut points = Points2D::new(if dotted { pts.clone() } else { Vec::new() })
+            let points = Points2D::new(if dotted { pts.clone() } else { Vec::new() })
                 .with_colors([colour])
-                .with_radii([if pts.len() > 40 { 2.5 } else { 5.0 }]);
-            if !s.name.is_empty() {
-                if let Some(&last) = pts.last() {
-                    rec.log_static(
-                        format!("{entity}/series/{k}/name"),
-                        &Points2D::new([[
-                            last[0] + 6.0 + 3.6 * s.name.chars().count() as f32,
-                            last[1] - 8.0,
-                        ]])
-                        .with_labels([s.name.clone()])
-                        .with_radii([0.1])
-                        .with_colors([colour])
-                        .with_show_labels(true),
-                    )?;
-                }
-            } else {
-                points = points.with_show_labels(false);
-            }
+                .with_radii([if pts.len() > 40 { 2.5 } else { 5.0 }])
+                .with_show_labels(false);
             rec.log_static(format!("{entity}/series/{k}/points"), &points)?;
         }
-        if !self.picks.is_empty() {
-            let inside = |&&((x, y), _): &&((f64, f64), String)| x >= x0 && x <= x1 && y >= y0;
-            let picks: Vec<&((f64, f64), String)> = self.picks.iter().filter(inside).collect();
+        for ((&(k, last), wish), place) in names.iter().zip(&wishes[picks.len()..]).zip(name_places)
+        {
+            let s = &self.series[k];
+            let colour = Color::from_rgb(s.rgb[0], s.rgb[1], s.rgb[2]);
+            let anchor = match place {
+                LabelPlace::Own => wish.at,
+                LabelPlace::Moved(anchor) => {
+                    rec.log_static(
+                        format!("{entity}/series/{k}/name_leader"),
+                        &LineStrips2D::new([leader(last, 0.0, *anchor)])
+                            .with_colors([colour])
+                            .with_radii([0.6]),
+                    )?;
+                    *anchor
+                }
+            };
             rec.log_static(
-                format!("{entity}/pick"),
-                &Points2D::new(picks.iter().map(|((x, y), _)| to_px(*x, *y)))
-                    .with_radii([5.0])
-                    .with_colors([Color::from_rgb(220, 40, 40)])
-                    .with_labels(picks.iter().map(|(_, l)| l.clone()))
+                format!("{entity}/series/{k}/name"),
+                &Points2D::new([anchor])
+                    .with_labels([s.name.clone()])
+                    .with_radii([0.1])
+                    .with_colors([colour])
                     .with_show_labels(true),
             )?;
+        }
+        if !picks.is_empty() {
+            log_picks(rec, entity, &picks, pick_places)?;
         }
         Ok(())
     }
 }
 
+/// Logs the picked points at `picks` (pixels) with their labels placed at
+/// `places`: those in their own place as the points' labels, the moved ones
+/// as labels of their own, joined to their markers by leader lines.
+fn log_picks(
+    rec: &RecordingStream,
+    entity: &str,
+    picks: &[([f32; 2], &str)],
+    places: &[LabelPlace],
+) -> Result<(), rerun::RecordingStreamError> {
+    let colour = Color::from_rgb(PICK_RGB[0], PICK_RGB[1], PICK_RGB[2]);
+    let (mut own, mut own_labels) = (Vec::new(), Vec::new());
+    let (mut moved, mut anchors, mut moved_labels, mut leaders) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for ((m, text), place) in picks.iter().zip(places) {
+        match place {
+            LabelPlace::Own => {
+                own.push(*m);
+                own_labels.push(text.to_string());
+            }
+            LabelPlace::Moved(anchor) => {
+                moved.push(*m);
+                anchors.push(*anchor);
+                moved_labels.push(text.to_string());
+                leaders.push(leader(*m, PICK_RADIUS_PX, *anchor));
+            }
+        }
+    }
+    rec.log_static(
+        format!("{entity}/pick"),
+        &Points2D::new(own)
+            .with_radii([PICK_RADIUS_PX])
+            .with_colors([colour])
+            .with_labels(own_labels)
+            .with_show_labels(true),
+    )?;
+    if !moved.is_empty() {
+        rec.log_static(
+            format!("{entity}/pick_moved/points"),
+            &Points2D::new(moved)
+                .with_radii([PICK_RADIUS_PX])
+                .with_colors([colour])
+                .with_show_labels(false),
+        )?;
+        rec.log_static(
+            format!("{entity}/pick_moved/labels"),
+            &Points2D::new(anchors)
+                .with_radii([0.1])
+                .with_colors([colour])
+                .with_labels(moved_labels)
+                .with_show_labels(true),
+        )?;
+        rec.log_static(
+            format!("{entity}/pick_moved/leaders"),
+            &LineStrips2D::new(leaders)
+                .with_colors([colour])
+                .with_radii([0.6]),
+        )?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The wishes of picks' labels at `markers`, below them.
+    fn pick_wishes<'a>(markers: &[[f32; 2]], text: &'a str) -> Vec<LabelWish<'a>> {
+        markers
+            .iter()
+            .map(|m| LabelWish {
+                at: [m[0], m[1] + PICK_RADIUS_PX],
+                text,
+                under_px: 2.0 * PICK_RADIUS_PX,
+                prefer_up: true,
+            })
+            .collect()
+    }
+
+    /// The boxes the labels of `wishes` take where `places` puts them.
+    fn boxes(wishes: &[LabelWish], places: &[LabelPlace]) -> Vec<[f32; 4]> {
+        wishes
+            .iter()
+            .zip(places)
+            .map(|(w, p)| match p {
+                LabelPlace::Own => label_box(w.at[0], w.at[1], w.text),
+                LabelPlace::Moved(a) => {
+                    assert_eq!(a[0], w.at[0], "a label moves only up or down");
+                    label_box(a[0], a[1], w.text)
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn labels_apart_keep_their_places_and_close_ones_are_moved_apart() {
+        let text = "+3 f_p: 140 N";
+        let width = LABEL_CHAR_PX * 13.0 + LABEL_PAD_PX;
+        // Far apart: each label stays below its own marker.
+        let apart = [[100.0, 200.0], [100.0 + 1.1 * width, 200.0]];
+        let markers: Vec<[f32; 4]> = apart.iter().map(|m| marker_box(*m)).collect();
+        assert_eq!(
+            layout_labels(&pick_wishes(&apart, text), &markers, 500.0),
+            [LabelPlace::Own, LabelPlace::Own]
+        );
+        // Close (a shaft order apart in the sideband view): the first keeps
+        // its place, none covers another or a marker, and the second goes
+        // up, over its marker.
+        let close = [[300.0, 200.0], [385.0, 205.0], [470.0, 225.0]];
+        let markers: Vec<[f32; 4]> = close.iter().map(|m| marker_box(*m)).collect();
+        let wishes = pick_wishes(&close, text);
+        let places = layout_labels(&wishes, &markers, 500.0);
+        assert_eq!(places[0], LabelPlace::Own);
+        assert!(matches!(places[1], LabelPlace::Moved(a) if a[1] + LABEL_HEIGHT_PX < close[1][1]));
+        let taken = boxes(&wishes, &places);
+        for (i, b) in taken.iter().enumerate() {
+            for (j, other) in taken.iter().enumerate().take(i) {
+                assert!(!overlaps(b, other), "labels {i} and {j}: {taken:?}");
+            }
+            for (j, m) in markers.iter().enumerate() {
+                if places[i] != LabelPlace::Own {
+                    assert!(!overlaps(b, m), "label {i} on marker {j}: {taken:?}");
+                }
+            }
+        }
+        // No room anywhere (a picture one label tall): the label stays.
+        let cramped = [[300.0, 5.0], [310.0, 5.0]];
+        assert_eq!(
+            layout_labels(&pick_wishes(&cramped, text), &[], 50.0),
+            [LabelPlace::Own, LabelPlace::Own]
+        );
+    }
+
+    #[test]
+    fn series_names_at_line_ends_side_by_side_move_apart() {
+        // Two lines ending a few pixels apart (order tracks that meet at
+        // the end of a run-up): the second name moves the least
+        // that clears the first.
+        let wishes = [
+            LabelWish {
+                at: [700.0, 400.0],
+                text: "order 2",
+                under_px: 0.0,
+                prefer_up: false,
+            },
+            LabelWish {
+                at: [700.0, 406.0],
+                text: "order 3",
+                under_px: 0.0,
+                prefer_up: false,
+            },
+        ];
+        let places = layout_labels(&wishes, &[], 600.0);
+        assert_eq!(places[0], LabelPlace::Own);
+        // Just below the first is nearer than just above it.
+        assert_eq!(
+            places[1],
+            LabelPlace::Moved([700.0, 400.0 + LABEL_HEIGHT_PX + 4.0])
+        );
+        let taken = boxes(&wishes, &places);
+        assert!(!overlaps(&taken[0], &taken[1]));
+    }
 
     #[test]
     fn ticks_are_round_and_cover_the_range() {
