@@ -272,10 +272,15 @@ impl Product for TracksOverlayProduct<'_> {
                         .into()
                     })
                     .collect();
-                rerun::blueprint::Horizontal::new(views).into()
+                rerun::blueprint::Horizontal::new(views)
+                    .with_name(crate::record::signal_title(s))
+                    .into()
             })
             .collect();
-        Blueprint::new(Vertical::new(rows))
+        // A tab of each signal: its orders side by side, each big enough to
+        // read (all the signals in one column left each a strip); the
+        // plots are static, so the panels start folded away.
+        crate::format::rrd::collapsed_panels(Blueprint::new(rerun::blueprint::Tabs::new(rows)))
     }
 
     fn write_rrd(&self, out: &RrdStream) -> Result<(), RecordError> {

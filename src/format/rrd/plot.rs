@@ -11,7 +11,7 @@ use rerun::{Color, Image, LineStrips2D, Points2D, RecordingStream};
 /// Size of the plotting area (pixels).
 const WIDTH: f32 = 640.0;
 const HEIGHT: f32 = 380.0;
-/// Margins (pixels).
+/// Margins (pixels; the right one grows to hold the series' names).
 const LEFT: f32 = 110.0;
 const RIGHT: f32 = 40.0;
 const TOP: f32 = 50.0;
@@ -209,6 +209,15 @@ fn layout_labels(wishes: &[LabelWish], obstacles: &[[f32; 4]], height: f32) -> V
     places
 }
 
+/// The right margin (pixels) that holds the labels of `names` where they
+/// wish to be: [`RIGHT`], or more where a name reaches past it.
+fn right_margin(names: &[LabelWish]) -> f32 {
+    names
+        .iter()
+        .map(|w| label_box(w.at[0], w.at[1], w.text)[2] + 4.0 - (LEFT + WIDTH))
+        .fold(RIGHT, f32::max)
+}
+
 /// The leader line from a point at `from` to its label moved to hang from
 /// `anchor`: to the label's top edge when it is below, its bottom when above.
 fn leader(from: [f32; 2], clear_px: f32, anchor: [f32; 2]) -> Vec<[f32; 2]> {
@@ -258,14 +267,6 @@ impl Plot {
                 TOP + (1.0 - ((y - y0) / (y1 - y0)) as f32) * HEIGHT,
             ]
         };
-        let (w, h) = (
-            (LEFT + WIDTH + RIGHT) as u32,
-            (TOP + HEIGHT + BOTTOM) as u32,
-        );
-        rec.log_static(
-            format!("{entity}/picture"),
-            &Image::from_rgb24(vec![255u8; (w * h * 3) as usize], [w, h]),
-        )?;
         let ink = Color::from_rgb(INK[0], INK[1], INK[2]);
         let mut lines: Vec<Vec<[f32; 2]>> = vec![vec![
             [LEFT, TOP],
@@ -362,6 +363,17 @@ impl Plot {
             }))
             .collect();
         let markers: Vec<[f32; 4]> = picks.iter().map(|(m, _)| marker_box(*m)).collect();
+        // The picture, wide enough on the right for the names at the lines'
+        // ends.
+        let right = right_margin(&wishes[picks.len()..]);
+        let (w, h) = (
+            (LEFT + WIDTH + right).ceil() as u32,
+            (TOP + HEIGHT + BOTTOM) as u32,
+        );
+        rec.log_static(
+            format!("{entity}/picture"),
+            &Image::from_rgb24(vec![255u8; (w * h * 3) as usize], [w, h]),
+        )?;
         // Moved labels stay above the horizontal axis and its ticks.
         let places = layout_labels(&wishes, &markers, TOP + HEIGHT);
         let (pick_places, name_places) = places.split_at(picks.len());
@@ -575,6 +587,24 @@ mod tests {
         );
         let taken = boxes(&wishes, &places);
         assert!(!overlaps(&taken[0], &taken[1]));
+    }
+
+    #[test]
+    fn the_picture_widens_for_a_long_name_at_a_line_end() {
+        let name = |x: f32, text| LabelWish {
+            at: [x, 100.0],
+            text,
+            under_px: 0.0,
+            prefer_up: false,
+        };
+        assert_eq!(right_margin(&[]), RIGHT);
+        // A short name well inside the plot needs no more than the margin.
+        assert_eq!(right_margin(&[name(LEFT + 100.0, "A")]), RIGHT);
+        // A file's name at the right end of the plot: the margin holds it.
+        let long = name(LEFT + WIDTH, "[2] table.rrd");
+        let margin = right_margin(&[long]);
+        assert!(margin > RIGHT);
+        assert!(label_box(long.at[0], long.at[1], long.text)[2] < LEFT + WIDTH + margin);
     }
 
     #[test]
