@@ -216,9 +216,9 @@ pub struct McapRecorder {
     line_state: Vec<Option<bool>>,
     /// The channels of the teeth's arrays, with numbered teeth.
     teeth_channels: Option<[u16; 5]>,
-    /// The channels of the order analysis's arrays on a ramp: signal-major,
-    /// [`ORDER_ARRAYS`] within.
-    order_channels: Vec<u16>,
+    /// The channels of the order analysis's arrays on a ramp, by topic:
+    /// [`RUNUP_SIGNALS`] × [`ORDER_ARRAYS`].
+    order_channels: Vec<(String, u16)>,
     /// The channels of the flank pattern's cells (see [`flank_arrays`]).
     flank_channels: Vec<u16>,
 }
@@ -271,16 +271,18 @@ pub(crate) fn order_array_layout(a: &crate::sim::orders::OrderAnalysis) -> Vec<N
         .collect()
 }
 
-/// The arrays of a run-up's order analysis for `channels` (opened for
-/// [`RUNUP_SIGNALS`] in the order of [`order_array_layout`]).
-fn order_arrays(channels: &[u16], summary: &RunSummary) -> Vec<Array> {
+/// The arrays of a run-up's order analysis, each on the channel of its
+/// topic in `channels` (an array whose topic has no channel is left out).
+fn order_arrays(channels: &[(String, u16)], summary: &RunSummary) -> Vec<Array> {
     let Some(a) = summary.runup.as_ref().and_then(|r| r.orders.as_ref()) else {
         return Vec::new();
     };
     order_array_layout(a)
         .into_iter()
-        .zip(channels)
-        .map(|((_, dims, values), &channel)| (channel, dims, values.to_vec()))
+        .filter_map(|(topic, dims, values)| {
+            let (_, channel) = channels.iter().find(|(t, _)| *t == topic)?;
+            Some((*channel, dims, values.to_vec()))
+        })
         .collect()
 }
 
@@ -389,7 +391,8 @@ impl McapRecorder {
             for signal in RUNUP_SIGNALS {
                 for array in ORDER_ARRAYS {
                     let topic = order_array_topic(signal, array);
-                    order_channels.push(w.add_channel(f64_schema, &topic, None)?);
+                    let channel = w.add_channel(f64_schema, &topic, None)?;
+                    order_channels.push((topic, channel));
                 }
             }
         }
