@@ -23,6 +23,9 @@ const MARGIN_LEFT: usize = 120;
 const MARGIN_TOP: usize = 60;
 const MARGIN_BOTTOM: usize = 80;
 const MARGIN_RIGHT: usize = 170;
+/// Height of a line of a column label, at the scale a map is usually shown
+/// (pixels).
+const COLUMN_LABEL_LINE: usize = 22;
 /// Gap between the grid and the key, and the key's width (pixels).
 const KEY_GAP: usize = 36;
 const KEY_WIDTH: usize = 24;
@@ -93,6 +96,15 @@ pub struct MapLine {
     pub label: String,
     /// Colour of the line and its label.
     pub rgb: [u8; 3],
+}
+
+/// Where the label of a line ending at `x` (pixels) is centred: left of
+/// the end, or, when it is too long for the room left of it, starting at
+/// the picture's edge (at about 12 pixels a character, the scale a map is
+/// usually shown at).
+fn line_label_centre_x(x: f32, label: &str) -> f32 {
+    let half = 6.0 * label.chars().count() as f32;
+    (x - half).max(half + 4.0)
 }
 
 /// Colour for a value on the continuous scale, `t` in 0..=1.
@@ -224,7 +236,17 @@ impl LabelledMap {
             .max()
             .unwrap_or(0);
         let left = MARGIN_LEFT.max(12 * longest + 40);
-        let (top, bottom) = (MARGIN_TOP, MARGIN_BOTTOM);
+        // Column labels of more than one line (a speed and its rpm) push
+        // the axis title down by a line each.
+        let column_lines = self
+            .column_labels
+            .iter()
+            .map(|l| l.lines().count())
+            .max()
+            .unwrap_or(1)
+            .max(1);
+        let title_drop = COLUMN_LABEL_LINE * (column_lines - 1);
+        let (top, bottom) = (MARGIN_TOP, MARGIN_BOTTOM + title_drop);
         let key_x = left + gw + KEY_GAP;
         let key_h = match &self.colouring {
             Colouring::Scale { .. } => gh.max(60),
@@ -288,7 +310,7 @@ impl LabelledMap {
             labels.push(self.row_labels[i].clone());
         }
         // Axis titles.
-        positions.push([lf + gwf / 2.0, tf + ghf + 58.0]);
+        positions.push([lf + gwf / 2.0, tf + ghf + 58.0 + title_drop as f32]);
         labels.push(self.column_title.clone());
         positions.push([lf - 50.0, tf - 44.0]);
         labels.push(self.row_title.clone());
@@ -385,8 +407,7 @@ impl LabelledMap {
                 format!("{entity}/line_labels"),
                 &Points2D::new(named.iter().map(|l| {
                     let [x, y] = at(l.points.last().unwrap_or(&[0.0, 0.0]));
-                    // Left of the end, above the line.
-                    [x - 6.0 * l.label.chars().count() as f32, y - 14.0]
+                    [line_label_centre_x(x, &l.label), y - 14.0]
                 }))
                 .with_labels(named.iter().map(|l| l.label.clone()))
                 .with_radii([0.1])
@@ -442,6 +463,22 @@ mod tests {
             labelled_columns: None,
             overlays: Vec::new(),
         }
+    }
+
+    #[test]
+    fn a_line_label_too_long_for_the_room_left_of_it_stays_in_the_picture() {
+        // A short label ends just left of its line's end.
+        let short = "mode 4 in contact: 1460 Hz";
+        let x = 1100.0;
+        assert_eq!(
+            line_label_centre_x(x, short),
+            x - 6.0 * short.chars().count() as f32
+        );
+        // The low modes' long label at the grid's left edge: its left edge
+        // (centre less half its width) is inside the picture.
+        let long = "low modes (Hz): 66, 110, 144, 65 apart, 71 apart, 130 apart, 147 apart";
+        let centre = line_label_centre_x(MARGIN_LEFT as f32, long);
+        assert!(centre - 6.0 * long.chars().count() as f32 >= 0.0);
     }
 
     #[test]
