@@ -8,6 +8,7 @@
 //! inside white margins that hold the labels (left and below) and the key
 //! (right).
 
+use super::text_at;
 use rerun::{Color, Image, LineStrips2D, Points2D, RecordingStream};
 
 /// Width of the grid in view units when it has many columns.
@@ -405,14 +406,14 @@ impl LabelledMap {
                 .collect();
             rec.log_static(
                 format!("{entity}/line_labels"),
-                &Points2D::new(named.iter().map(|l| {
-                    let [x, y] = at(l.points.last().unwrap_or(&[0.0, 0.0]));
-                    [line_label_centre_x(x, &l.label), y - 14.0]
-                }))
-                .with_labels(named.iter().map(|l| l.label.clone()))
-                .with_radii([0.1])
-                .with_colors(named.iter().map(|l| colour(l.rgb)))
-                .with_show_labels(true),
+                &text_at(
+                    named.iter().map(|l| {
+                        let [x, y] = at(l.points.last().unwrap_or(&[0.0, 0.0]));
+                        [line_label_centre_x(x, &l.label), y - 14.0]
+                    }),
+                    named.iter().map(|l| l.label.clone()),
+                    named.iter().map(|l| colour(l.rgb)),
+                ),
             )?;
         }
         let ink = Color::from_rgb(INK[0], INK[1], INK[2]);
@@ -424,11 +425,7 @@ impl LabelledMap {
         )?;
         rec.log_static(
             format!("{entity}/labels"),
-            &Points2D::new(positions)
-                .with_labels(labels)
-                .with_radii([0.1])
-                .with_colors([ink])
-                .with_show_labels(true),
+            &text_at(positions, labels, [ink]),
         )?;
         Ok(())
     }

@@ -255,6 +255,21 @@ pub(crate) fn collapsed_panels(blueprint: Blueprint) -> Blueprint {
         .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
 }
 
+/// Text at `positions` in a 2D picture (pixels) and nothing else: points
+/// too small to see, carrying `labels` in `colours` (one for all, or one
+/// each), which the viewer writes below each point.
+pub(crate) fn text_at(
+    positions: impl IntoIterator<Item = [f32; 2]>,
+    labels: impl IntoIterator<Item = String>,
+    colours: impl IntoIterator<Item = rerun::Color>,
+) -> rerun::Points2D {
+    rerun::Points2D::new(positions)
+        .with_labels(labels)
+        .with_radii([0.1])
+        .with_colors(colours)
+        .with_show_labels(true)
+}
+
 /// A component column: `values` cut into one batch per instant by
 /// `offsets` (shared between columns of the same shape).
 pub(crate) fn list_column(

@@ -6,6 +6,7 @@
 //! Like [`super::map`], the plot is one white picture with its margins in a
 //! 2D view, in pixels, so that the viewer frames exactly it.
 
+use super::text_at;
 use rerun::{Color, Image, LineStrips2D, Points2D, RecordingStream};
 
 /// Size of the plotting area (pixels).
@@ -132,6 +133,33 @@ struct LabelWish<'a> {
     under_px: f32,
     /// Whether it would rather move up than down.
     prefer_up: bool,
+}
+
+impl<'a> LabelWish<'a> {
+    /// The label of a picked point's marker at `m`: below it, moving up
+    /// rather than down.
+    fn of_marker(m: [f32; 2], text: &'a str) -> LabelWish<'a> {
+        LabelWish {
+            at: [m[0], m[1] + PICK_RADIUS_PX],
+            text,
+            under_px: 2.0 * PICK_RADIUS_PX,
+            prefer_up: true,
+        }
+    }
+
+    /// A series' name beside its line's last point `last`: to its right,
+    /// level with it.
+    fn of_line_end(last: [f32; 2], name: &'a str) -> LabelWish<'a> {
+        LabelWish {
+            at: [
+                last[0] + 6.0 + 3.6 * name.chars().count() as f32,
+                last[1] - 8.0,
+            ],
+            text: name,
+            under_px: 0.0,
+            prefer_up: false,
+        }
+    }
 }
 
 /// A label's box `[left, top, right, bottom]` in pixels, hanging from
@@ -307,11 +335,7 @@ impl Plot {
         )?;
         rec.log_static(
             format!("{entity}/axis_labels"),
-            &Points2D::new(positions)
-                .with_labels(labels)
-                .with_radii([0.1])
-                .with_colors([ink])
-                .with_show_labels(true),
+            &text_at(positions, labels, [ink]),
         )?;
         // The picks inside the plot, and each named series' last point.
         let picks: Vec<([f32; 2], &str)> = self
@@ -343,24 +367,12 @@ impl Plot {
         // the right of their lines' ends.
         let wishes: Vec<LabelWish> = picks
             .iter()
-            .map(|(m, text)| LabelWish {
-                at: [m[0], m[1] + PICK_RADIUS_PX],
-                text,
-                under_px: 2.0 * PICK_RADIUS_PX,
-                prefer_up: true,
-            })
-            .chain(names.iter().map(|&(k, last)| {
-                let name = self.series[k].name.as_str();
-                LabelWish {
-                    at: [
-                        last[0] + 6.0 + 3.6 * name.chars().count() as f32,
-                        last[1] - 8.0,
-                    ],
-                    text: name,
-                    under_px: 0.0,
-                    prefer_up: false,
-                }
-            }))
+            .map(|&(m, text)| LabelWish::of_marker(m, text))
+            .chain(
+                names
+                    .iter()
+                    .map(|&(k, last)| LabelWish::of_line_end(last, &self.series[k].name)),
+            )
             .collect();
         let markers: Vec<[f32; 4]> = picks.iter().map(|(m, _)| marker_box(*m)).collect();
         // The picture, wide enough on the right for the names at the lines'
@@ -413,11 +425,7 @@ impl Plot {
             };
             rec.log_static(
                 format!("{entity}/series/{k}/name"),
-                &Points2D::new([anchor])
-                    .with_labels([s.name.clone()])
-                    .with_radii([0.1])
-                    .with_colors([colour])
-                    .with_show_labels(true),
+                &text_at([anchor], [s.name.clone()], [colour]),
             )?;
         }
         if !picks.is_empty() {
@@ -472,11 +480,7 @@ fn log_picks(
         )?;
         rec.log_static(
             format!("{entity}/pick_moved/labels"),
-            &Points2D::new(anchors)
-                .with_radii([0.1])
-                .with_colors([colour])
-                .with_labels(moved_labels)
-                .with_show_labels(true),
+            &text_at(anchors, moved_labels, [colour]),
         )?;
         rec.log_static(
             format!("{entity}/pick_moved/leaders"),
@@ -496,12 +500,7 @@ mod tests {
     fn pick_wishes<'a>(markers: &[[f32; 2]], text: &'a str) -> Vec<LabelWish<'a>> {
         markers
             .iter()
-            .map(|m| LabelWish {
-                at: [m[0], m[1] + PICK_RADIUS_PX],
-                text,
-                under_px: 2.0 * PICK_RADIUS_PX,
-                prefer_up: true,
-            })
+            .map(|&m| LabelWish::of_marker(m, text))
             .collect()
     }
 
