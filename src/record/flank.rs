@@ -8,7 +8,7 @@
 
 use rerun::{RecordingStream, Tensor, TensorData};
 
-use crate::format::rrd::map::{Colouring, LabelledMap, MapLine};
+use crate::format::rrd::map::{Colouring, LabelAt, LabelledMap, MapLine};
 use crate::format::rrd::TensorBuffer;
 use crate::format::RecordError;
 use crate::schema::FLANK;
@@ -112,6 +112,7 @@ pub(crate) fn picture(
             overlays.push(MapLine {
                 points: vec![[0.0, r], [slices as f64, r]],
                 label: label.to_string(),
+                label_at: LabelAt::End,
                 rgb: RELIEF_RGB,
             });
         }

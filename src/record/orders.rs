@@ -11,7 +11,7 @@
 use rerun::blueprint::{ContainerLike, Horizontal, Spatial2DView, Vertical};
 use rerun::{RecordingStream, Tensor, TensorData};
 
-use crate::format::rrd::map::{Colouring, LabelledMap, MapLine};
+use crate::format::rrd::map::{Colouring, LabelAt, LabelledMap, MapLine};
 use crate::format::rrd::plot::{nice_ticks, Plot, Series};
 use crate::format::rrd::TensorBuffer;
 use crate::format::RecordError;
@@ -230,6 +230,13 @@ fn order_map(
         }
     }
     let mut overlays = Vec::new();
+    // Each natural frequency in contact falls through the orders as the
+    // speed rises, labelled at its fastest end; those ending in the lowest
+    // tenth of the orders, where their labels would cover each other,
+    // share one label.
+    let low_order = 0.1 * MAX_ORDER;
+    let fastest_hz = sorted.last().copied().unwrap_or(f64::INFINITY);
+    let mut low = Vec::new();
     for l in campbell.iter().filter(|l| l.case != SEPARATED_CASE) {
         let points: Vec<[f64; 2]> = sorted
             .iter()
@@ -240,22 +247,50 @@ fn order_map(
             .map(|(j, o)| [j as f64 + 0.5, row_of_order(o)])
             .collect();
         if points.len() >= 2 {
+            let label = if l.frequency_hz / fastest_hz < low_order {
+                low.push(format!("{:.0}", l.frequency_hz));
+                String::new()
+            } else {
+                format!("mode {} in contact, {:.0} Hz", l.mode, l.frequency_hz)
+            };
             overlays.push(MapLine {
                 points,
-                label: format!("mode {} in contact, {:.0} Hz", l.mode, l.frequency_hz),
+                label,
+                label_at: LabelAt::End,
                 rgb: IN_CONTACT_RGB,
             });
         }
     }
-    for (k, b) in bands.iter().enumerate() {
-        let (lo, hi) = (b[0].min(b[1]), b[0].max(b[1]));
+    if !low.is_empty() {
         overlays.push(MapLine {
-            points: vec![[column_of(&sorted, lo), 0.3], [column_of(&sorted, hi), 0.3]],
-            label: if k == 0 {
+            points: vec![[cols as f64, row_of_order(low_order)]],
+            label: format!("low modes in contact (Hz): {}", low.join(", ")),
+            label_at: LabelAt::End,
+            rgb: IN_CONTACT_RGB,
+        });
+    }
+    // The stretches apart along the top edge, the widest named under its
+    // middle (inside the grid, clear of the titles above it).
+    let spans: Vec<[f64; 2]> = bands
+        .iter()
+        .map(|b| {
+            [
+                column_of(&sorted, b[0].min(b[1])),
+                column_of(&sorted, b[0].max(b[1])),
+            ]
+        })
+        .collect();
+    let widest = (0..spans.len())
+        .max_by(|&a, &b| (spans[a][1] - spans[a][0]).total_cmp(&(spans[b][1] - spans[b][0])));
+    for (k, [lo, hi]) in spans.into_iter().enumerate() {
+        overlays.push(MapLine {
+            points: vec![[lo, 0.3], [hi, 0.3]],
+            label: if Some(k) == widest {
                 "teeth apart".to_string()
             } else {
                 String::new()
             },
+            label_at: LabelAt::UnderMiddle,
             rgb: APART_RGB,
         });
     }
@@ -341,6 +376,7 @@ fn waterfall(
         overlays.push(MapLine {
             points: ends.iter().map(|&x| [x, row_of(l.frequency_hz)]).collect(),
             label,
+            label_at: LabelAt::End,
             rgb: if apart {
                 APART_LINE_RGB
             } else {
@@ -352,6 +388,7 @@ fn waterfall(
         overlays.push(MapLine {
             points: vec![[0.0, row_of(low_hz)]],
             label: format!("low modes (Hz): {}", low.join(", ")),
+            label_at: LabelAt::End,
             rgb: IN_CONTACT_RGB,
         });
     }
@@ -368,6 +405,7 @@ fn waterfall(
             overlays.push(MapLine {
                 points,
                 label: format!("{h}× mesh"),
+                label_at: LabelAt::End,
                 rgb: HARMONIC_RGB,
             });
         }
@@ -491,4 +529,89 @@ pub(crate) fn log(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run-up's analysis of 11 windows from 400 to 1400 Hz, 37 meshes
+    /// each, with every amplitude zero.
+    fn analysis() -> OrderAnalysis {
+        let windows = 11;
+        let window_meshes = 37;
+        let bins = 4 * window_meshes + 1;
+        let speeds_hz: Vec<f64> = (0..windows).map(|w| 400.0 + 100.0 * w as f64).collect();
+        OrderAnalysis {
+            window_start_s: (0..windows).map(|w| w as f64 * 0.1).collect(),
+            window_meshes,
+            orders: (0..bins).map(|k| k as f64 / window_meshes as f64).collect(),
+            frequencies_hz: (0..bins).map(|k| 40.0 * k as f64).collect(),
+            tracked_orders: vec![1.0, 2.0],
+            signals: vec![SignalOrders {
+                name: "contact_force_n".to_string(),
+                order_amplitude: vec![0.0; windows * bins],
+                frequency_amplitude: vec![0.0; windows * bins],
+                tracks: vec![vec![0.0; windows]; 2],
+            }],
+            speeds_hz,
+        }
+    }
+
+    fn line(case: &str, mode: usize, frequency_hz: f64) -> CampbellLine {
+        CampbellLine {
+            case: case.to_string(),
+            mode,
+            frequency_hz,
+        }
+    }
+
+    #[test]
+    fn the_order_map_labels_each_mode_once_and_names_the_widest_stretch_apart() {
+        // The book pair's modes in contact at 66, 110 and 144 Hz end below
+        // order 0.4 at 1400 Hz, where their labels would sit on each
+        // other: one label names them. Mode 4 (1460 Hz) has its own; the
+        // modes apart are not drawn on the order map.
+        let a = analysis();
+        let contact = crate::linear::FULL_CONTACT_CASE;
+        let campbell = [
+            line(contact, 1, 66.0),
+            line(contact, 2, 110.0),
+            line(contact, 3, 144.0),
+            line(contact, 4, 1460.0),
+            line(SEPARATED_CASE, 1, 65.0),
+        ];
+        let bands = [[560.0, 580.0], [1400.0, 872.0]];
+        let map = order_map(&a, &a.signals[0], &campbell, &bands, Some(37));
+        let labels: Vec<&str> = map
+            .overlays
+            .iter()
+            .map(|l| l.label.as_str())
+            .filter(|l| !l.is_empty())
+            .collect();
+        assert_eq!(
+            labels,
+            [
+                "mode 4 in contact, 1460 Hz",
+                "low modes in contact (Hz): 66, 110, 144",
+                "teeth apart"
+            ]
+        );
+        // Four mode lines drawn, and the low modes' label is no line.
+        let drawn = map.overlays.iter().filter(|l| l.points.len() >= 2);
+        assert_eq!(drawn.filter(|l| l.rgb == IN_CONTACT_RGB).count(), 4);
+        // The label of the stretches apart goes under the wider one,
+        // 872 to 1400 Hz (columns 5.22 to 10.5 of 11).
+        let apart = map
+            .overlays
+            .iter()
+            .find(|l| l.label == "teeth apart")
+            .expect("labelled");
+        assert_eq!(apart.label_at, LabelAt::UnderMiddle);
+        assert!(
+            (apart.points[0][0] - 5.22).abs() < 0.01 && (apart.points[1][0] - 10.5).abs() < 0.01,
+            "{:?}",
+            apart.points
+        );
+    }
 }

@@ -93,10 +93,38 @@ pub struct LabelledMap {
 pub struct MapLine {
     /// The points, (columns, rows) from the grid's top left corner.
     pub points: Vec<[f64; 2]>,
-    /// The label written at the last point (empty for none).
+    /// The label written at the line (empty for none).
     pub label: String,
-    /// Colour of the line and its label.
+    /// Where the label goes.
+    pub label_at: LabelAt,
+    /// Colour of the line, and of its label as dark as it must be to read
+    /// on the viewer's light label box ([`label_ink`]).
     pub rgb: [u8; 3],
+}
+
+/// Where a line's label goes on a map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LabelAt {
+    /// Across the line's last point, left of it.
+    End,
+    /// Just under the middle of the line (a band along the grid's top).
+    UnderMiddle,
+}
+
+/// Largest luma (Rec. 709 weights, 0–255) of a label's text: lines drawn
+/// light to show on the dark map (white, grey, pale orange) get labels of
+/// the same hue this dark, which read on the viewer's light label box.
+const LABEL_LUMA_MAX: f64 = 80.0;
+
+/// The colour of a label for a line of colour `rgb`: the same, darkened to
+/// [`LABEL_LUMA_MAX`] when it is lighter than that.
+pub fn label_ink(rgb: [u8; 3]) -> [u8; 3] {
+    let luma = 0.2126 * f64::from(rgb[0]) + 0.7152 * f64::from(rgb[1]) + 0.0722 * f64::from(rgb[2]);
+    if luma <= LABEL_LUMA_MAX {
+        return rgb;
+    }
+    let scale = LABEL_LUMA_MAX / luma;
+    rgb.map(|c| (f64::from(c) * scale).round() as u8)
 }
 
 /// Where the label of a line ending at `x` (pixels) is centred: left of
@@ -407,12 +435,21 @@ impl LabelledMap {
             rec.log_static(
                 format!("{entity}/line_labels"),
                 &text_at(
-                    named.iter().map(|l| {
-                        let [x, y] = at(l.points.last().unwrap_or(&[0.0, 0.0]));
-                        [line_label_centre_x(x, &l.label), y - 14.0]
+                    named.iter().map(|l| match l.label_at {
+                        LabelAt::End => {
+                            let [x, y] = at(l.points.last().unwrap_or(&[0.0, 0.0]));
+                            [line_label_centre_x(x, &l.label), y - 14.0]
+                        }
+                        LabelAt::UnderMiddle => {
+                            let ([x0, y0], [x1, y1]) = (
+                                at(l.points.first().unwrap_or(&[0.0, 0.0])),
+                                at(l.points.last().unwrap_or(&[0.0, 0.0])),
+                            );
+                            [0.5 * (x0 + x1), y0.max(y1) + 6.0]
+                        }
                     }),
                     named.iter().map(|l| l.label.clone()),
-                    named.iter().map(|l| colour(l.rgb)),
+                    named.iter().map(|l| colour(label_ink(l.rgb))),
                 ),
             )?;
         }
@@ -476,6 +513,22 @@ mod tests {
         let long = "low modes (Hz): 66, 110, 144, 65 apart, 71 apart, 130 apart, 147 apart";
         let centre = line_label_centre_x(MARGIN_LEFT as f32, long);
         assert!(centre - 6.0 * long.chars().count() as f32 >= 0.0);
+    }
+
+    #[test]
+    fn labels_of_light_lines_are_darkened_to_read_and_keep_their_hue() {
+        let luma = |c: [u8; 3]| {
+            0.2126 * f64::from(c[0]) + 0.7152 * f64::from(c[1]) + 0.0722 * f64::from(c[2])
+        };
+        // White and the harmonics' grey become the same dark grey.
+        assert_eq!(label_ink([255, 255, 255]), [80, 80, 80]);
+        assert_eq!(label_ink([170, 170, 170]), [80, 80, 80]);
+        // A pale orange keeps its hue, darker.
+        let orange = label_ink([255, 150, 60]);
+        assert!(luma(orange) <= LABEL_LUMA_MAX + 0.5, "{orange:?}");
+        assert!(orange[0] > orange[1] && orange[1] > orange[2], "{orange:?}");
+        // Colours dark enough already are left as they are.
+        assert_eq!(label_ink([30, 90, 30]), [30, 90, 30]);
     }
 
     #[test]

@@ -148,13 +148,11 @@ impl<'a> LabelWish<'a> {
     }
 
     /// A series' name beside its line's last point `last`: to its right,
-    /// level with it.
+    /// clear of it, level with it.
     fn of_line_end(last: [f32; 2], name: &'a str) -> LabelWish<'a> {
+        let half = 0.5 * (LABEL_CHAR_PX * name.chars().count() as f32 + LABEL_PAD_PX);
         LabelWish {
-            at: [
-                last[0] + 6.0 + 3.6 * name.chars().count() as f32,
-                last[1] - 8.0,
-            ],
+            at: [last[0] + LABEL_GAP_PX + half, last[1] - 8.0],
             text: name,
             under_px: 0.0,
             prefer_up: false,
@@ -184,8 +182,106 @@ fn marker_box(m: [f32; 2]) -> [f32; 4] {
     ]
 }
 
-/// Lays out `wishes` (pixels, in the top `height` pixels of the picture) in the
-/// order given, so that the first ones keep their places: a label stays
+/// Gap kept between a moved label and what it clears (pixels).
+const LABEL_GAP_PX: f32 = 4.0;
+
+/// Lays out the labels of the picked points, `picks`, and then the series'
+/// names at their lines' ends, `names` (pixels, in the top `height` pixels
+/// of the picture), and gives each one's place, picks first. The picks are
+/// placed in turn ([`place_in_turn`]); the names are stacked in the order
+/// of their lines' ends ([`stack_names`]), clear of the picks' labels and
+/// the `obstacles`, or, where that stack would cover them, placed in turn
+/// after the picks, top first.
+fn layout_labels(
+    picks: &[LabelWish],
+    names: &[LabelWish],
+    obstacles: &[[f32; 4]],
+    height: f32,
+) -> Vec<LabelPlace> {
+    let mut placed = Vec::new();
+    let mut places = place_in_turn(picks, &mut placed, obstacles, height);
+    let mut order: Vec<usize> = (0..names.len()).collect();
+    order.sort_by(|&a, &b| names[a].at[1].total_cmp(&names[b].at[1]));
+    let sorted: Vec<LabelWish> = order.iter().map(|&k| names[k]).collect();
+    let stacked = stack_names(&sorted, height);
+    let clear = sorted.iter().zip(&stacked).all(|(w, place)| {
+        let b = placed_box(w, place);
+        !placed.iter().any(|p| overlaps(p, &b))
+            && (*place == LabelPlace::Own || !obstacles.iter().any(|o| overlaps(o, &b)))
+    });
+    let sorted_places = if clear {
+        stacked
+    } else {
+        place_in_turn(&sorted, &mut placed, obstacles, height)
+    };
+    let mut name_places = vec![LabelPlace::Own; names.len()];
+    for (&k, place) in order.iter().zip(sorted_places) {
+        name_places[k] = place;
+    }
+    places.extend(name_places);
+    places
+}
+
+/// The box a label of `w` takes at `place`.
+fn placed_box(w: &LabelWish, place: &LabelPlace) -> [f32; 4] {
+    match place {
+        LabelPlace::Own => label_box(w.at[0], w.at[1], w.text),
+        LabelPlace::Moved(a) => label_box(a[0], a[1], w.text),
+    }
+}
+
+/// Whether the labels of `a` and `b`, side by side, share a column.
+fn share_column(a: &LabelWish, b: &LabelWish) -> bool {
+    let (p, q) = (
+        label_box(a.at[0], 0.0, a.text),
+        label_box(b.at[0], 0.0, b.text),
+    );
+    p[0] < q[2] && q[0] < p[2]
+}
+
+/// Places the series' names `sorted` (in the order of their lines' ends,
+/// top first) so that none covers another and their order down the picture
+/// stays that of the lines: each name keeps its place unless a name above
+/// it in its column covers it, and then goes just below that one; where
+/// the names so pushed down would run past `height`, the stack rises from
+/// the bottom as far as it must.
+fn stack_names(sorted: &[LabelWish], height: f32) -> Vec<LabelPlace> {
+    let step = LABEL_HEIGHT_PX + LABEL_GAP_PX;
+    let mut tops: Vec<f32> = sorted.iter().map(|w| w.at[1]).collect();
+    for k in 0..sorted.len() {
+        for j in 0..k {
+            if share_column(&sorted[j], &sorted[k]) && tops[j] + step > tops[k] {
+                tops[k] = tops[j] + step;
+            }
+        }
+    }
+    for k in (0..sorted.len()).rev() {
+        let pushed = tops[k] != sorted[k].at[1];
+        if pushed && tops[k] + LABEL_HEIGHT_PX > height {
+            tops[k] = (height - LABEL_HEIGHT_PX).max(0.0);
+        }
+        for j in k + 1..sorted.len() {
+            if share_column(&sorted[j], &sorted[k]) && tops[k] + step > tops[j] {
+                tops[k] = (tops[j] - step).max(0.0);
+            }
+        }
+    }
+    sorted
+        .iter()
+        .zip(tops)
+        .map(|(w, top)| {
+            if top == w.at[1] {
+                LabelPlace::Own
+            } else {
+                LabelPlace::Moved([w.at[0], top])
+            }
+        })
+        .collect()
+}
+
+/// Lays out `wishes` (pixels, in the top `height` pixels of the picture) in
+/// the order given, after the labels already `placed` (to which each one's
+/// box is added), so that the first ones keep their places: a label stays
 /// where it wished to be when no label placed before covers that place.
 /// Otherwise it moves up or down to the nearest place, just clear of a
 /// label placed before or of one of the `obstacles` (or just over its own
@@ -193,9 +289,12 @@ fn marker_box(m: [f32; 2]) -> [f32; 4] {
 /// prefers up (a peak's: over a peak the plot is empty) takes a place above
 /// its point when there is one. One with no free place stays where it
 /// wished to be.
-fn layout_labels(wishes: &[LabelWish], obstacles: &[[f32; 4]], height: f32) -> Vec<LabelPlace> {
-    const GAP_PX: f32 = 4.0;
-    let mut placed: Vec<[f32; 4]> = Vec::new();
+fn place_in_turn(
+    wishes: &[LabelWish],
+    placed: &mut Vec<[f32; 4]>,
+    obstacles: &[[f32; 4]],
+    height: f32,
+) -> Vec<LabelPlace> {
     let mut places = Vec::new();
     for w in wishes {
         let own = label_box(w.at[0], w.at[1], w.text);
@@ -204,12 +303,12 @@ fn layout_labels(wishes: &[LabelWish], obstacles: &[[f32; 4]], height: f32) -> V
             places.push(LabelPlace::Own);
             continue;
         }
-        let over_point = w.at[1] - w.under_px - GAP_PX - LABEL_HEIGHT_PX;
+        let over_point = w.at[1] - w.under_px - LABEL_GAP_PX - LABEL_HEIGHT_PX;
         let mut tops: Vec<f32> = placed
             .iter()
             .chain(obstacles)
             .filter(|b| b[0] < own[2] && own[0] < b[2])
-            .flat_map(|b| [b[1] - GAP_PX - LABEL_HEIGHT_PX, b[3] + GAP_PX])
+            .flat_map(|b| [b[1] - LABEL_GAP_PX - LABEL_HEIGHT_PX, b[3] + LABEL_GAP_PX])
             .chain([over_point])
             .filter(|&top| top >= 0.0 && top + LABEL_HEIGHT_PX <= height)
             .filter(|&top| {
@@ -365,19 +464,18 @@ impl Plot {
             .collect();
         // The picks' labels first (they carry values), then the names, to
         // the right of their lines' ends.
-        let wishes: Vec<LabelWish> = picks
+        let pick_wishes: Vec<LabelWish> = picks
             .iter()
             .map(|&(m, text)| LabelWish::of_marker(m, text))
-            .chain(
-                names
-                    .iter()
-                    .map(|&(k, last)| LabelWish::of_line_end(last, &self.series[k].name)),
-            )
+            .collect();
+        let name_wishes: Vec<LabelWish> = names
+            .iter()
+            .map(|&(k, last)| LabelWish::of_line_end(last, &self.series[k].name))
             .collect();
         let markers: Vec<[f32; 4]> = picks.iter().map(|(m, _)| marker_box(*m)).collect();
         // The picture, wide enough on the right for the names at the lines'
         // ends.
-        let right = right_margin(&wishes[picks.len()..]);
+        let right = right_margin(&name_wishes);
         let (w, h) = (
             (LEFT + WIDTH + right).ceil() as u32,
             (TOP + HEIGHT + BOTTOM) as u32,
@@ -387,7 +485,7 @@ impl Plot {
             &Image::from_rgb24(vec![255u8; (w * h * 3) as usize], [w, h]),
         )?;
         // Moved labels stay above the horizontal axis and its ticks.
-        let places = layout_labels(&wishes, &markers, TOP + HEIGHT);
+        let places = layout_labels(&pick_wishes, &name_wishes, &markers, TOP + HEIGHT);
         let (pick_places, name_places) = places.split_at(picks.len());
         for (k, (s, pts)) in self.series.iter().zip(&series_px).enumerate() {
             let colour = Color::from_rgb(s.rgb[0], s.rgb[1], s.rgb[2]);
@@ -407,8 +505,7 @@ impl Plot {
                 .with_show_labels(false);
             rec.log_static(format!("{entity}/series/{k}/points"), &points)?;
         }
-        for ((&(k, last), wish), place) in names.iter().zip(&wishes[picks.len()..]).zip(name_places)
-        {
+        for ((&(k, last), wish), place) in names.iter().zip(&name_wishes).zip(name_places) {
             let s = &self.series[k];
             let colour = Color::from_rgb(s.rgb[0], s.rgb[1], s.rgb[2]);
             let anchor = match place {
@@ -527,7 +624,7 @@ mod tests {
         let apart = [[100.0, 200.0], [100.0 + 1.1 * width, 200.0]];
         let markers: Vec<[f32; 4]> = apart.iter().map(|m| marker_box(*m)).collect();
         assert_eq!(
-            layout_labels(&pick_wishes(&apart, text), &markers, 500.0),
+            layout_labels(&pick_wishes(&apart, text), &[], &markers, 500.0),
             [LabelPlace::Own, LabelPlace::Own]
         );
         // Close (a shaft order apart in the sideband view): the first keeps
@@ -536,7 +633,7 @@ mod tests {
         let close = [[300.0, 200.0], [385.0, 205.0], [470.0, 225.0]];
         let markers: Vec<[f32; 4]> = close.iter().map(|m| marker_box(*m)).collect();
         let wishes = pick_wishes(&close, text);
-        let places = layout_labels(&wishes, &markers, 500.0);
+        let places = layout_labels(&wishes, &[], &markers, 500.0);
         assert_eq!(places[0], LabelPlace::Own);
         assert!(matches!(places[1], LabelPlace::Moved(a) if a[1] + LABEL_HEIGHT_PX < close[1][1]));
         let taken = boxes(&wishes, &places);
@@ -553,7 +650,7 @@ mod tests {
         // No room anywhere (a picture one label tall): the label stays.
         let cramped = [[300.0, 5.0], [310.0, 5.0]];
         assert_eq!(
-            layout_labels(&pick_wishes(&cramped, text), &[], 50.0),
+            layout_labels(&pick_wishes(&cramped, text), &[], &[], 50.0),
             [LabelPlace::Own, LabelPlace::Own]
         );
     }
@@ -577,7 +674,7 @@ mod tests {
                 prefer_up: false,
             },
         ];
-        let places = layout_labels(&wishes, &[], 600.0);
+        let places = layout_labels(&[], &wishes, &[], 600.0);
         assert_eq!(places[0], LabelPlace::Own);
         // Just below the first is nearer than just above it.
         assert_eq!(
@@ -586,6 +683,64 @@ mod tests {
         );
         let taken = boxes(&wishes, &places);
         assert!(!overlaps(&taken[0], &taken[1]));
+    }
+
+    #[test]
+    fn stacked_names_keep_the_order_of_their_lines_ends() {
+        // The run-up's order tracks near the bottom of the plot: order 3's
+        // line ends below order 2's, too close for both names, and there is
+        // no room under order 2's name for order 3's. In whatever order the
+        // series come, the names read top to bottom as the lines do, inside
+        // the picture, covering neither each other nor the pick's label to
+        // their left, each moved no further than the stack needs.
+        let height = 430.0;
+        let name = |y: f32, text| LabelWish {
+            at: [751.0, y],
+            text,
+            under_px: 0.0,
+            prefer_up: false,
+        };
+        let (one, two, three) = (
+            name(141.0, "order 1"),
+            name(346.0, "order 2"),
+            name(382.0, "order 3"),
+        );
+        let picks = [LabelWish::of_marker([566.0, 412.0], "apart 872–1400 Hz")];
+        let marker = [marker_box([566.0, 412.0])];
+        let step = LABEL_HEIGHT_PX + LABEL_GAP_PX;
+        for names in [[one, two, three], [three, one, two]] {
+            let places = layout_labels(&picks, &names, &marker, height);
+            assert_eq!(places[0], LabelPlace::Own, "the pick keeps its place");
+            let taken = boxes(&[&picks[..], &names[..]].concat(), &places);
+            let of = |n: &LabelWish| {
+                let k = 1 + names.iter().position(|m| m.text == n.text).expect("name");
+                (places[k], taken[k])
+            };
+            assert_eq!(of(&one).0, LabelPlace::Own, "order 1 has room");
+            let ((p2, b2), (p3, b3)) = (of(&two), of(&three));
+            assert!(b2[3] <= b3[1], "order 2 above order 3: {taken:?}");
+            assert!(b3[3] <= height, "inside the picture: {taken:?}");
+            for (i, b) in taken.iter().enumerate() {
+                for other in &taken[..i] {
+                    assert!(!overlaps(b, other), "{taken:?}");
+                }
+            }
+            for (p, wish) in [(p2, two.at[1]), (p3, three.at[1])] {
+                if let LabelPlace::Moved(a) = p {
+                    assert!((a[1] - wish).abs() <= step, "{places:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_name_starts_just_right_of_its_lines_end() {
+        for name in ["spur", "order 1", "[2] table.rrd"] {
+            let w = LabelWish::of_line_end([500.0, 200.0], name);
+            let b = label_box(w.at[0], w.at[1], w.text);
+            assert_eq!(b[0], 500.0 + LABEL_GAP_PX, "{name}: {b:?}");
+            assert!(b[1] < 200.0 && b[3] > 200.0, "level with the end: {b:?}");
+        }
     }
 
     #[test]
