@@ -137,10 +137,18 @@ struct LabelWish<'a> {
 
 impl<'a> LabelWish<'a> {
     /// The label of a picked point's marker at `m`: below it, moving up
-    /// rather than down.
+    /// rather than down; centred on it, or shifted along as far as keeps
+    /// it inside the plotting area (off the vertical axis's tick values),
+    /// which still leaves the marker over it.
     fn of_marker(m: [f32; 2], text: &'a str) -> LabelWish<'a> {
+        let half = 0.5 * (LABEL_CHAR_PX * text.chars().count() as f32 + LABEL_PAD_PX);
+        let x = if 2.0 * half < WIDTH {
+            m[0].clamp(LEFT + half, LEFT + WIDTH - half)
+        } else {
+            LEFT + 0.5 * WIDTH
+        };
         LabelWish {
-            at: [m[0], m[1] + PICK_RADIUS_PX],
+            at: [x, m[1] + PICK_RADIUS_PX],
             text,
             under_px: 2.0 * PICK_RADIUS_PX,
             prefer_up: true,
@@ -526,30 +534,38 @@ impl Plot {
             )?;
         }
         if !picks.is_empty() {
-            log_picks(rec, entity, &picks, pick_places)?;
+            log_picks(rec, entity, &picks, &pick_wishes, pick_places)?;
         }
         Ok(())
     }
 }
 
 /// Logs the picked points at `picks` (pixels) with their labels placed at
-/// `places`: those in their own place as the points' labels, the moved ones
-/// as labels of their own, joined to their markers by leader lines.
+/// `places` from `wishes`: those in their own place, centred under their
+/// markers, as the points' labels; those shifted along to stay in the
+/// plot, under their markers, and the moved ones, joined to their markers
+/// by leader lines, as labels of their own.
 fn log_picks(
     rec: &RecordingStream,
     entity: &str,
     picks: &[([f32; 2], &str)],
+    wishes: &[LabelWish],
     places: &[LabelPlace],
 ) -> Result<(), rerun::RecordingStreamError> {
     let colour = Color::from_rgb(PICK_RGB[0], PICK_RGB[1], PICK_RGB[2]);
     let (mut own, mut own_labels) = (Vec::new(), Vec::new());
     let (mut moved, mut anchors, mut moved_labels, mut leaders) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for ((m, text), place) in picks.iter().zip(places) {
+    for (((m, text), wish), place) in picks.iter().zip(wishes).zip(places) {
         match place {
-            LabelPlace::Own => {
+            LabelPlace::Own if wish.at[0] == m[0] => {
                 own.push(*m);
                 own_labels.push(text.to_string());
+            }
+            LabelPlace::Own => {
+                moved.push(*m);
+                anchors.push(wish.at);
+                moved_labels.push(text.to_string());
             }
             LabelPlace::Moved(anchor) => {
                 moved.push(*m);
@@ -579,6 +595,8 @@ fn log_picks(
             format!("{entity}/pick_moved/labels"),
             &text_at(anchors, moved_labels, [colour]),
         )?;
+    }
+    if !leaders.is_empty() {
         rec.log_static(
             format!("{entity}/pick_moved/leaders"),
             &LineStrips2D::new(leaders)
@@ -621,7 +639,7 @@ mod tests {
         let text = "+3 f_p: 140 N";
         let width = LABEL_CHAR_PX * 13.0 + LABEL_PAD_PX;
         // Far apart: each label stays below its own marker.
-        let apart = [[100.0, 200.0], [100.0 + 1.1 * width, 200.0]];
+        let apart = [[LEFT + 200.0, 200.0], [LEFT + 200.0 + 1.1 * width, 200.0]];
         let markers: Vec<[f32; 4]> = apart.iter().map(|m| marker_box(*m)).collect();
         assert_eq!(
             layout_labels(&pick_wishes(&apart, text), &[], &markers, 500.0),
@@ -741,6 +759,25 @@ mod tests {
             assert_eq!(b[0], 500.0 + LABEL_GAP_PX, "{name}: {b:?}");
             assert!(b[1] < 200.0 && b[3] > 200.0, "level with the end: {b:?}");
         }
+    }
+
+    #[test]
+    fn a_picks_label_near_an_edge_stays_inside_the_plot_over_its_marker() {
+        let text = "pinion tooth 7 on the pitch line";
+        let half = 0.5 * (LABEL_CHAR_PX * 32.0 + LABEL_PAD_PX);
+        // Near the vertical axis: shifted right to start at it.
+        let near = LabelWish::of_marker([LEFT + 30.0, 100.0], text);
+        let b = label_box(near.at[0], near.at[1], text);
+        assert_eq!(b[0], LEFT);
+        assert!(b[0] <= LEFT + 30.0 && LEFT + 30.0 <= b[2]);
+        // Near the right end: shifted left to end at it.
+        let far = LabelWish::of_marker([LEFT + WIDTH - 5.0, 100.0], text);
+        assert_eq!(label_box(far.at[0], far.at[1], text)[2], LEFT + WIDTH);
+        // In the middle: centred on its marker.
+        let mid = LabelWish::of_marker([LEFT + 300.0, 100.0], text);
+        assert_eq!(mid.at, [LEFT + 300.0, 100.0 + PICK_RADIUS_PX]);
+        let b = label_box(mid.at[0], mid.at[1], text);
+        assert_eq!([b[0], b[2]], [LEFT + 300.0 - half, LEFT + 300.0 + half]);
     }
 
     #[test]
