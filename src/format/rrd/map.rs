@@ -113,8 +113,12 @@ pub enum LabelAt {
 
 /// Largest luma (Rec. 709 weights, 0–255) of a label's text: lines drawn
 /// light to show on the dark map (white, grey, pale orange) get labels of
-/// the same hue this dark, which read on the viewer's light label box.
-const LABEL_LUMA_MAX: f64 = 80.0;
+/// the same hue this dark. The viewer's translucent label box is light grey
+/// over the margins and mid grey over the dark grid; text this dark has a
+/// contrast of 8.7:1 on the first and 3.5:1 on the second (WCAG ratios of
+/// the box's colours as the viewer draws them), where white has 1.7:1 and
+/// 4.2:1 and the harmonics' grey 1.4:1 and 1.8:1.
+const LABEL_LUMA_MAX: f64 = 40.0;
 
 /// The colour of a label for a line of colour `rgb`: the same, darkened to
 /// [`LABEL_LUMA_MAX`] when it is lighter than that.
@@ -521,14 +525,14 @@ mod tests {
             0.2126 * f64::from(c[0]) + 0.7152 * f64::from(c[1]) + 0.0722 * f64::from(c[2])
         };
         // White and the harmonics' grey become the same dark grey.
-        assert_eq!(label_ink([255, 255, 255]), [80, 80, 80]);
-        assert_eq!(label_ink([170, 170, 170]), [80, 80, 80]);
+        assert_eq!(label_ink([255, 255, 255]), [40, 40, 40]);
+        assert_eq!(label_ink([170, 170, 170]), [40, 40, 40]);
         // A pale orange keeps its hue, darker.
         let orange = label_ink([255, 150, 60]);
         assert!(luma(orange) <= LABEL_LUMA_MAX + 0.5, "{orange:?}");
         assert!(orange[0] > orange[1] && orange[1] > orange[2], "{orange:?}");
         // Colours dark enough already are left as they are.
-        assert_eq!(label_ink([30, 90, 30]), [30, 90, 30]);
+        assert_eq!(label_ink([20, 40, 20]), [20, 40, 20]);
     }
 
     #[test]
