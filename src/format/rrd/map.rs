@@ -121,7 +121,7 @@ pub enum LabelAt {
 const LABEL_LUMA_MAX: f64 = 40.0;
 
 /// The colour of a label for a line of colour `rgb`: the same, darkened to
-/// [`LABEL_LUMA_MAX`] when it is lighter than that.
+/// `LABEL_LUMA_MAX` when it is lighter than that.
 pub fn label_ink(rgb: [u8; 3]) -> [u8; 3] {
     let luma = 0.2126 * f64::from(rgb[0]) + 0.7152 * f64::from(rgb[1]) + 0.0722 * f64::from(rgb[2]);
     if luma <= LABEL_LUMA_MAX {
