@@ -141,7 +141,7 @@ impl<'a> LabelWish<'a> {
     /// it inside the plotting area (off the vertical axis's tick values),
     /// which still leaves the marker over it.
     fn of_marker(m: [f32; 2], text: &'a str) -> LabelWish<'a> {
-        let half = 0.5 * (LABEL_CHAR_PX * text.chars().count() as f32 + LABEL_PAD_PX);
+        let half = label_half_width(text);
         let x = if 2.0 * half < WIDTH {
             m[0].clamp(LEFT + half, LEFT + WIDTH - half)
         } else {
@@ -158,9 +158,11 @@ impl<'a> LabelWish<'a> {
     /// A series' name beside its line's last point `last`: to its right,
     /// clear of it, level with it.
     fn of_line_end(last: [f32; 2], name: &'a str) -> LabelWish<'a> {
-        let half = 0.5 * (LABEL_CHAR_PX * name.chars().count() as f32 + LABEL_PAD_PX);
         LabelWish {
-            at: [last[0] + LABEL_GAP_PX + half, last[1] - 8.0],
+            at: [
+                last[0] + LABEL_GAP_PX + label_half_width(name),
+                last[1] - 8.0,
+            ],
             text: name,
             under_px: 0.0,
             prefer_up: false,
@@ -168,10 +170,16 @@ impl<'a> LabelWish<'a> {
     }
 }
 
+/// Half the width of a label of `text` (pixels, at the size the layout
+/// assumes).
+fn label_half_width(text: &str) -> f32 {
+    0.5 * (LABEL_CHAR_PX * text.chars().count() as f32 + LABEL_PAD_PX)
+}
+
 /// A label's box `[left, top, right, bottom]` in pixels, hanging from
 /// `top` and centred on `x`.
 fn label_box(x: f32, top: f32, text: &str) -> [f32; 4] {
-    let half = 0.5 * (LABEL_CHAR_PX * text.chars().count() as f32 + LABEL_PAD_PX);
+    let half = label_half_width(text);
     [x - half, top, x + half, top + LABEL_HEIGHT_PX]
 }
 
@@ -624,12 +632,11 @@ mod tests {
         wishes
             .iter()
             .zip(places)
-            .map(|(w, p)| match p {
-                LabelPlace::Own => label_box(w.at[0], w.at[1], w.text),
-                LabelPlace::Moved(a) => {
+            .map(|(w, p)| {
+                if let LabelPlace::Moved(a) = p {
                     assert_eq!(a[0], w.at[0], "a label moves only up or down");
-                    label_box(a[0], a[1], w.text)
                 }
+                placed_box(w, p)
             })
             .collect()
     }
