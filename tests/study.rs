@@ -306,12 +306,14 @@ fn merge_refuses_mixed_missing_duplicate_and_interrupted_shards() {
     );
     assert!(!out.exists(), "nothing is written by a refused merge");
     // A shard stopped by the scheduler's SIGTERM is marked interrupted,
-    // and merge names it.
+    // and merge names it. The signal goes once the shard has begun its
+    // files (so it is sent to a study at work, whatever the machine's
+    // speed), with seconds of designs still to run.
     let slow = study_file(
         dir.path(),
         "slow",
         &MONTE_CARLO
-            .replace("samples = 4", "samples = 3000")
+            .replace("samples = 4", "samples = 20000")
             .replace(
                 "[700, 800, 900]",
                 "[500, 600, 700, 800, 900, 1000, 1100, 1200]",
@@ -324,7 +326,23 @@ fn merge_refuses_mixed_missing_duplicate_and_interrupted_shards() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("starts");
-    std::thread::sleep(std::time::Duration::from_millis(700));
+    let begun = |d: &Path| {
+        std::fs::read_dir(d).is_ok_and(|mut es| {
+            es.any(|e| e.is_ok_and(|e| e.file_name().to_string_lossy().contains(".partial")))
+        })
+    };
+    let since = std::time::Instant::now();
+    while !begun(&cut) {
+        assert!(
+            since.elapsed() < std::time::Duration::from_secs(120),
+            "the shard began no file in two minutes"
+        );
+        assert!(
+            child.try_wait().expect("polls").is_none(),
+            "the shard ended early"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
     // SAFETY: sending a signal to our own child process by its id.
     unsafe {
         libc::kill(child.id() as i32, libc::SIGTERM);
