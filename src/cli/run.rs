@@ -60,8 +60,8 @@ pub struct RunArgs {
     /// run.meshes: needs [pinion] teeth and [wheel] teeth.
     #[arg(long, value_name = "N")]
     pub hunting_periods: Option<u64>,
-    /// The tab the recording opens on: run, teeth or shaft-orders (the last
-    /// two when the teeth are numbered).
+    /// The tab the recording opens on: run, or with numbered teeth
+    /// pinion-teeth, wheel-teeth, revolutions or shaft-orders.
     #[arg(long, value_name = "TAB")]
     pub open_tab: Option<String>,
 }

@@ -43,8 +43,8 @@ pub struct RunupArgs {
     /// stepping scheme.
     #[arg(long)]
     pub allow_unstable_step: bool,
-    /// The tab the recording opens on: run, orders or teeth (the last when
-    /// the teeth are numbered).
+    /// The tab the recording opens on: run, orders, or with numbered teeth
+    /// pinion-teeth or wheel-teeth.
     #[arg(long, value_name = "TAB")]
     pub open_tab: Option<String>,
 }

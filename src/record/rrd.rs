@@ -127,16 +127,17 @@ pub struct RunLayout {
 }
 
 /// The tab names of a run's layout, in order: `run`; `orders` on a ramp;
-/// with numbered teeth `teeth`, and `shaft-orders` at a steady speed.
+/// with numbered teeth `pinion-teeth` and `wheel-teeth`, and at a steady
+/// speed `revolutions` and `shaft-orders`.
 pub fn run_tabs(layout: RunLayout) -> Vec<&'static str> {
     let mut tabs = vec!["run"];
     if layout.ramp {
         tabs.push("orders");
     }
     if layout.teeth {
-        tabs.push("teeth");
+        tabs.extend(["pinion-teeth", "wheel-teeth"]);
         if !layout.ramp {
-            tabs.push("shaft-orders");
+            tabs.extend(["revolutions", "shaft-orders"]);
         }
     }
     tabs
@@ -233,19 +234,29 @@ pub fn run_blueprint(layout: RunLayout, first_tab: Option<&str>) -> Blueprint {
         return collapsed_panels(Blueprint::new(run));
     }
     // The run and the tabs of the orders and the teeth; the viewer opens
-    // on the first.
+    // on the first, so the one asked for moves to the front (the blueprint
+    // API names an active tab only by a container id it keeps to itself).
     let mut tabs: Vec<rerun::blueprint::ContainerLike> = vec![run.with_name("Run").into()];
-    if ramp {
+    tabs.extend(tabs_after_run(layout));
+    if let Some(i) = first_tab.and_then(|t| run_tabs(layout).iter().position(|n| *n == t)) {
+        let first = tabs.remove(i);
+        tabs.insert(0, first);
+    }
+    collapsed_panels(Blueprint::new(Tabs::new(tabs)))
+}
+
+/// The tabs that follow the run's, in the order of [`run_tabs`]: the
+/// orders on a ramp, then the teeth's.
+fn tabs_after_run(layout: RunLayout) -> Vec<rerun::blueprint::ContainerLike> {
+    let mut tabs = Vec::new();
+    if layout.ramp {
         let signals: Vec<String> = RUNUP_SIGNALS.iter().map(|s| s.to_string()).collect();
         tabs.push(super::orders::view(&signals));
     }
-    if teeth {
-        tabs.extend(super::teeth::views(!ramp));
+    if layout.teeth {
+        tabs.extend(super::teeth::views(!layout.ramp));
     }
-    if let Some(i) = first_tab.and_then(|t| run_tabs(layout).iter().position(|n| *n == t)) {
-        tabs.swap(0, i);
-    }
-    collapsed_panels(Blueprint::new(Tabs::new(tabs)))
+    tabs
 }
 
 /// The writer thread's state.
@@ -936,5 +947,52 @@ impl Observer for RrdRecorder {
     fn finish(&mut self, t: Termination, summary: &RunSummary) -> Result<(), ObserverError> {
         self.end(t, summary)?;
         Ok(self.writer.join()?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_tab_name_stands_for_the_tab_in_its_place() {
+        let named = |ramp, teeth| {
+            run_tabs(RunLayout {
+                backlash: false,
+                teeth,
+                ramp,
+            })
+        };
+        assert_eq!(named(false, false), ["run"]);
+        assert_eq!(named(true, false), ["run", "orders"]);
+        assert_eq!(
+            named(false, true),
+            [
+                "run",
+                "pinion-teeth",
+                "wheel-teeth",
+                "revolutions",
+                "shaft-orders"
+            ]
+        );
+        assert_eq!(
+            named(true, true),
+            ["run", "orders", "pinion-teeth", "wheel-teeth"]
+        );
+        // --open-tab picks a tab by its name's place: a name for every tab.
+        for ramp in [false, true] {
+            for teeth in [false, true] {
+                let layout = RunLayout {
+                    backlash: false,
+                    teeth,
+                    ramp,
+                };
+                assert_eq!(
+                    1 + tabs_after_run(layout).len(),
+                    run_tabs(layout).len(),
+                    "{layout:?}"
+                );
+            }
+        }
     }
 }

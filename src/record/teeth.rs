@@ -59,50 +59,67 @@ fn figure_entity(gear: Gear, leaf: &str) -> String {
 }
 
 /// The views of the teeth and (with `shaft`, at a steady speed) of the
-/// shaft orders, for the run's layout: a tab of each.
+/// revolutions and the shaft orders, for the run's layout: a tab for each
+/// gear's teeth (its four figures two by two), one for the forces over a
+/// revolution of each shaft (one above the other, each across the window)
+/// and one for the spectra. Four plots to a tab is what a window of 1600
+/// by 1000 pixels shows at the size their labels are laid out for; the
+/// names match [`super::rrd::run_tabs`].
 pub(crate) fn views(shaft: bool) -> Vec<ContainerLike> {
-    let mut per_tooth: Vec<ContainerLike> = Vec::new();
-    for gear in [Gear::Pinion, Gear::Wheel] {
-        for (leaf, title, _, _) in FIGURES {
-            per_tooth.push(
-                Spatial2DView::new(format!("{} teeth: {title}", gear.as_str()))
-                    .with_origin(figure_entity(gear, leaf))
-                    .into(),
-            );
-        }
-    }
-    let teeth = Grid::new(per_tooth).with_grid_columns(FIGURES.len() as u32);
-    let revolutions = Grid::new([
-        Spatial2DView::new("Forces over one pinion revolution (time-synchronous average)")
-            .with_origin(format!("{SHAFT}/revolution/pinion"))
-            .into(),
-        Spatial2DView::new("Forces over one wheel revolution (time-synchronous average)")
-            .with_origin(format!("{SHAFT}/revolution/wheel"))
-            .into(),
-    ])
-    .with_grid_columns(2);
-    let spectra = Grid::new([
-        Spatial2DView::new("Contact-force spectrum: mesh harmonics and the strongest sidebands")
-            .with_origin(format!("{SHAFT}/spectrum/contact_force"))
-            .into(),
-        Spatial2DView::new("Pinion-bearing-force spectrum")
-            .with_origin(format!("{SHAFT}/spectrum/bearing_force"))
-            .into(),
-        Spatial2DView::new("Sidebands round the mesh frequency: f_mesh ± n f_pinion, ± n f_wheel")
-            .with_origin(format!("{SHAFT}/sidebands"))
-            .into(),
-    ])
-    .with_grid_columns(2);
-    let mut tabs: Vec<ContainerLike> = vec![if shaft {
-        Vertical::new([teeth.into(), revolutions.into()])
-            .with_row_shares([2.0, 1.0])
-            .with_name("Teeth")
-            .into()
-    } else {
-        teeth.with_name("Teeth").into()
-    }];
+    let mut tabs: Vec<ContainerLike> = [Gear::Pinion, Gear::Wheel]
+        .into_iter()
+        .map(|gear| {
+            let figures: Vec<ContainerLike> = FIGURES
+                .iter()
+                .map(|(leaf, title, _, _)| {
+                    Spatial2DView::new(format!("{} teeth: {title}", gear.as_str()))
+                        .with_origin(figure_entity(gear, leaf))
+                        .into()
+                })
+                .collect();
+            let name = match gear {
+                Gear::Pinion => "Pinion teeth",
+                Gear::Wheel => "Wheel teeth",
+            };
+            Grid::new(figures)
+                .with_grid_columns(2)
+                .with_name(name)
+                .into()
+        })
+        .collect();
     if shaft {
-        tabs.push(spectra.with_name("Shaft orders").into());
+        tabs.push(
+            Vertical::new([
+                Spatial2DView::new("Forces over one pinion revolution (time-synchronous average)")
+                    .with_origin(format!("{SHAFT}/revolution/pinion"))
+                    .into(),
+                Spatial2DView::new("Forces over one wheel revolution (time-synchronous average)")
+                    .with_origin(format!("{SHAFT}/revolution/wheel"))
+                    .into(),
+            ])
+            .with_name("Revolutions")
+            .into(),
+        );
+        tabs.push(
+            Grid::new([
+                Spatial2DView::new(
+                    "Contact-force spectrum: mesh harmonics and the strongest sidebands",
+                )
+                .with_origin(format!("{SHAFT}/spectrum/contact_force"))
+                .into(),
+                Spatial2DView::new("Pinion-bearing-force spectrum")
+                    .with_origin(format!("{SHAFT}/spectrum/bearing_force"))
+                    .into(),
+                Spatial2DView::new(
+                    "Sidebands round the mesh frequency: f_mesh ± n f_pinion, ± n f_wheel",
+                )
+                .with_origin(format!("{SHAFT}/sidebands"))
+                .into(),
+            ])
+            .with_grid_columns(2)
+            .with_name("Shaft orders")
+            .into(),
+        );
     }
     tabs
 }
@@ -275,7 +292,7 @@ pub(crate) fn log(
             picks,
             y_max: None,
         }
-        .log(rec, &format!("{SHAFT}/revolution/{}", gear.as_str()))
+        .log_wide(rec, &format!("{SHAFT}/revolution/{}", gear.as_str()))
         .map_err(e)?;
     }
     Ok(())

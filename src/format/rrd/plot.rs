@@ -12,6 +12,10 @@ use rerun::{Color, Image, LineStrips2D, Points2D, RecordingStream};
 /// Size of the plotting area (pixels).
 const WIDTH: f32 = 640.0;
 const HEIGHT: f32 = 380.0;
+/// Width of a wide plot's plotting area (pixels), for a view that spans
+/// the window: it keeps [`HEIGHT`], so its labels and ticks read at the
+/// same size as a plot's beside it.
+const WIDE_WIDTH: f32 = 1400.0;
 /// Margins (pixels; the right one grows to hold the series' names).
 const LEFT: f32 = 110.0;
 const RIGHT: f32 = 40.0;
@@ -68,13 +72,19 @@ pub struct Plot {
 /// Round tick values covering `lo..=hi`: steps of 1, 2, 2.5 or 5 times a
 /// power of ten, at most seven of them.
 pub fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    ticks_at_most(lo, hi, MAX_TICKS)
+}
+
+/// Round tick values covering `lo..=hi`, at most `most` of them (at least
+/// two).
+fn ticks_at_most(lo: f64, hi: f64, most: usize) -> Vec<f64> {
     if !(lo.is_finite() && hi.is_finite()) {
         return Vec::new();
     }
     if hi <= lo {
         return vec![lo];
     }
-    let raw = (hi - lo) / (MAX_TICKS - 1) as f64;
+    let raw = (hi - lo) / (most.max(2) - 1) as f64;
     let decade = 10f64.powf(raw.log10().floor());
     let step = [1.0, 2.0, 2.5, 5.0, 10.0]
         .iter()
@@ -139,13 +149,14 @@ impl<'a> LabelWish<'a> {
     /// The label of a picked point's marker at `m`: below it, moving up
     /// rather than down; centred on it, or shifted along as far as keeps
     /// it inside the plotting area (off the vertical axis's tick values),
-    /// which still leaves the marker over it.
-    fn of_marker(m: [f32; 2], text: &'a str) -> LabelWish<'a> {
+    /// which still leaves the marker over it (`width_px`: the plotting
+    /// area's width).
+    fn of_marker(m: [f32; 2], text: &'a str, width_px: f32) -> LabelWish<'a> {
         let half = label_half_width(text);
-        let x = if 2.0 * half < WIDTH {
-            m[0].clamp(LEFT + half, LEFT + WIDTH - half)
+        let x = if 2.0 * half < width_px {
+            m[0].clamp(LEFT + half, LEFT + width_px - half)
         } else {
-            LEFT + 0.5 * WIDTH
+            LEFT + 0.5 * width_px
         };
         LabelWish {
             at: [x, m[1] + PICK_RADIUS_PX],
@@ -353,11 +364,12 @@ fn place_in_turn(
 }
 
 /// The right margin (pixels) that holds the labels of `names` where they
-/// wish to be: [`RIGHT`], or more where a name reaches past it.
-fn right_margin(names: &[LabelWish]) -> f32 {
+/// wish to be, right of a plotting area `width_px` wide: [`RIGHT`], or
+/// more where a name reaches past it.
+fn right_margin(names: &[LabelWish], width_px: f32) -> f32 {
     names
         .iter()
-        .map(|w| label_box(w.at[0], w.at[1], w.text)[2] + 4.0 - (LEFT + WIDTH))
+        .map(|w| label_box(w.at[0], w.at[1], w.text)[2] + 4.0 - (LEFT + width_px))
         .fold(RIGHT, f32::max)
 }
 
@@ -395,18 +407,39 @@ impl Plot {
         }
     }
 
-    /// Logs the plot under `entity` as static data.
+    /// Logs the plot under `entity` as static data, sized for a view of a
+    /// grid or beside another.
     pub fn log(
         &self,
         rec: &RecordingStream,
         entity: &str,
+    ) -> Result<(), rerun::RecordingStreamError> {
+        self.log_sized(rec, entity, WIDTH)
+    }
+
+    /// Logs the plot under `entity` as static data, wide, for a view that
+    /// spans the window (a trace over a revolution).
+    pub fn log_wide(
+        &self,
+        rec: &RecordingStream,
+        entity: &str,
+    ) -> Result<(), rerun::RecordingStreamError> {
+        self.log_sized(rec, entity, WIDE_WIDTH)
+    }
+
+    /// Logs the plot with a plotting area `width_px` wide.
+    fn log_sized(
+        &self,
+        rec: &RecordingStream,
+        entity: &str,
+        width_px: f32,
     ) -> Result<(), rerun::RecordingStreamError> {
         let (x0, x1) = self.range(|p| p.0, None);
         let (y0, y1) = self.range(|p| p.1, self.y_max);
         let to_px = |x: f64, y: f64| -> [f32; 2] {
             let y = y.min(y1);
             [
-                LEFT + ((x - x0) / (x1 - x0)) as f32 * WIDTH,
+                LEFT + ((x - x0) / (x1 - x0)) as f32 * width_px,
                 TOP + (1.0 - ((y - y0) / (y1 - y0)) as f32) * HEIGHT,
             ]
         };
@@ -414,11 +447,12 @@ impl Plot {
         let mut lines: Vec<Vec<[f32; 2]>> = vec![vec![
             [LEFT, TOP],
             [LEFT, TOP + HEIGHT],
-            [LEFT + WIDTH, TOP + HEIGHT],
+            [LEFT + width_px, TOP + HEIGHT],
         ]];
         let mut positions = Vec::new();
         let mut labels = Vec::new();
-        let xt = nice_ticks(x0, x1);
+        // A wide plot has room for more ticks along its axis.
+        let xt = ticks_at_most(x0, x1, (MAX_TICKS as f32 * width_px / WIDTH) as usize);
         let x_step = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
         for &x in &xt {
             let [px, _] = to_px(x, y0);
@@ -435,7 +469,7 @@ impl Plot {
             positions.push([LEFT - 14.0 - 3.6 * text.chars().count() as f32, py - 8.0]);
             labels.push(text);
         }
-        positions.push([LEFT + WIDTH / 2.0, TOP + HEIGHT + 46.0]);
+        positions.push([LEFT + width_px / 2.0, TOP + HEIGHT + 46.0]);
         labels.push(self.x_title.clone());
         positions.push([
             LEFT + 3.6 * self.y_title.chars().count() as f32 - 60.0,
@@ -482,7 +516,7 @@ impl Plot {
         // the right of their lines' ends.
         let pick_wishes: Vec<LabelWish> = picks
             .iter()
-            .map(|&(m, text)| LabelWish::of_marker(m, text))
+            .map(|&(m, text)| LabelWish::of_marker(m, text, width_px))
             .collect();
         let name_wishes: Vec<LabelWish> = names
             .iter()
@@ -491,9 +525,9 @@ impl Plot {
         let markers: Vec<[f32; 4]> = picks.iter().map(|(m, _)| marker_box(*m)).collect();
         // The picture, wide enough on the right for the names at the lines'
         // ends.
-        let right = right_margin(&name_wishes);
+        let right = right_margin(&name_wishes, width_px);
         let (w, h) = (
-            (LEFT + WIDTH + right).ceil() as u32,
+            (LEFT + width_px + right).ceil() as u32,
             (TOP + HEIGHT + BOTTOM) as u32,
         );
         rec.log_static(
@@ -623,7 +657,7 @@ mod tests {
     fn pick_wishes<'a>(markers: &[[f32; 2]], text: &'a str) -> Vec<LabelWish<'a>> {
         markers
             .iter()
-            .map(|&m| LabelWish::of_marker(m, text))
+            .map(|&m| LabelWish::of_marker(m, text, WIDTH))
             .collect()
     }
 
@@ -730,7 +764,11 @@ mod tests {
             name(346.0, "order 2"),
             name(382.0, "order 3"),
         );
-        let picks = [LabelWish::of_marker([566.0, 412.0], "apart 872–1400 Hz")];
+        let picks = [LabelWish::of_marker(
+            [566.0, 412.0],
+            "apart 872–1400 Hz",
+            WIDTH,
+        )];
         let marker = [marker_box([566.0, 412.0])];
         let step = LABEL_HEIGHT_PX + LABEL_GAP_PX;
         for names in [[one, two, three], [three, one, two]] {
@@ -773,18 +811,28 @@ mod tests {
         let text = "pinion tooth 7 on the pitch line";
         let half = 0.5 * (LABEL_CHAR_PX * 32.0 + LABEL_PAD_PX);
         // Near the vertical axis: shifted right to start at it.
-        let near = LabelWish::of_marker([LEFT + 30.0, 100.0], text);
+        let near = LabelWish::of_marker([LEFT + 30.0, 100.0], text, WIDTH);
         let b = label_box(near.at[0], near.at[1], text);
         assert_eq!(b[0], LEFT);
         assert!(b[0] <= LEFT + 30.0 && LEFT + 30.0 <= b[2]);
         // Near the right end: shifted left to end at it.
-        let far = LabelWish::of_marker([LEFT + WIDTH - 5.0, 100.0], text);
+        let far = LabelWish::of_marker([LEFT + WIDTH - 5.0, 100.0], text, WIDTH);
         assert_eq!(label_box(far.at[0], far.at[1], text)[2], LEFT + WIDTH);
         // In the middle: centred on its marker.
-        let mid = LabelWish::of_marker([LEFT + 300.0, 100.0], text);
+        let mid = LabelWish::of_marker([LEFT + 300.0, 100.0], text, WIDTH);
         assert_eq!(mid.at, [LEFT + 300.0, 100.0 + PICK_RADIUS_PX]);
         let b = label_box(mid.at[0], mid.at[1], text);
         assert_eq!([b[0], b[2]], [LEFT + 300.0 - half, LEFT + 300.0 + half]);
+        // In a wide plot the right end is further on: a label there ends at
+        // the wide area's edge, and one where the narrow plot ends is
+        // centred on its marker.
+        let wide_far = LabelWish::of_marker([LEFT + WIDE_WIDTH - 5.0, 100.0], text, WIDE_WIDTH);
+        assert_eq!(
+            label_box(wide_far.at[0], wide_far.at[1], text)[2],
+            LEFT + WIDE_WIDTH
+        );
+        let wide_mid = LabelWish::of_marker([LEFT + WIDTH - 5.0, 100.0], text, WIDE_WIDTH);
+        assert_eq!(wide_mid.at[0], LEFT + WIDTH - 5.0);
     }
 
     #[test]
@@ -795,12 +843,12 @@ mod tests {
             under_px: 0.0,
             prefer_up: false,
         };
-        assert_eq!(right_margin(&[]), RIGHT);
+        assert_eq!(right_margin(&[], WIDTH), RIGHT);
         // A short name well inside the plot needs no more than the margin.
-        assert_eq!(right_margin(&[name(LEFT + 100.0, "A")]), RIGHT);
+        assert_eq!(right_margin(&[name(LEFT + 100.0, "A")], WIDTH), RIGHT);
         // A file's name at the right end of the plot: the margin holds it.
         let long = name(LEFT + WIDTH, "[2] table.rrd");
-        let margin = right_margin(&[long]);
+        let margin = right_margin(&[long], WIDTH);
         assert!(margin > RIGHT);
         assert!(label_box(long.at[0], long.at[1], long.text)[2] < LEFT + WIDTH + margin);
     }
@@ -816,5 +864,14 @@ mod tests {
         assert_eq!(tick_label(2.5, 2.5), "2.5");
         assert_eq!(tick_label(20.0, 5.0), "20");
         assert_eq!(tick_label(0.25, 0.25), "0.25");
+        // A wide plot's angle axis (a revolution, padded): 50° steps where
+        // seven ticks give 100°.
+        assert_eq!(nice_ticks(-18.0, 378.0), [0.0, 100.0, 200.0, 300.0]);
+        let wide = ticks_at_most(
+            -18.0,
+            378.0,
+            (MAX_TICKS as f32 * WIDE_WIDTH / WIDTH) as usize,
+        );
+        assert_eq!(wide, [0.0, 50.0, 100.0, 150.0, 200.0, 250.0, 300.0, 350.0]);
     }
 }
