@@ -756,7 +756,7 @@ fn chapter_7(configs: &Path) -> Result<Chapter, TourError> {
     let text = format!(
         "# 7. A run-up through the bounce band\n\n\
 What a test rig records: the book's pair (with numbered teeth, so the speed also reads in rpm) run up from 400 to 1400 Hz of mesh frequency in 2 s at {} N.\n\n\
-**Look at** the order map (speed across, mesh order up): the mesh orders 1, 2, 3 are the horizontal bands; the white curves are the natural frequencies in contact, which cross the orders where a harmonic of the mesh meets a resonance. The waterfall shows the same against frequency, with the Campbell lines. Below, the tracks of orders 1 to 3, and in orange where the teeth were apart.\n\n\
+**Look at** the order map (the first tab at the right; speed across, mesh order up): the mesh orders 1, 2, 3 are the horizontal bands; the white curves are the natural frequencies in contact, which cross the orders where a harmonic of the mesh meets a resonance. The waterfall (the next tab) shows the same against frequency, with the Campbell lines; the order tracks (the last) follow orders 1 to 3 of three signals, in orange where the teeth were apart.\n\n\
 **The figures of this run-up:** the teeth part at **{bands}**; the force peaks at **{peak:.0} N** at {at:.0} Hz. A slower ramp gives the sweep's up curve (chapter 5); a coast-down keeps bouncing lower, the hysteresis again. `gearbounce orders` reads a rig's own CSV the same way, and `compare` holds the two against each other.\n",
         d.run().mean_load_n(),
     );
@@ -794,7 +794,7 @@ fn chapter_8(configs: &Path) -> Result<Chapter, TourError> {
     let text = format!(
         "# 8. Real teeth: which tooth strikes\n\n\
 Real gears are not perfect: every tooth stands a little ahead of or behind its place (pitch error), and each gear turns slightly off its centre (runout). `configs/pitch-errors.toml` gives the book's pair 37 and 59 teeth with the errors of an ISO 1328 grade 6 pair.\n\n\
-**Look at** the per-tooth plots: every tooth's largest load, the peak force after the impacts it struck, how long it spent apart, and the force of the impacts that followed its release. The errors make some teeth strike harder than others, and the tooth to blame is not always the one that strikes: a tooth standing proud holds the mesh apart, and its follower strikes when it leaves; below, the forces averaged over one revolution of each gear show the once-per-revolution pattern runout leaves.\n\n\
+**Look at** the per-tooth plots (the tabs at the right, one for each gear): every tooth's largest load, the peak force after the impacts it struck, how long it spent apart, and the force of the impacts that followed its release. The errors make some teeth strike harder than others, and the tooth to blame is not always the one that strikes: a tooth standing proud holds the mesh apart, and its follower strikes when it leaves. The Revolutions tab averages the forces over one revolution of each gear, the once-per-revolution pattern runout leaves; Shaft orders holds their spectra, with the sidebands round each mesh harmonic named.\n\n\
 **The figures of this run:** the hardest striker on the pinion is **{}**, on the wheel **{}**; the strongest sideband of the contact force is at {side}. These are what an engineer looks for on a rig when the question is *which tooth, on which gear*.\n",
         tooth(p),
         tooth(w),
@@ -861,14 +861,16 @@ impl Product for TourProduct {
                     .iter()
                     .enumerate()
                     .map(|(v, view)| match &view.drawing {
-                        Drawing::Orders(_) => crate::record::orders_view(
+                        // Beside the text, the run's views go in tabs of
+                        // their own, so that each draws large enough to read.
+                        Drawing::Orders(_) => crate::record::tabbed_orders_view(
                             &crate::sim::orders::RUNUP_SIGNALS
                                 .iter()
                                 .map(|s| s.to_string())
                                 .collect::<Vec<_>>(),
                         ),
-                        Drawing::Teeth(_) => {
-                            Vertical::new(crate::record::teeth_views(false)).into()
+                        Drawing::Teeth(s) => {
+                            Tabs::new(crate::record::teeth_views(s.shaft.is_some())).into()
                         }
                         _ => Spatial2DView::new(view.title.clone())
                             .with_origin(view_entity(c.number, v))

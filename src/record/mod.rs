@@ -17,7 +17,9 @@ pub use crate::format::mcap::McapFile;
 pub use crate::format::rrd::RrdStream;
 pub use crate::format::{DependencyError, RecordError};
 pub use crate::schema::MemoryRecorder;
-pub(crate) use orders::{log as log_orders, signal_title, view as orders_view};
+pub(crate) use orders::{
+    log as log_orders, signal_title, tabbed_view as tabbed_orders_view, view as orders_view,
+};
 pub(crate) use teeth::{log as log_teeth, views as teeth_views};
 
 /// What a run recording says about itself.

@@ -8,7 +8,7 @@
 //! left to right for a coast-down too. The numbers behind the pictures go
 //! in as tensors (`/orders/data/…`), which the readers take back.
 
-use rerun::blueprint::{ContainerLike, Horizontal, Spatial2DView, Vertical};
+use rerun::blueprint::{ContainerLike, Grid, Horizontal, Spatial2DView, Tabs, Vertical};
 use rerun::{RecordingStream, Tensor, TensorData};
 
 use crate::format::rrd::map::{Colouring, LabelAt, LabelledMap, MapLine};
@@ -49,31 +49,69 @@ fn tracks_entity(signal: &str) -> String {
 /// The Orders tab: the order map and the waterfall of the first signal
 /// above, the order tracks of every signal below.
 pub(crate) fn view(signals: &[String]) -> ContainerLike {
+    let [map, waterfall] = map_views(signals, false);
+    Vertical::new([
+        Horizontal::new([map, waterfall]).into(),
+        Horizontal::new(track_views(signals)).into(),
+    ])
+    .with_row_shares([3.0, 2.0])
+    .with_name("Orders")
+    .into()
+}
+
+/// The same views for a narrower place (a tour's chapter beside its text):
+/// a tab for the order map, one for the waterfall and one for the order
+/// tracks, two across, so that each draws large enough to read.
+pub(crate) fn tabbed_view(signals: &[String]) -> ContainerLike {
+    let [map, waterfall] = map_views(signals, true);
+    Tabs::new([
+        map,
+        waterfall,
+        Grid::new(track_views(signals))
+            .with_grid_columns(2)
+            .with_name("Order tracks")
+            .into(),
+    ])
+    .into()
+}
+
+/// The order map and the waterfall of the first of `signals`; `short`:
+/// titles short enough for a row of tabs.
+fn map_views(signals: &[String], short: bool) -> [ContainerLike; 2] {
     let first = signals
         .first()
         .map_or("the signal".to_string(), |s| signal_title(s));
-    let maps = Horizontal::new([
-        Spatial2DView::new(format!("Order map of the {first}: speed × mesh order"))
+    let (map, waterfall) = if short {
+        (
+            "Order map: speed × mesh order".to_string(),
+            "Waterfall with the Campbell lines".to_string(),
+        )
+    } else {
+        (
+            format!("Order map of the {first}: speed × mesh order"),
+            format!("Waterfall of the {first} with the Campbell lines: speed × frequency"),
+        )
+    };
+    [
+        Spatial2DView::new(map)
             .with_origin(format!("{ORDERS}/map"))
             .into(),
-        Spatial2DView::new(format!(
-            "Waterfall of the {first} with the Campbell lines: speed × frequency"
-        ))
-        .with_origin(format!("{ORDERS}/waterfall"))
-        .into(),
-    ]);
-    let tracks: Vec<ContainerLike> = signals
+        Spatial2DView::new(waterfall)
+            .with_origin(format!("{ORDERS}/waterfall"))
+            .into(),
+    ]
+}
+
+/// The order tracks of each of `signals`.
+fn track_views(signals: &[String]) -> Vec<ContainerLike> {
+    signals
         .iter()
         .map(|s| {
             Spatial2DView::new(format!("Order tracks of the {}", signal_title(s)))
                 .with_origin(tracks_entity(s))
                 .into()
         })
-        .collect();
-    Vertical::new([maps.into(), Horizontal::new(tracks).into()])
-        .with_row_shares([3.0, 2.0])
-        .with_name("Orders")
-        .into()
+        .collect()
 }
 
 /// Window indices in order of rising speed.
