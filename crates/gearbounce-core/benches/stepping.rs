@@ -66,7 +66,10 @@ fn stepping(c: &mut Criterion) {
 /// The book kernel against the same 100,000 steps with real teeth: the
 /// tooth numbering alone, and with every error (pitch deviations of both
 /// gears and both runouts, as configs/pitch-errors.toml has them), side by
-/// side. The figures of the run are taken over its last 1,000 steps only
+/// side. The same errors a billion times smaller (femtometres) take the
+/// errors' code through the book's own motion, so that what the errors'
+/// arithmetic costs shows apart from what their different motion costs (a
+/// pair that bounces less touches more slices a step). The figures of the run are taken over its last 1,000 steps only
 /// (`run.settle_s`), so that the time is the march's: a run's bearing-force
 /// spectrum over a long stretch, proved from a few bins when the spectrum
 /// is clean and transformed whole when errors spread it, is timed apart
@@ -80,24 +83,27 @@ fn teeth_group(c: &mut Criterion, group: &str, settle: &[&str]) {
     let steady = [&["run.meshes=4000", "run.phase=exact"][..], settle].concat();
     let counted = [&steady[..], &["pinion.teeth=37", "wheel.teeth=59"]].concat();
     let zero_errors = [&counted[..], &["errors.pinion_runout_m=0"]].concat();
-    let errors = [
-        &counted[..],
-        &[
-            "errors.pinion_pitch_std_m=3e-6",
-            "errors.wheel_pitch_std_m=3e-6",
-            "errors.pinion_runout_m=10e-6",
-            "errors.wheel_runout_m=12e-6",
-            "errors.wheel_runout_phase_rad=1",
-            "errors.seed=1",
-        ],
-    ]
-    .concat();
+    // Both gears' pitch scatter and runout, in units of 10^-`power` m.
+    let errors_of = |power: u32| -> Vec<String> {
+        vec![
+            format!("errors.pinion_pitch_std_m=3e-{power}"),
+            format!("errors.wheel_pitch_std_m=3e-{power}"),
+            format!("errors.pinion_runout_m=10e-{power}"),
+            format!("errors.wheel_runout_m=12e-{power}"),
+            "errors.wheel_runout_phase_rad=1".to_string(),
+            "errors.seed=1".to_string(),
+        ]
+    };
+    let (real, femto) = (errors_of(6), errors_of(15));
+    let errors = with(&counted, &real);
+    let femto_errors = with(&counted, &femto);
     let mut g = c.benchmark_group(group);
     g.sample_size(20);
     for (name, overrides) in [
         ("book_kernel", &steady[..]),
         ("tooth_counts", &counted[..]),
         ("counts_and_zero_errors", &zero_errors[..]),
+        ("counts_and_femtometre_errors", &femto_errors[..]),
         ("counts_and_errors", &errors[..]),
     ] {
         let sim = book(overrides);
@@ -107,6 +113,14 @@ fn teeth_group(c: &mut Criterion, group: &str, settle: &[&str]) {
         });
     }
     g.finish();
+}
+
+/// `base` and then `extra`, as overrides.
+fn with<'a>(base: &[&'a str], extra: &'a [String]) -> Vec<&'a str> {
+    base.iter()
+        .copied()
+        .chain(extra.iter().map(String::as_str))
+        .collect()
 }
 
 /// The book sweep: 50 to 2000 Hz by 50 at 3 kN, book phase.
