@@ -326,13 +326,8 @@ fn merge_refuses_mixed_missing_duplicate_and_interrupted_shards() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("starts");
-    let begun = |d: &Path| {
-        std::fs::read_dir(d).is_ok_and(|mut es| {
-            es.any(|e| e.is_ok_and(|e| e.file_name().to_string_lossy().contains(".partial")))
-        })
-    };
     let since = std::time::Instant::now();
-    while !begun(&cut) {
+    while common::partial_files(&cut).is_empty() {
         assert!(
             since.elapsed() < std::time::Duration::from_secs(120),
             "the shard began no file in two minutes"

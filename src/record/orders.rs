@@ -78,15 +78,15 @@ pub(crate) fn tabbed_view(signals: &[String]) -> ContainerLike {
 /// The order map and the waterfall of the first of `signals`; `short`:
 /// titles short enough for a row of tabs.
 fn map_views(signals: &[String], short: bool) -> [ContainerLike; 2] {
-    let first = signals
-        .first()
-        .map_or("the signal".to_string(), |s| signal_title(s));
     let (map, waterfall) = if short {
         (
             "Order map: speed × mesh order".to_string(),
             "Waterfall with the Campbell lines".to_string(),
         )
     } else {
+        let first = signals
+            .first()
+            .map_or("the signal".to_string(), |s| signal_title(s));
         (
             format!("Order map of the {first}: speed × mesh order"),
             format!("Waterfall of the {first} with the Campbell lines: speed × frequency"),

@@ -69,7 +69,8 @@ fn stepping(c: &mut Criterion) {
 /// side. The same errors a billion times smaller (femtometres) take the
 /// errors' code through the book's own motion, so that what the errors'
 /// arithmetic costs shows apart from what their different motion costs (a
-/// pair that bounces less touches more slices a step). The figures of the run are taken over its last 1,000 steps only
+/// pair that stays in contact longer touches more slices a step). The
+/// figures of the run are taken over its last 1,000 steps only
 /// (`run.settle_s`), so that the time is the march's: a run's bearing-force
 /// spectrum over a long stretch, proved from a few bins when the spectrum
 /// is clean and transformed whole when errors spread it, is timed apart
