@@ -412,6 +412,31 @@ impl ContactModel {
         }
     }
 
+    /// Every slice's clearance `relief − shift` (m, line-major like the
+    /// relief pattern) from a relief pattern, for the drive flanks
+    /// (`back` false: the shift is the misalignment term) or the back
+    /// flanks (`back` true: their misalignment term): the slice touches
+    /// when its line's pitch interference exceeds it. Tabulated with the
+    /// relief, it spares the evaluation with tooth errors one operation per
+    /// slice and line.
+    pub fn clearance_pattern(&self, relief_m: &[f64], back: bool, clearance_m: &mut [f64]) {
+        let shift_m = if back {
+            &self.back_misalignment_shift_m
+        } else {
+            &self.misalignment_shift_m
+        };
+        let s = self.slices;
+        for (row, out) in relief_m
+            .chunks_exact(s)
+            .zip(clearance_m.chunks_exact_mut(s))
+            .take(self.lines)
+        {
+            for ((c, &r), &m) in out.iter_mut().zip(row).zip(shift_m) {
+                *c = r - m;
+            }
+        }
+    }
+
     /// The drive-flank contact from the pitch-point interference `ccp_m`
     /// (m), the relative velocity `ccpv_m_per_s` (m/s, positive closing)
     /// and the relief pattern and line gaps of
@@ -459,7 +484,7 @@ impl ContactModel {
         let mis = &self.misalignment_shift_m;
         match interference_m {
             Some(out) if out.len() >= self.lines * self.slices => self
-                .evaluate_lanes_with::<true, true, false>(
+                .evaluate_lanes_with::<true, true, false, false>(
                     ccp_m,
                     damping,
                     mis,
@@ -469,7 +494,7 @@ impl ContactModel {
                     &mut [],
                     out,
                 ),
-            _ => self.evaluate_lanes_with::<false, true, false>(
+            _ => self.evaluate_lanes_with::<false, true, false, false>(
                 ccp_m,
                 damping,
                 mis,
@@ -632,7 +657,7 @@ impl ContactModel {
         line_gap_m: &[f64],
         out: &mut [f64],
     ) -> ContactForce {
-        self.evaluate_lanes_with::<STORE, false, false>(
+        self.evaluate_lanes_with::<STORE, false, false, false>(
             pitch_m,
             damping_m,
             misalignment_m,
@@ -651,11 +676,22 @@ impl ContactModel {
     /// order, so that zero offsets give the same bits as none; and, when
     /// `LINES`, the force each line carries written to `line_force_n` (N,
     /// one per line; the total is summed as always, by slice, apart from
-    /// these).
+    /// these). With `CLEAR` (and `TEETH`), `relief_m` holds the clearance
+    /// pattern of [`ContactModel::clearance_pattern`] instead of the relief
+    /// (`misalignment_m` is then not read), and each slice's interference
+    /// is its line's pitch interference less its clearance,
+    /// `(pitch_m + offsets_m[j]) − (r_ij − m_i)`: one operation a slice
+    /// fewer, and the same value to rounding (not the same bits as the
+    /// other forms, so it is kept for errors that are not all zero).
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // indexed lane loops vectorise here
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn evaluate_lanes_with<const STORE: bool, const TEETH: bool, const LINES: bool>(
+    pub(crate) fn evaluate_lanes_with<
+        const STORE: bool,
+        const TEETH: bool,
+        const LINES: bool,
+        const CLEAR: bool,
+    >(
         &self,
         pitch_m: f64,
         damping_m: f64,
@@ -691,7 +727,12 @@ impl ContactModel {
         let groups = s / 4;
         for g in 0..groups {
             let first = 4 * g;
-            let mis = quad(misalignment_m, first);
+            // (The clearances hold the misalignment already.)
+            let mis = if CLEAR {
+                [0.0; 4]
+            } else {
+                quad(misalignment_m, first)
+            };
             let mut pitch = [0.0; 4];
             if !TEETH {
                 for l in 0..4 {
@@ -700,7 +741,9 @@ impl ContactModel {
             }
             let mut column = [0.0f64; 4];
             for (&j, &line_pitch) in active.iter().zip(active_pitch) {
-                if TEETH {
+                if CLEAR {
+                    pitch = [line_pitch; 4];
+                } else if TEETH {
                     for l in 0..4 {
                         pitch[l] = line_pitch + mis[l];
                     }
@@ -735,7 +778,11 @@ impl ContactModel {
             let mut column = 0.0;
             for (&j, &teeth_pitch) in active.iter().zip(active_pitch) {
                 let line_pitch = if TEETH { teeth_pitch } else { pitch_m };
-                let delta = line_pitch + misalignment_m[i] - relief_m[j * s + i];
+                let delta = if CLEAR {
+                    line_pitch - relief_m[j * s + i]
+                } else {
+                    line_pitch + misalignment_m[i] - relief_m[j * s + i]
+                };
                 if delta > 0.0 {
                     column += delta + damping_m;
                     count += 1;
@@ -923,6 +970,86 @@ mod tests {
                 let want = total * model.tooth_stiffness_n_per_m2 * model.slice_width_m;
                 assert_eq!(f.force_n.to_bits(), want.to_bits(), "{position} {ccp}");
                 assert_eq!(f.slices_in_contact, count);
+            }
+        }
+    }
+
+    /// The evaluation from clearances (the march with tooth errors) is the
+    /// book's sum with each line's pitch error added to its slices, to
+    /// rounding, for either flank, and stores the same interferences.
+    #[test]
+    fn the_clearance_form_is_the_sum_with_each_lines_error() {
+        let overrides: Vec<crate::config::Override> =
+            ["mesh.misalignment_m=12e-6", "mesh.backlash_m=1e-4"]
+                .iter()
+                .map(|o| o.parse().expect("override"))
+                .collect();
+        let design = crate::config::parse(
+            include_str!("../../../../configs/smith-helical.toml"),
+            "smith-helical.toml",
+            &overrides,
+        )
+        .expect("the book's config");
+        let model = ContactModel::new(design.mesh());
+        let (s, l) = (model.slices, model.lines);
+        let (mut relief, mut gap) = (vec![0.0; s * l], vec![0.0; l]);
+        let (mut clear, mut stored) = (vec![0.0; s * l], vec![0.0; s * l]);
+        let offsets = [3e-6, -2e-6, 0.0, 7e-6];
+        let ccpv = 0.01;
+        for back in [false, true] {
+            let mis = if back {
+                &model.back_misalignment_shift_m
+            } else {
+                &model.misalignment_shift_m
+            };
+            for position in [1.0, 7.0, 19.0] {
+                model.relief_pattern(model.mesh_shift_m(position, 25.0), &mut relief, &mut gap);
+                model.clearance_pattern(&relief, back, &mut clear);
+                let gaps: Vec<f64> = (0..l)
+                    .map(|j| {
+                        (0..s)
+                            .map(|i| relief[j * s + i] - mis[i])
+                            .fold(f64::INFINITY, f64::min)
+                    })
+                    .collect();
+                for ccp in [-3e-6, 2e-6, 9e-6, 2.5e-5] {
+                    let (mut total, mut count, mut deepest) = (0.0, 0, f64::NEG_INFINITY);
+                    let damping = model.damping_shift_m(ccpv);
+                    for i in 0..s {
+                        for j in 0..l {
+                            let d = ccp + offsets[j] + mis[i] - relief[j * s + i];
+                            deepest = deepest.max(d);
+                            if d > 0.0 {
+                                total += d + damping;
+                                count += 1;
+                            }
+                        }
+                    }
+                    let want = total * model.tooth_stiffness_n_per_m2 * model.slice_width_m;
+                    let f = model.evaluate_lanes_with::<true, true, false, true>(
+                        ccp,
+                        damping,
+                        &[],
+                        &clear,
+                        &gaps,
+                        &offsets,
+                        &mut [],
+                        &mut stored,
+                    );
+                    let what = format!("back {back}, position {position}, ccp {ccp}");
+                    assert!(
+                        (f.force_n - want).abs() <= 1e-9 * want.abs().max(1.0),
+                        "{what}: {f:?}, {want}"
+                    );
+                    assert_eq!(f.slices_in_contact, count, "{what}");
+                    assert!((f.max_interference_m - deepest).abs() < 1e-18, "{what}");
+                    for j in 0..l {
+                        for i in 0..s {
+                            let d = ccp + offsets[j] + mis[i] - relief[j * s + i];
+                            assert!((stored[j * s + i] - d).abs() < 1e-18, "{what}");
+                        }
+                    }
+                }
             }
         }
     }

@@ -36,6 +36,11 @@
 //!   − m_i − b − r_ij − e_j`;
 //! - the contact damping stays on the bodies' approach velocity, as in the
 //!   book: an error's rate of change enters through the stiffness only.
+//!
+//! The march evaluates `δ_ij` as `(ccp + r + e_j) − (r_ij − m_i)`, the
+//! line's pitch interference less the slice's clearance tabulated with the
+//! relief (the same value to rounding, one operation a slice fewer); errors
+//! that are all zero march as none, to the bit.
 
 use serde::{Deserialize, Serialize};
 
@@ -200,6 +205,17 @@ impl ToothMesh {
     pub fn wheel_runout_m(&self, cycle: u64, fraction: f64) -> f64 {
         self.errors.as_ref().map_or(0.0, |e| {
             one_runout(self.teeth.wheel(), e.wheel_runout, cycle, fraction)
+        })
+    }
+
+    /// Whether every error is zero (or the design has none): the march is
+    /// then the errorless one, to the bit.
+    pub fn errors_are_zero(&self) -> bool {
+        self.errors.as_ref().is_none_or(|e| {
+            e.pinion_runout.0 == 0.0
+                && e.wheel_runout.0 == 0.0
+                && e.pinion_pitch_m.iter().all(|&v| v == 0.0)
+                && e.wheel_pitch_m.iter().all(|&v| v == 0.0)
         })
     }
 

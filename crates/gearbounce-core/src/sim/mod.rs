@@ -97,9 +97,9 @@ pub struct Simulation {
     clock: MeshClock,
     /// The numbered teeth and their errors, when the design counts teeth.
     teeth: Option<ToothMesh>,
-    /// Each gear's runout over its revolution, tabulated per whole-step
-    /// position (pinion, wheel), when the steps per mesh are whole.
-    runout_table: Option<(Vec<f64>, Vec<f64>)>,
+    /// Both gears' runout tabulated per whole-step position, when the
+    /// steps per mesh are whole.
+    runout_table: Option<RunoutTable>,
     /// The mesh frequency simulated at the start (Hz).
     start_frequency_hz: f64,
 }
@@ -164,9 +164,13 @@ struct CycleTeeth {
     /// The pairs on the pitch line in the first and second half of the
     /// cycle.
     pitch_pairs: [ToothPair; 2],
+    /// The lines those pairs are on (from the first cycle entered).
+    pitch_lines: [usize; 2],
     /// Both gears' runout at each whole-step position of the cycle (m),
-    /// from their tables (empty without them).
+    /// summed from each gear's table (empty without them).
     runout_row_m: Vec<f64>,
+    /// Where the cycle's row starts in a hunting-period runout table.
+    runout_at: usize,
 }
 
 impl CycleTeeth {
@@ -182,27 +186,33 @@ impl CycleTeeth {
             line_err_m: [0.0; LINES],
             back_line_err_m: [0.0; LINES],
             pitch_pairs: [none; 2],
+            pitch_lines: [0; 2],
             runout_row_m: vec![0.0; runout_positions],
+            runout_at: 0,
         }
     }
 
     /// Moves on to mesh cycle `cycle` of the first `lines` lines of `t`,
-    /// with the runout row summed from `runout_table` (each gear's runout
-    /// per whole-step position of its revolution) when it is given.
+    /// with the cycle's runout from `runout_table` when it is given: its
+    /// place in a hunting period's table, or its row summed from each
+    /// gear's.
     #[inline(never)]
     fn enter(
         &mut self,
         t: &ToothMesh,
         cycle: u64,
         lines: usize,
-        runout_table: Option<&(Vec<f64>, Vec<f64>)>,
+        runout_table: Option<&RunoutTable>,
     ) {
         let lines = lines.clamp(1, LINES);
-        if self.cycle != u64::MAX && cycle == self.cycle + 1 {
+        let next = self.cycle != u64::MAX && cycle == self.cycle + 1;
+        if next {
             // The next cycle: every pair moves on a line and the next pair
-            // enters on the first.
-            self.line_pairs.copy_within(0..lines - 1, 1);
-            self.line_err_m.copy_within(0..lines - 1, 1);
+            // enters on the first (a few values, moved one by one).
+            for j in (1..lines).rev() {
+                self.line_pairs[j] = self.line_pairs[j - 1];
+                self.line_err_m[j] = self.line_err_m[j - 1];
+            }
             self.line_pairs[0] = t.next_pair(self.line_pairs[0]);
             self.line_err_m[0] = t.pitch_deviation_m(self.line_pairs[0]);
         } else {
@@ -210,6 +220,7 @@ impl CycleTeeth {
             for (j, p) in self.line_pairs.iter_mut().enumerate().take(lines) {
                 *p = t.pair_on_line(cycle, j);
             }
+            self.pitch_lines = t.pitch_lines().map(|j| j.min(lines - 1));
         }
         for (b, e) in self
             .back_line_err_m
@@ -219,9 +230,18 @@ impl CycleTeeth {
         {
             *b = -e;
         }
-        let [first, second] = t.pitch_lines();
+        let [first, second] = self.pitch_lines;
         self.pitch_pairs = [self.line_pairs[first], self.line_pairs[second]];
-        if let Some((pinion, wheel)) = runout_table {
+        if let Some(RunoutTable::Hunting { both_m, positions }) = runout_table {
+            let per = *positions;
+            let at = self.runout_at + per;
+            self.runout_at = match (next, at < both_m.len()) {
+                (true, true) => at,
+                (true, false) => 0,
+                (false, _) => (cycle % t.teeth().hunting_meshes().max(1)) as usize * per,
+            };
+        }
+        if let Some(RunoutTable::PerGear { pinion, wheel }) = runout_table {
             let per = self.runout_row_m.len();
             let a = (cycle % u64::from(t.teeth().pinion())) as usize * per;
             let b = (cycle % u64::from(t.teeth().wheel())) as usize * per;
@@ -238,6 +258,37 @@ impl CycleTeeth {
 /// Largest runout table built per gear (entries).
 const MAX_RUNOUT_TABLE: usize = 1 << 20;
 
+/// Largest runout table built over a hunting period (entries), 4 MB; it is
+/// built only for a run of at least that many steps, or fewer than
+/// [`SMALL_HUNTING_TABLE`].
+const MAX_HUNTING_TABLE: usize = 1 << 19;
+
+/// A hunting-period table this small is built for any run.
+const SMALL_HUNTING_TABLE: usize = 1 << 14;
+
+/// Both gears' runout at every whole-step position (m), exactly as
+/// [`ToothMesh::pinion_runout_m`] plus [`ToothMesh::wheel_runout_m`] give
+/// it (the pinion's term first).
+#[derive(Debug, Clone)]
+enum RunoutTable {
+    /// Both summed over a hunting period of lcm(Z1, Z2) meshes (`positions`
+    /// per mesh): a cycle's row is read in place.
+    Hunting {
+        /// The sum per position, cycle by cycle (m).
+        both_m: Vec<f64>,
+        /// Whole-step positions per mesh.
+        positions: usize,
+    },
+    /// Each gear over its own revolution (`Z·P` entries, the cycle taken
+    /// modulo `Z`): a cycle's row is summed from the two as it enters.
+    PerGear {
+        /// The pinion's runout (m).
+        pinion: Vec<f64>,
+        /// The wheel's runout (m).
+        wheel: Vec<f64>,
+    },
+}
+
 /// Relief and line gaps tabulated for each whole-step mesh position.
 #[derive(Debug, Clone)]
 struct ReliefTable {
@@ -248,6 +299,13 @@ struct ReliefTable {
     /// Smallest relief + misalignment per position and line (m): the back
     /// flanks' gaps (empty without backlash).
     back_line_gap_m: Vec<f64>,
+    /// Each slice's clearance `relief − misalignment` per position, laid
+    /// out as `relief_m` (m), for the march with tooth errors (empty
+    /// without them).
+    clearance_m: Vec<f64>,
+    /// The back flanks' clearances, `relief + misalignment` (m; empty
+    /// without backlash or without tooth errors).
+    back_clearance_m: Vec<f64>,
     /// Values per position in `relief_m`.
     per_position: usize,
     /// Lines per position in `line_gap_m`.
@@ -262,10 +320,15 @@ struct Pattern<'a> {
     relief_m: &'a [f64],
     line_gap_m: &'a [f64],
     back_line_gap_m: &'a [f64],
+    /// The drive and back flanks' clearances (empty where not wanted).
+    clearance_m: &'a [f64],
+    back_clearance_m: &'a [f64],
 }
 
 impl ReliefTable {
-    fn new(contact: &ContactModel, steps_per_mesh: f64) -> Option<ReliefTable> {
+    /// The table for each whole-step position, with the clearances too
+    /// when `clearances` (a march with tooth errors).
+    fn new(contact: &ContactModel, steps_per_mesh: f64, clearances: bool) -> Option<ReliefTable> {
         let per_position = contact.slices() * contact.lines();
         if steps_per_mesh.fract() != 0.0
             || steps_per_mesh * per_position as f64 > MAX_RELIEF_TABLE as f64
@@ -286,10 +349,32 @@ impl ReliefTable {
                 contact.back_line_gaps(relief, &mut back_line_gap_m[p * lines..(p + 1) * lines]);
             }
         }
+        let clearance = |back_flank: bool| {
+            let mut c = vec![0.0; relief_m.len()];
+            for (r, out) in relief_m
+                .chunks_exact(per_position)
+                .zip(c.chunks_exact_mut(per_position))
+            {
+                contact.clearance_pattern(r, back_flank, out);
+            }
+            c
+        };
+        let clearance_m = if clearances {
+            clearance(false)
+        } else {
+            Vec::new()
+        };
+        let back_clearance_m = if clearances && back {
+            clearance(true)
+        } else {
+            Vec::new()
+        };
         Some(ReliefTable {
             relief_m,
             line_gap_m,
             back_line_gap_m,
+            clearance_m,
+            back_clearance_m,
             per_position,
             lines,
         })
@@ -305,20 +390,23 @@ impl ReliefTable {
     #[inline]
     fn at_index(&self, p: usize) -> Pattern<'_> {
         let lines = p * self.lines..(p + 1) * self.lines;
+        let values = p * self.per_position..(p + 1) * self.per_position;
         Pattern {
-            relief_m: &self.relief_m[p * self.per_position..(p + 1) * self.per_position],
+            relief_m: &self.relief_m[values.clone()],
             line_gap_m: &self.line_gap_m[lines.clone()],
             back_line_gap_m: self.back_line_gap_m.get(lines).unwrap_or(&[]),
+            clearance_m: self.clearance_m.get(values.clone()).unwrap_or(&[]),
+            back_clearance_m: self.back_clearance_m.get(values).unwrap_or(&[]),
         }
     }
 }
 
-/// Each gear's runout at every whole-step position of its revolution
-/// (`Z·P` entries, the cycle taken modulo `Z`), exactly as
-/// [`ToothMesh::pinion_runout_m`] and [`ToothMesh::wheel_runout_m`] give
-/// them; `None` when there is no runout, the steps per mesh are not whole
-/// or a table would be too large.
-fn runout_table(teeth: &ToothMesh, steps_per_mesh: f64) -> Option<(Vec<f64>, Vec<f64>)> {
+/// Both gears' runout per whole-step position for a run of `steps` steps:
+/// over a hunting period when that table is small enough (or the run long
+/// enough), else each gear's over its revolution; `None` when there is no
+/// runout, the steps per mesh are not whole or a gear's table would be too
+/// large.
+fn runout_table(teeth: &ToothMesh, steps_per_mesh: f64, steps: u64) -> Option<RunoutTable> {
     if teeth.runout_is_zero() || steps_per_mesh.fract() != 0.0 {
         return None;
     }
@@ -333,10 +421,37 @@ fn runout_table(teeth: &ToothMesh, steps_per_mesh: f64) -> Option<(Vec<f64>, Vec
             .map(|i| f((i / p) as u64, ((i % p) + 1) as f64 / steps_per_mesh))
             .collect()
     };
-    Some((
-        fill(z1, &|c, u| teeth.pinion_runout_m(c, u)),
-        fill(z2, &|c, u| teeth.wheel_runout_m(c, u)),
-    ))
+    let pinion = fill(z1, &|c, u| teeth.pinion_runout_m(c, u));
+    let wheel = fill(z2, &|c, u| teeth.wheel_runout_m(c, u));
+    let hunting = usize::try_from(t.hunting_meshes())
+        .ok()
+        .and_then(|h| h.checked_mul(p))
+        .filter(|&n| {
+            n <= MAX_HUNTING_TABLE
+                && (n <= SMALL_HUNTING_TABLE || u64::try_from(n).is_ok_and(|n| n <= steps))
+        });
+    Some(match hunting {
+        Some(n) => {
+            // Cycle by cycle, each gear's row in turn (its revolution
+            // repeating).
+            let mut both_m = Vec::with_capacity(n);
+            let (mut rows1, mut rows2) = (
+                pinion.chunks_exact(p).cycle(),
+                wheel.chunks_exact(p).cycle(),
+            );
+            while both_m.len() < n {
+                let (Some(r1), Some(r2)) = (rows1.next(), rows2.next()) else {
+                    break;
+                };
+                both_m.extend(r1.iter().zip(r2).map(|(a, b)| a + b));
+            }
+            RunoutTable::Hunting {
+                both_m,
+                positions: p,
+            }
+        }
+        None => RunoutTable::PerGear { pinion, wheel },
+    })
 }
 
 impl Simulation {
@@ -345,10 +460,13 @@ impl Simulation {
         let contact = ContactModel::new(design.mesh());
         let steps_per_mesh = design.steps_per_mesh();
         let teeth = ToothMesh::new(design, &contact);
-        let runout_table = teeth.as_ref().and_then(|t| runout_table(t, steps_per_mesh));
+        let runout_table = teeth
+            .as_ref()
+            .and_then(|t| runout_table(t, steps_per_mesh, design.total_steps()));
+        let errors = teeth.as_ref().is_some_and(|t| !t.errors_are_zero());
         Simulation {
             pair: Pair::new(design),
-            relief_table: ReliefTable::new(&contact, steps_per_mesh),
+            relief_table: ReliefTable::new(&contact, steps_per_mesh, errors),
             contact,
             steps_per_mesh,
             total_steps: design.total_steps(),
@@ -579,7 +697,9 @@ impl Simulation {
     ) -> Result<RunOutcome, SimError> {
         let ramp = matches!(self.clock, MeshClock::Ramp { .. });
         let (s, f) = (start, first_step);
-        match (self.teeth.as_ref().map(ToothMesh::has_errors), ramp) {
+        // Errors that are all zero march as none: the same bits.
+        let errors = |t: &ToothMesh| !t.errors_are_zero();
+        match (self.teeth.as_ref().map(errors), ramp) {
             (None, false) => self.march_with::<false, false, false, O>(s, f, observer, stop),
             (Some(false), false) => self.march_with::<true, false, false, O>(s, f, observer, stop),
             (Some(true), false) => self.march_with::<true, true, false, O>(s, f, observer, stop),
@@ -625,6 +745,17 @@ impl Simulation {
             0.0;
             if back.is_some() {
                 info.contact_lines
+            } else {
+                0
+            }
+        ];
+        // With tooth errors the evaluation reads each slice's clearance.
+        let errors_on = TEETH && ERRORS;
+        let mut clearance_buf = vec![0.0; if errors_on { values } else { 0 }];
+        let mut back_clearance_buf = vec![
+            0.0;
+            if errors_on && back.is_some() {
+                values
             } else {
                 0
             }
@@ -676,7 +807,6 @@ impl Simulation {
         // With numbered teeth the evaluation adds each line's pitch error
         // (zeros without errors: the same bits) and gives each line's force.
         let teeth_on = teeth.is_some();
-        let errors_on = TEETH && ERRORS;
         let runout_on = errors_on && teeth.is_some_and(|t| !t.runout_is_zero());
         // Each line's force, for each tooth's largest load, when asked.
         let line_loads = teeth_on && observer.wants_tooth_analysis();
@@ -689,7 +819,8 @@ impl Simulation {
         let p_steps = self.steps_per_mesh;
         // The numbered pairs on the lines, their pitch errors and both
         // gears' runout through the cycle, moved on once per cycle.
-        let runout_positions = if runout_on {
+        let per_gear = matches!(self.runout_table, Some(RunoutTable::PerGear { .. }));
+        let runout_positions = if runout_on && per_gear {
             p_steps.max(1.0) as usize
         } else {
             0
@@ -709,9 +840,19 @@ impl Simulation {
             // On a steady clock of whole steps per mesh the position counts
             // up by one a step within a cycle: its index is kept, not
             // converted from the position each step.
+            // A new cycle moves the numbered pairs on (with their pitch
+            // errors and both shafts' runout through the cycle).
             if cycle != index_cycle {
                 index_cycle = cycle;
                 position_index = (position as usize).saturating_sub(1);
+                if let Some(t) = teeth {
+                    if line_loads && track.cycle != u64::MAX {
+                        summarizer.tooth_peaks(&track.line_pairs[..lines], &line_peak[..lines]);
+                        line_peak = [0.0; crate::config::MAX_CONTACT_LINES as usize];
+                    }
+                    let table = self.runout_table.as_ref().filter(|_| runout_on && steady);
+                    track.enter(t, cycle, lines, table);
+                }
             } else {
                 position_index += 1;
             }
@@ -723,29 +864,31 @@ impl Simulation {
                     if back.is_some() {
                         c.back_line_gaps(&relief_buf, &mut back_gap_buf);
                     }
+                    if errors_on {
+                        c.clearance_pattern(&relief_buf, false, &mut clearance_buf);
+                        if back.is_some() {
+                            c.clearance_pattern(&relief_buf, true, &mut back_clearance_buf);
+                        }
+                    }
                     Pattern {
                         relief_m: &relief_buf,
                         line_gap_m: &gap_buf,
                         back_line_gap_m: &back_gap_buf,
+                        clearance_m: &clearance_buf,
+                        back_clearance_m: &back_clearance_buf,
                     }
                 }
             };
-            // Tooth errors: each line's pair's pitch deviation (once per
-            // cycle) and both shafts' runout (tabulated when it can be).
+            // Both shafts' runout (tabulated when it can be).
             let mut pitch = ccp;
-            if let Some(t) = teeth {
-                if cycle != track.cycle {
-                    if line_loads && track.cycle != u64::MAX {
-                        summarizer.tooth_peaks(&track.line_pairs[..lines], &line_peak[..lines]);
-                        line_peak = [0.0; crate::config::MAX_CONTACT_LINES as usize];
-                    }
-                    let table = self.runout_table.as_ref().filter(|_| runout_on && steady);
-                    track.enter(t, cycle, lines, table);
-                }
-            }
             if let (true, Some(t)) = (runout_on, teeth) {
                 let runout = match &self.runout_table {
-                    Some(_) if steady => track.runout_row_m[position_index],
+                    Some(RunoutTable::Hunting { both_m, .. }) if steady => {
+                        both_m[track.runout_at + position_index]
+                    }
+                    Some(RunoutTable::PerGear { .. }) if steady => {
+                        track.runout_row_m[position_index]
+                    }
                     _ => t.runout_m(cycle, position / p_steps),
                 };
                 pitch = ccp + runout;
@@ -753,8 +896,11 @@ impl Simulation {
             let damping = c.damping_shift_m(ccpv);
             let mis = &c.misalignment_shift_m();
             let (relief, gap) = (step_pattern.relief_m, step_pattern.line_gap_m);
+            let clear = step_pattern.clearance_m;
             let offsets = &track.line_err_m[..lines];
             let lf = &mut line_force[..lines];
+            // Without errors the offsets are zeros (the book's bits); with
+            // them the evaluation takes each slice's clearance.
             let contact = match (want_pattern, errors_on, line_loads) {
                 (true, false, false) => {
                     c.evaluate_lanes::<true>(pitch, damping, mis, relief, gap, &mut pattern)
@@ -762,27 +908,27 @@ impl Simulation {
                 (false, false, false) => {
                     c.evaluate_lanes::<false>(pitch, damping, mis, relief, gap, &mut [])
                 }
-                (true, true, false) => c.evaluate_lanes_with::<true, true, false>(
+                (true, true, false) => c.evaluate_lanes_with::<true, true, false, true>(
                     pitch,
                     damping,
                     mis,
-                    relief,
+                    clear,
                     gap,
                     offsets,
                     &mut [],
                     &mut pattern,
                 ),
-                (false, true, false) => c.evaluate_lanes_with::<false, true, false>(
+                (false, true, false) => c.evaluate_lanes_with::<false, true, false, true>(
                     pitch,
                     damping,
                     mis,
-                    relief,
+                    clear,
                     gap,
                     offsets,
                     &mut [],
                     &mut [],
                 ),
-                (true, _, true) => c.evaluate_lanes_with::<true, true, true>(
+                (true, false, true) => c.evaluate_lanes_with::<true, true, true, false>(
                     pitch,
                     damping,
                     mis,
@@ -792,11 +938,31 @@ impl Simulation {
                     lf,
                     &mut pattern,
                 ),
-                (false, _, true) => c.evaluate_lanes_with::<false, true, true>(
+                (false, false, true) => c.evaluate_lanes_with::<false, true, true, false>(
                     pitch,
                     damping,
                     mis,
                     relief,
+                    gap,
+                    offsets,
+                    lf,
+                    &mut [],
+                ),
+                (true, true, true) => c.evaluate_lanes_with::<true, true, true, true>(
+                    pitch,
+                    damping,
+                    mis,
+                    clear,
+                    gap,
+                    offsets,
+                    lf,
+                    &mut pattern,
+                ),
+                (false, true, true) => c.evaluate_lanes_with::<false, true, true, true>(
+                    pitch,
+                    damping,
+                    mis,
+                    clear,
                     gap,
                     offsets,
                     lf,
@@ -824,21 +990,21 @@ impl Simulation {
                         (false, false) => {
                             c.evaluate_lanes::<false>(bp, damping, mis, relief, gap, &mut [])
                         }
-                        (true, true) => c.evaluate_lanes_with::<true, true, false>(
+                        (true, true) => c.evaluate_lanes_with::<true, true, false, true>(
                             bp,
                             damping,
                             mis,
-                            relief,
+                            step_pattern.back_clearance_m,
                             gap,
                             back_offsets,
                             &mut [],
                             &mut back_pattern,
                         ),
-                        (false, true) => c.evaluate_lanes_with::<false, true, false>(
+                        (false, true) => c.evaluate_lanes_with::<false, true, false, true>(
                             bp,
                             damping,
                             mis,
-                            relief,
+                            step_pattern.back_clearance_m,
                             gap,
                             back_offsets,
                             &mut [],
@@ -982,5 +1148,74 @@ impl Simulation {
             final_state: state,
             summary,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each step's runout as the march reads it from `table`, entering
+    /// the cycles in `cycles` in turn, for each whole-step position.
+    fn runout_read(t: &ToothMesh, table: &RunoutTable, p: usize, cycles: &[u64]) -> Vec<f64> {
+        let per_gear = matches!(table, RunoutTable::PerGear { .. });
+        let mut track = CycleTeeth::new(if per_gear { p } else { 0 });
+        let mut out = Vec::new();
+        for &cycle in cycles {
+            track.enter(t, cycle, 4, Some(table));
+            for k in 0..p {
+                out.push(match table {
+                    RunoutTable::Hunting { both_m, .. } => both_m[track.runout_at + k],
+                    RunoutTable::PerGear { .. } => track.runout_row_m[k],
+                });
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn both_runout_tables_give_the_runout_of_every_step_to_the_bit() {
+        let overrides: Vec<crate::config::Override> = [
+            "pinion.teeth=37",
+            "wheel.teeth=59",
+            "run.phase=exact",
+            "errors.pinion_runout_m=10e-6",
+            "errors.wheel_runout_m=12e-6",
+            "errors.wheel_runout_phase_rad=1",
+        ]
+        .iter()
+        .map(|o| o.parse().expect("override"))
+        .collect();
+        let design = crate::config::parse(
+            include_str!("../../../../configs/smith-helical.toml"),
+            "smith-helical.toml",
+            &overrides,
+        )
+        .expect("design");
+        let t = ToothMesh::new(&design, &ContactModel::new(design.mesh())).expect("teeth");
+        let steps_per_mesh = design.steps_per_mesh();
+        let p = steps_per_mesh as usize;
+        // A long run tabulates the hunting period; a short one each gear.
+        let long = runout_table(&t, steps_per_mesh, u64::MAX).expect("table");
+        let short = runout_table(&t, steps_per_mesh, 0).expect("table");
+        assert!(matches!(long, RunoutTable::Hunting { .. }));
+        assert!(matches!(short, RunoutTable::PerGear { .. }));
+        // Cycle after cycle past the end of a hunting period (2183 meshes),
+        // then jumps forward and back.
+        let mut cycles: Vec<u64> = (0..2300).collect();
+        cycles.extend([5000, 5001, 5002, 17, 18, 4365, 4366, 4367]);
+        let want: Vec<u64> = cycles
+            .iter()
+            .flat_map(|&c| (1..=p).map(move |k| (c, k as f64 / steps_per_mesh)))
+            .map(|(c, u)| t.runout_m(c, u).to_bits())
+            .collect();
+        for table in [&long, &short] {
+            let got: Vec<u64> = runout_read(&t, table, p, &cycles)
+                .iter()
+                .map(|r| r.to_bits())
+                .collect();
+            assert_eq!(got.len(), want.len());
+            assert!(got == want, "a runout differs from the gears' sum");
+        }
     }
 }
