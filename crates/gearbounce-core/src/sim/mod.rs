@@ -879,8 +879,12 @@ impl Simulation {
                     }
                 }
             };
-            // Both shafts' runout (tabulated when it can be).
+            // Both shafts' runout (tabulated when it can be): the clearance
+            // form adds it to each line's error before the state's `ccp`
+            // (its chain from one step to the next as short as the book's);
+            // `pitch`, the pitch interference with it, names the pairs.
             let mut pitch = ccp;
+            let mut runout_m = 0.0;
             if let (true, Some(t)) = (runout_on, teeth) {
                 let runout = match &self.runout_table {
                     Some(RunoutTable::Hunting { both_m, .. }) if steady => {
@@ -892,6 +896,7 @@ impl Simulation {
                     _ => t.runout_m(cycle, position / p_steps),
                 };
                 pitch = ccp + runout;
+                runout_m = runout;
             }
             let damping = c.damping_shift_m(ccpv);
             let mis = &c.misalignment_shift_m();
@@ -909,7 +914,8 @@ impl Simulation {
                     c.evaluate_lanes::<false>(pitch, damping, mis, relief, gap, &mut [])
                 }
                 (true, true, false) => c.evaluate_lanes_with::<true, true, false, true>(
-                    pitch,
+                    ccp,
+                    runout_m,
                     damping,
                     mis,
                     clear,
@@ -919,7 +925,8 @@ impl Simulation {
                     &mut pattern,
                 ),
                 (false, true, false) => c.evaluate_lanes_with::<false, true, false, true>(
-                    pitch,
+                    ccp,
+                    runout_m,
                     damping,
                     mis,
                     clear,
@@ -930,6 +937,7 @@ impl Simulation {
                 ),
                 (true, false, true) => c.evaluate_lanes_with::<true, true, true, false>(
                     pitch,
+                    0.0,
                     damping,
                     mis,
                     relief,
@@ -940,6 +948,7 @@ impl Simulation {
                 ),
                 (false, false, true) => c.evaluate_lanes_with::<false, true, true, false>(
                     pitch,
+                    0.0,
                     damping,
                     mis,
                     relief,
@@ -949,7 +958,8 @@ impl Simulation {
                     &mut [],
                 ),
                 (true, true, true) => c.evaluate_lanes_with::<true, true, true, true>(
-                    pitch,
+                    ccp,
+                    runout_m,
                     damping,
                     mis,
                     clear,
@@ -959,7 +969,8 @@ impl Simulation {
                     &mut pattern,
                 ),
                 (false, true, true) => c.evaluate_lanes_with::<false, true, true, true>(
-                    pitch,
+                    ccp,
+                    runout_m,
                     damping,
                     mis,
                     clear,
@@ -972,9 +983,8 @@ impl Simulation {
             // The back flanks, only in a design with backlash.
             let back_offsets = &track.back_line_err_m[..lines];
             let back_pitch = back.map(|b| -pitch - b);
-            let (back_contact, force_n) = match back_pitch {
-                None => (ContactForce::default(), contact.force_n),
-                Some(bp) => {
+            let (back_contact, force_n) = match (back, back_pitch) {
+                (Some(b), Some(bp)) => {
                     let damping = c.damping_shift_m(-ccpv);
                     let mis = &c.back_misalignment_shift_m();
                     let gap = step_pattern.back_line_gap_m;
@@ -991,7 +1001,8 @@ impl Simulation {
                             c.evaluate_lanes::<false>(bp, damping, mis, relief, gap, &mut [])
                         }
                         (true, true) => c.evaluate_lanes_with::<true, true, false, true>(
-                            bp,
+                            -ccp - b,
+                            -runout_m,
                             damping,
                             mis,
                             step_pattern.back_clearance_m,
@@ -1001,7 +1012,8 @@ impl Simulation {
                             &mut back_pattern,
                         ),
                         (false, true) => c.evaluate_lanes_with::<false, true, false, true>(
-                            bp,
+                            -ccp - b,
+                            -runout_m,
                             damping,
                             mis,
                             step_pattern.back_clearance_m,
@@ -1013,6 +1025,7 @@ impl Simulation {
                     };
                     (f, contact.force_n - f.force_n)
                 }
+                _ => (ContactForce::default(), contact.force_n),
             };
             // The numbered pair on the pitch line.
             let mut tooth_pair = None;
