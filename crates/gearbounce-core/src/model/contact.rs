@@ -85,16 +85,13 @@ type ActiveLines = [usize; crate::config::MAX_CONTACT_LINES as usize];
 /// every column, so they are skipped, unless every value is wanted
 /// (`keep_all`); `max_i` takes their largest interference, `ccp − gap` to
 /// rounding. With `OFFSETS` each line's pitch interference is
-/// `ccp_m + offsets_m[j]` (m), or with `SHIFT` `ccp_m + (offsets_m[j] +
-/// shift_m)` (the sum in brackets does not wait for `ccp_m`), written for
-/// each active line into `active_pitch_m`.
+/// `ccp_m + offsets_m[j]` (m), written for each active line into
+/// `active_pitch_m`.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn active_lines<const OFFSETS: bool, const SHIFT: bool>(
+fn active_lines<const OFFSETS: bool>(
     ccp_m: f64,
     line_gap_m: &[f64],
     offsets_m: &[f64],
-    shift_m: f64,
     keep_all: bool,
     active: &mut ActiveLines,
     active_pitch_m: &mut [f64; crate::config::MAX_CONTACT_LINES as usize],
@@ -114,12 +111,7 @@ fn active_lines<const OFFSETS: bool, const SHIFT: bool>(
     };
     if OFFSETS {
         for (j, (&gap, &o)) in line_gap_m.iter().zip(offsets_m).enumerate() {
-            let pitch_m = if SHIFT {
-                ccp_m + (o + shift_m)
-            } else {
-                ccp_m + o
-            };
-            take(j, pitch_m, gap);
+            take(j, ccp_m + o, gap);
         }
     } else {
         for (j, &gap) in line_gap_m.iter().enumerate() {
@@ -494,7 +486,6 @@ impl ContactModel {
             Some(out) if out.len() >= self.lines * self.slices => self
                 .evaluate_lanes_with::<true, true, false, false>(
                     ccp_m,
-                    0.0,
                     damping,
                     mis,
                     relief_m,
@@ -505,7 +496,6 @@ impl ContactModel {
                 ),
             _ => self.evaluate_lanes_with::<false, true, false, false>(
                 ccp_m,
-                0.0,
                 damping,
                 mis,
                 relief_m,
@@ -669,7 +659,6 @@ impl ContactModel {
     ) -> ContactForce {
         self.evaluate_lanes_with::<STORE, false, false, false>(
             pitch_m,
-            0.0,
             damping_m,
             misalignment_m,
             relief_m,
@@ -691,13 +680,9 @@ impl ContactModel {
     /// pattern of [`ContactModel::clearance_pattern`] instead of the relief
     /// (`misalignment_m` is then not read), and each slice's interference
     /// is its line's pitch interference less its clearance,
-    /// `(pitch_m + (offsets_m[j] + shift_m)) − (r_ij − m_i)`: one operation
-    /// a slice fewer, and the same value to rounding (not the same bits as
-    /// the other forms, so it is kept for errors that are not all zero).
-    /// `shift_m` (m; read only with `CLEAR`) is an interference common to
-    /// every line that does not depend on the state, the runout: added to
-    /// each line's offset first, it keeps the chain from `pitch_m` to the
-    /// force as short as the book's.
+    /// `(pitch_m + offsets_m[j]) − (r_ij − m_i)`: one operation a slice
+    /// fewer, and the same value to rounding (not the same bits as the
+    /// other forms, so it is kept for errors that are not all zero).
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // indexed lane loops vectorise here
     #[allow(clippy::too_many_arguments)]
@@ -709,7 +694,6 @@ impl ContactModel {
     >(
         &self,
         pitch_m: f64,
-        shift_m: f64,
         damping_m: f64,
         misalignment_m: &[f64],
         relief_m: &[f64],
@@ -724,13 +708,10 @@ impl ContactModel {
         // The lines that may touch, with each one's pitch interference
         // (`pitch_m`, or with `TEETH` its pair's `pitch_m + offset`).
         let mut active_pitch = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
-        // (Only the clearance form takes the shift: the others keep the
-        // book's bits with zero offsets.)
-        let n_active = active_lines::<TEETH, CLEAR>(
+        let n_active = active_lines::<TEETH>(
             pitch_m,
             line_gap_m,
             offsets_m,
-            shift_m,
             STORE,
             &mut active,
             &mut active_pitch,
@@ -994,9 +975,8 @@ mod tests {
     }
 
     /// The evaluation from clearances (the march with tooth errors) is the
-    /// book's sum with each line's pitch error and the runout added to its
-    /// slices, to rounding, for either flank, and stores the same
-    /// interferences.
+    /// book's sum with each line's pitch error added to its slices, to
+    /// rounding, for either flank, and stores the same interferences.
     #[test]
     fn the_clearance_form_is_the_sum_with_each_lines_error() {
         let overrides: Vec<crate::config::Override> =
@@ -1032,12 +1012,12 @@ mod tests {
                             .fold(f64::INFINITY, f64::min)
                     })
                     .collect();
-                for (ccp, runout) in [(-3e-6, 0.0), (2e-6, 4e-6), (9e-6, -5e-6), (2.5e-5, 1e-6)] {
+                for ccp in [-3e-6, 2e-6, 9e-6, 2.5e-5] {
                     let (mut total, mut count, mut deepest) = (0.0, 0, f64::NEG_INFINITY);
                     let damping = model.damping_shift_m(ccpv);
                     for i in 0..s {
                         for j in 0..l {
-                            let d = ccp + runout + offsets[j] + mis[i] - relief[j * s + i];
+                            let d = ccp + offsets[j] + mis[i] - relief[j * s + i];
                             deepest = deepest.max(d);
                             if d > 0.0 {
                                 total += d + damping;
@@ -1048,7 +1028,6 @@ mod tests {
                     let want = total * model.tooth_stiffness_n_per_m2 * model.slice_width_m;
                     let f = model.evaluate_lanes_with::<true, true, false, true>(
                         ccp,
-                        runout,
                         damping,
                         &[],
                         &clear,
@@ -1057,7 +1036,7 @@ mod tests {
                         &mut [],
                         &mut stored,
                     );
-                    let what = format!("back {back}, position {position}, ccp {ccp} {runout}");
+                    let what = format!("back {back}, position {position}, ccp {ccp}");
                     assert!(
                         (f.force_n - want).abs() <= 1e-9 * want.abs().max(1.0),
                         "{what}: {f:?}, {want}"
@@ -1066,7 +1045,7 @@ mod tests {
                     assert!((f.max_interference_m - deepest).abs() < 1e-18, "{what}");
                     for j in 0..l {
                         for i in 0..s {
-                            let d = ccp + runout + offsets[j] + mis[i] - relief[j * s + i];
+                            let d = ccp + offsets[j] + mis[i] - relief[j * s + i];
                             assert!((stored[j * s + i] - d).abs() < 1e-18, "{what}");
                         }
                     }

@@ -879,12 +879,8 @@ impl Simulation {
                     }
                 }
             };
-            // Both shafts' runout (tabulated when it can be): the clearance
-            // form adds it to each line's error before the state's `ccp`
-            // (its chain from one step to the next as short as the book's);
-            // `pitch`, the pitch interference with it, names the pairs.
+            // Both shafts' runout (tabulated when it can be).
             let mut pitch = ccp;
-            let mut runout_m = 0.0;
             if let (true, Some(t)) = (runout_on, teeth) {
                 let runout = match &self.runout_table {
                     Some(RunoutTable::Hunting { both_m, .. }) if steady => {
@@ -896,7 +892,6 @@ impl Simulation {
                     _ => t.runout_m(cycle, position / p_steps),
                 };
                 pitch = ccp + runout;
-                runout_m = runout;
             }
             let damping = c.damping_shift_m(ccpv);
             let mis = &c.misalignment_shift_m();
@@ -914,8 +909,7 @@ impl Simulation {
                     c.evaluate_lanes::<false>(pitch, damping, mis, relief, gap, &mut [])
                 }
                 (true, true, false) => c.evaluate_lanes_with::<true, true, false, true>(
-                    ccp,
-                    runout_m,
+                    pitch,
                     damping,
                     mis,
                     clear,
@@ -925,8 +919,7 @@ impl Simulation {
                     &mut pattern,
                 ),
                 (false, true, false) => c.evaluate_lanes_with::<false, true, false, true>(
-                    ccp,
-                    runout_m,
+                    pitch,
                     damping,
                     mis,
                     clear,
@@ -937,7 +930,6 @@ impl Simulation {
                 ),
                 (true, false, true) => c.evaluate_lanes_with::<true, true, true, false>(
                     pitch,
-                    0.0,
                     damping,
                     mis,
                     relief,
@@ -948,7 +940,6 @@ impl Simulation {
                 ),
                 (false, false, true) => c.evaluate_lanes_with::<false, true, true, false>(
                     pitch,
-                    0.0,
                     damping,
                     mis,
                     relief,
@@ -958,8 +949,7 @@ impl Simulation {
                     &mut [],
                 ),
                 (true, true, true) => c.evaluate_lanes_with::<true, true, true, true>(
-                    ccp,
-                    runout_m,
+                    pitch,
                     damping,
                     mis,
                     clear,
@@ -969,8 +959,7 @@ impl Simulation {
                     &mut pattern,
                 ),
                 (false, true, true) => c.evaluate_lanes_with::<false, true, true, true>(
-                    ccp,
-                    runout_m,
+                    pitch,
                     damping,
                     mis,
                     clear,
@@ -983,8 +972,9 @@ impl Simulation {
             // The back flanks, only in a design with backlash.
             let back_offsets = &track.back_line_err_m[..lines];
             let back_pitch = back.map(|b| -pitch - b);
-            let (back_contact, force_n) = match (back, back_pitch) {
-                (Some(b), Some(bp)) => {
+            let (back_contact, force_n) = match back_pitch {
+                None => (ContactForce::default(), contact.force_n),
+                Some(bp) => {
                     let damping = c.damping_shift_m(-ccpv);
                     let mis = &c.back_misalignment_shift_m();
                     let gap = step_pattern.back_line_gap_m;
@@ -1001,8 +991,7 @@ impl Simulation {
                             c.evaluate_lanes::<false>(bp, damping, mis, relief, gap, &mut [])
                         }
                         (true, true) => c.evaluate_lanes_with::<true, true, false, true>(
-                            -ccp - b,
-                            -runout_m,
+                            bp,
                             damping,
                             mis,
                             step_pattern.back_clearance_m,
@@ -1012,8 +1001,7 @@ impl Simulation {
                             &mut back_pattern,
                         ),
                         (false, true) => c.evaluate_lanes_with::<false, true, false, true>(
-                            -ccp - b,
-                            -runout_m,
+                            bp,
                             damping,
                             mis,
                             step_pattern.back_clearance_m,
@@ -1025,7 +1013,6 @@ impl Simulation {
                     };
                     (f, contact.force_n - f.force_n)
                 }
-                _ => (ContactForce::default(), contact.force_n),
             };
             // The numbered pair on the pitch line.
             let mut tooth_pair = None;
