@@ -8,20 +8,13 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use gearbounce_core::config::{self, Override};
-use gearbounce_core::sim::{NoObserver, Simulation};
+use gearbounce_core::sim::NoObserver;
 use gearbounce_core::sweep::{run_sweep, Direction, Start, SweepPlan};
 use std::hint::black_box;
 use std::path::Path;
+use teeth_kernels::{book, strs, teeth_kernels};
 
-fn book(overrides: &[&str]) -> Simulation {
-    let o: Vec<Override> = overrides
-        .iter()
-        .map(|s| s.parse().expect("override"))
-        .collect();
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/smith-helical.toml");
-    let design = config::load(&path, &o).expect("book config");
-    Simulation::new(&design)
-}
+mod teeth_kernels;
 
 fn contact(c: &mut Criterion) {
     let sim = book(&[]);
@@ -81,47 +74,16 @@ fn teeth(c: &mut Criterion) {
 }
 
 fn teeth_group(c: &mut Criterion, group: &str, settle: &[&str]) {
-    let steady = [&["run.meshes=4000", "run.phase=exact"][..], settle].concat();
-    let counted = [&steady[..], &["pinion.teeth=37", "wheel.teeth=59"]].concat();
-    let zero_errors = [&counted[..], &["errors.pinion_runout_m=0"]].concat();
-    // Both gears' pitch scatter and runout, in units of 10^-`power` m.
-    let errors_of = |power: u32| -> Vec<String> {
-        vec![
-            format!("errors.pinion_pitch_std_m=3e-{power}"),
-            format!("errors.wheel_pitch_std_m=3e-{power}"),
-            format!("errors.pinion_runout_m=10e-{power}"),
-            format!("errors.wheel_runout_m=12e-{power}"),
-            "errors.wheel_runout_phase_rad=1".to_string(),
-            "errors.seed=1".to_string(),
-        ]
-    };
-    let (real, femto) = (errors_of(6), errors_of(15));
-    let errors = with(&counted, &real);
-    let femto_errors = with(&counted, &femto);
     let mut g = c.benchmark_group(group);
     g.sample_size(20);
-    for (name, overrides) in [
-        ("book_kernel", &steady[..]),
-        ("tooth_counts", &counted[..]),
-        ("counts_and_zero_errors", &zero_errors[..]),
-        ("counts_and_femtometre_errors", &femto_errors[..]),
-        ("counts_and_errors", &errors[..]),
-    ] {
-        let sim = book(overrides);
+    for (name, overrides) in teeth_kernels(settle) {
+        let sim = book(&strs(&overrides));
         g.throughput(Throughput::Elements(sim.total_steps()));
         g.bench_function(name, |b| {
             b.iter(|| black_box(sim.run(&mut NoObserver, None).expect("run")))
         });
     }
     g.finish();
-}
-
-/// `base` and then `extra`, as overrides.
-fn with<'a>(base: &[&'a str], extra: &'a [String]) -> Vec<&'a str> {
-    base.iter()
-        .copied()
-        .chain(extra.iter().map(String::as_str))
-        .collect()
 }
 
 /// The book sweep: 50 to 2000 Hz by 50 at 3 kN, book phase.
