@@ -9,12 +9,12 @@
 //! `cargo bench -p gearbounce-core --bench interleaved -- [ROUNDS]`
 //! (default 300 rounds, about 6 s).
 
+use designs::{book, strs, teeth_kernels};
 use gearbounce_core::sim::{NoObserver, Simulation};
 use std::hint::black_box;
 use std::time::Instant;
-use teeth_kernels::{book, strs, teeth_kernels};
 
-mod teeth_kernels;
+mod designs;
 
 /// Rounds when none is given.
 const DEFAULT_ROUNDS: usize = 300;
@@ -55,8 +55,8 @@ fn main() {
         "kernel", "min ms", "p10 ms", "med ms", "÷book med", "÷book q1–q3"
     );
     for (k, (name, _)) in kernels.iter().enumerate() {
-        let ms: Vec<f64> = run_ms.iter().map(|round| round[k]).collect();
-        let ratio: Vec<f64> = run_ms.iter().map(|round| round[k] / round[0]).collect();
+        let ms = sorted(run_ms.iter().map(|round| round[k]).collect());
+        let ratio = sorted(run_ms.iter().map(|round| round[k] / round[0]).collect());
         println!(
             "{:<30} {:>8.3} {:>8.3} {:>8.3}   {:>9.3} {:>7.3}–{:.3}",
             name,
@@ -70,9 +70,14 @@ fn main() {
     }
 }
 
-/// The `p` quantile (0 to 1, nearest rank) of `values`.
-fn quantile(values: &[f64], p: f64) -> f64 {
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * p).round() as usize]
+/// `values` in ascending order.
+fn sorted(mut values: Vec<f64>) -> Vec<f64> {
+    values.sort_by(f64::total_cmp);
+    values
+}
+
+/// The `p` quantile (0 to 1, nearest rank) of `sorted`, which is in
+/// ascending order and not empty.
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }

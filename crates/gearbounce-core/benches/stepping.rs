@@ -7,14 +7,12 @@
 //! and with the flank pattern, so that each one's share shows.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use gearbounce_core::config::{self, Override};
+use designs::{book, book_design, strs, teeth_kernels};
 use gearbounce_core::sim::NoObserver;
 use gearbounce_core::sweep::{run_sweep, Direction, Start, SweepPlan};
 use std::hint::black_box;
-use std::path::Path;
-use teeth_kernels::{book, strs, teeth_kernels};
 
-mod teeth_kernels;
+mod designs;
 
 fn contact(c: &mut Criterion) {
     let sim = book(&[]);
@@ -131,9 +129,7 @@ fn spectra(c: &mut Criterion) {
 }
 
 fn sweep(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/smith-helical.toml");
-    let o: Vec<Override> = vec!["run.phase=book".parse().expect("override")];
-    let design = config::load(&path, &o).expect("book config");
+    let design = book_design(&["run.phase=book"]);
     let plan = book_sweep_plan();
     c.bench_function("book_sweep_40_points", |b| {
         b.iter(|| black_box(run_sweep(&design, &plan, None, &|| {}).expect("sweep")))
@@ -143,9 +139,7 @@ fn sweep(c: &mut Criterion) {
 /// The load × frequency map: 10 to 2000 Hz by 10 at 1 to 20 kN by 1 kN,
 /// exact phase, each point settled (4000 points).
 fn map(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/smith-helical.toml");
-    let o: Vec<Override> = vec!["run.phase=exact".parse().expect("override")];
-    let design = config::load(&path, &o).expect("book config");
+    let design = book_design(&["run.phase=exact"]);
     let plan = SweepPlan::new(
         SweepPlan::frequency_range(10.0, 2000.0, 10.0).expect("range"),
         (1..=20).map(|k| k as f64 * 1000.0).collect(),
@@ -180,8 +174,7 @@ impl gearbounce_core::sim::Observer for Wants {
 /// alone, with the order analysis (the signals kept, resampled and
 /// transformed at the end), and with the flank pattern.
 fn runup(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/smith-helical.toml");
-    let design = config::load(&path, &[]).expect("book config");
+    let design = book_design(&[]);
     let r = gearbounce_core::sim::runup::Runup::new(&design, 400.0, 1400.0, 2.0).expect("ramp");
     let sim = r.simulation();
     let mut g = c.benchmark_group("runup_2s");

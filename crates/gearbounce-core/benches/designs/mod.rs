@@ -1,24 +1,28 @@
-//! The designs both benches time: the book case from its config with
+//! The designs the benches time: the book case from its config with
 //! overrides, and the teeth kernels, that is the book case at 4000 meshes in
 //! exact phase bare, with tooth counts (37 and 59), with those counts and
 //! zero errors, with both gears' pitch scatter and runout a billion times
 //! too small to move the pair (the errors' arithmetic on the book's own
 //! motion), and with those errors at ISO 1328 grade 6 size.
 
-use gearbounce_core::config::{self, Override};
+use gearbounce_core::config::{self, Design, Override};
 use gearbounce_core::sim::Simulation;
 use std::path::Path;
 
-/// The book case of `configs/smith-helical.toml` with `overrides`
+/// The book design of `configs/smith-helical.toml` with `overrides`
 /// (`section.key=value`).
-pub fn book(overrides: &[&str]) -> Simulation {
+pub fn book_design(overrides: &[&str]) -> Design {
     let o: Vec<Override> = overrides
         .iter()
         .map(|s| s.parse().expect("override"))
         .collect();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/smith-helical.toml");
-    let design = config::load(&path, &o).expect("book config");
-    Simulation::new(&design)
+    config::load(&path, &o).expect("book config")
+}
+
+/// The book case with `overrides`, ready to run.
+pub fn book(overrides: &[&str]) -> Simulation {
+    Simulation::new(&book_design(overrides))
 }
 
 /// Each teeth kernel's name and overrides, in the order they are reported,
