@@ -253,6 +253,21 @@ impl CycleTeeth {
         }
         self.cycle = cycle;
     }
+
+    /// Both gears' runout at each whole-step position of the cycle entered
+    /// last with `runout_table` (m): its row in place in a hunting
+    /// period's table, or the row summed from each gear's; empty without a
+    /// table.
+    fn runout_row_m<'a>(&'a self, runout_table: Option<&'a RunoutTable>) -> &'a [f64] {
+        match runout_table {
+            None => &[],
+            Some(RunoutTable::PerGear { .. }) => &self.runout_row_m,
+            Some(RunoutTable::Hunting { both_m, positions }) => {
+                let at = self.runout_at;
+                both_m.get(at..at + positions).unwrap_or(&[])
+            }
+        }
+    }
 }
 
 /// Largest runout table built per gear (entries).
@@ -817,6 +832,8 @@ impl Simulation {
         let mut line_peak = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
         let settle = self.design.settle_steps();
         let p_steps = self.steps_per_mesh;
+        // The index of the position in its cycle, on a steady clock.
+        let steady = !ramp;
         // The numbered pairs on the lines, their pitch errors and both
         // gears' runout through the cycle, moved on once per cycle.
         let per_gear = matches!(self.runout_table, Some(RunoutTable::PerGear { .. }));
@@ -826,10 +843,12 @@ impl Simulation {
             0
         };
         let mut track = CycleTeeth::new(runout_positions);
+        // The cycle's row of a tabulated runout, on a steady clock (empty
+        // otherwise: the runout is then worked out each step).
+        let runout_table = self.runout_table.as_ref().filter(|_| runout_on && steady);
+        let mut runout_row_m: &[f64] = &[];
         let half_cycle = 0.5 * p_steps;
         let f0 = self.start_frequency_hz;
-        // The index of the position in its cycle, on a steady clock.
-        let steady = !ramp;
         let (mut index_cycle, mut position_index) = (u64::MAX, 0usize);
         loop {
             // Instant k: the state after k steps; its force drives step k+1.
@@ -850,8 +869,8 @@ impl Simulation {
                         summarizer.tooth_peaks(&track.line_pairs[..lines], &line_peak[..lines]);
                         line_peak = [0.0; crate::config::MAX_CONTACT_LINES as usize];
                     }
-                    let table = self.runout_table.as_ref().filter(|_| runout_on && steady);
-                    track.enter(t, cycle, lines, table);
+                    track.enter(t, cycle, lines, runout_table);
+                    runout_row_m = track.runout_row_m(runout_table);
                 }
             } else {
                 position_index += 1;
@@ -879,19 +898,15 @@ impl Simulation {
                     }
                 }
             };
-            // Both shafts' runout (tabulated when it can be).
+            // Both shafts' runout: from the cycle's row when it is
+            // tabulated (one test a step), else worked out; the same sum.
             let mut pitch = ccp;
-            if let (true, Some(t)) = (runout_on, teeth) {
-                let runout = match &self.runout_table {
-                    Some(RunoutTable::Hunting { both_m, .. }) if steady => {
-                        both_m[track.runout_at + position_index]
-                    }
-                    Some(RunoutTable::PerGear { .. }) if steady => {
-                        track.runout_row_m[position_index]
-                    }
-                    _ => t.runout_m(cycle, position / p_steps),
+            if errors_on {
+                pitch = match (runout_row_m.get(position_index), teeth) {
+                    (Some(&runout_m), _) => ccp + runout_m,
+                    (None, Some(t)) if runout_on => ccp + t.runout_m(cycle, position / p_steps),
+                    _ => ccp,
                 };
-                pitch = ccp + runout;
             }
             let damping = c.damping_shift_m(ccpv);
             let mis = &c.misalignment_shift_m();
@@ -1163,12 +1178,9 @@ mod tests {
         let mut out = Vec::new();
         for &cycle in cycles {
             track.enter(t, cycle, 4, Some(table));
-            for k in 0..p {
-                out.push(match table {
-                    RunoutTable::Hunting { both_m, .. } => both_m[track.runout_at + k],
-                    RunoutTable::PerGear { .. } => track.runout_row_m[k],
-                });
-            }
+            let row = track.runout_row_m(Some(table));
+            assert_eq!(row.len(), p, "cycle {cycle}: a row of every position");
+            out.extend_from_slice(row);
         }
         out
     }
