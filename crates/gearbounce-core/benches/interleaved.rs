@@ -1,13 +1,14 @@
 //! The teeth kernels of `stepping`'s `teeth_100k_steps` group timed in turn
-//! inside one process: each round runs every kernel once, its last 100,000
-//! steps with no observer, in an order rotated from round to round, so that
-//! the host's drift falls on all kernels alike. Prints, per kernel, the
+//! inside one process: each round runs every kernel once (100,000 steps
+//! with no observer, the run's figures taken over its last 1,000 as in that
+//! group), in an order rotated from round to round, so that the host's
+//! drift falls on all kernels alike. Prints, per kernel, the
 //! fastest, tenth-percentile and median run (ms), and the median and
 //! quartiles of its time over the book kernel's in the same round: on a
 //! shared machine these ratios are steadier than separate criterion runs.
 //!
 //! `cargo bench -p gearbounce-core --bench interleaved -- [ROUNDS]`
-//! (default 300 rounds, about 6 s).
+//! (default 300 rounds, 6 to 8 s).
 
 use designs::{book, strs, teeth_kernels};
 use gearbounce_core::sim::{NoObserver, Simulation};

@@ -27,7 +27,8 @@ pub fn book(overrides: &[&str]) -> Simulation {
 
 /// Each teeth kernel's name and overrides, in the order they are reported,
 /// the book kernel first; `settle` is added to every one (empty for whole
-/// runs, `run.settle_s=4.95` to time the last 100,000 steps alone).
+/// runs, `run.settle_s=4.95` to take a run's figures over its last 1,000
+/// steps only, so that its time is the march's).
 pub fn teeth_kernels(settle: &[&str]) -> Vec<(&'static str, Vec<String>)> {
     let steady: Vec<String> = ["run.meshes=4000", "run.phase=exact"]
         .iter()

@@ -832,7 +832,7 @@ impl Simulation {
         let mut line_peak = [0.0f64; crate::config::MAX_CONTACT_LINES as usize];
         let settle = self.design.settle_steps();
         let p_steps = self.steps_per_mesh;
-        // The index of the position in its cycle, on a steady clock.
+        // A steady run, not a run-up: one mesh frequency throughout.
         let steady = !ramp;
         // The numbered pairs on the lines, their pitch errors and both
         // gears' runout through the cycle, moved on once per cycle.
@@ -849,6 +849,7 @@ impl Simulation {
         let mut runout_row_m: &[f64] = &[];
         let half_cycle = 0.5 * p_steps;
         let f0 = self.start_frequency_hz;
+        // The index of the position in its cycle, on a steady clock.
         let (mut index_cycle, mut position_index) = (u64::MAX, 0usize);
         loop {
             // Instant k: the state after k steps; its force drives step k+1.
@@ -900,14 +901,15 @@ impl Simulation {
             };
             // Both shafts' runout: from the cycle's row when it is
             // tabulated (one test a step), else worked out; the same sum.
-            let mut pitch = ccp;
-            if errors_on {
-                pitch = match (runout_row_m.get(position_index), teeth) {
+            let pitch = if errors_on {
+                match (runout_row_m.get(position_index), teeth) {
                     (Some(&runout_m), _) => ccp + runout_m,
                     (None, Some(t)) if runout_on => ccp + t.runout_m(cycle, position / p_steps),
                     _ => ccp,
-                };
-            }
+                }
+            } else {
+                ccp
+            };
             let damping = c.damping_shift_m(ccpv);
             let mis = &c.misalignment_shift_m();
             let (relief, gap) = (step_pattern.relief_m, step_pattern.line_gap_m);
