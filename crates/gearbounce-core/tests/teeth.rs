@@ -3,11 +3,13 @@
 //! for bit); runout on a pair in contact gives the force of the book's
 //! section 5.1 receptance model, in proportion; pitch errors make the
 //! settled response repeat every pinion turn, and with both gears' errors
-//! every hunting period; on a bouncing mesh the tooth that stands furthest
-//! back from the tooth before it strikes hardest (a proud tooth's follower,
-//! or a tooth set back), and the table names a proud tooth by its release;
-//! and the static transmission error steps as a hand calculation of the
-//! stiffnesses says.
+//! every hunting period; below the book case's bounce band a proud tooth,
+//! which the static balance has carry the mesh alone the longest, makes the
+//! pair bounce once a turn and is the hardest striker; on a mesh that
+//! bounces every cycle the tooth that stands furthest back from the tooth
+//! before it strikes hardest (a proud tooth's follower, or a tooth set
+//! back), and the table names a proud tooth by its release; and the static
+//! transmission error steps as a hand calculation of the stiffnesses says.
 
 mod common;
 
@@ -15,7 +17,7 @@ use common::{design, design_from, fixture, octave_trace};
 use gearbounce_core::config::Design;
 use gearbounce_core::linear::receptance::{
     force_per_te, mean_stiffness_and_te_harmonic, static_transmission_error,
-    static_transmission_error_of_teeth,
+    static_transmission_error_of_teeth, StaticPoint,
 };
 use gearbounce_core::schema::{MemoryRecorder, TraceRow};
 use gearbounce_core::sim::shaft::Gear;
@@ -343,17 +345,11 @@ fn each_tooth_carries_the_load_the_static_balance_gives_it() {
     let per_tooth = &summary.teeth.as_ref().expect("teeth").per_tooth;
     let slices = d.mesh().slices();
     let points = static_transmission_error_of_teeth(&d, 40, 37);
-    for tooth in [7u64, 20] {
-        // Tooth t is pair t − 1: on the line of offset o in cycle t − 1 + o;
-        // lines 0..4 have offsets −2..1.
+    for tooth in [7u32, 20] {
         let mut static_peak: f64 = 0.0;
         for p in &points {
-            let cycle = (p.mesh_fraction - 1e-9).floor() as i64;
-            for (line, o) in (-2i64..=1).enumerate() {
-                if cycle == tooth as i64 - 1 + o {
-                    let load: f64 = p.slice_load_n[line * slices..(line + 1) * slices]
-                        .iter()
-                        .sum();
+            for (t, load) in line_teeth_and_loads(p, slices, 37) {
+                if t == tooth {
                     static_peak = static_peak.max(load);
                 }
             }
@@ -415,6 +411,114 @@ fn a_proud_pinion_tooth_in_the_bouncing_book_case_is_named_by_the_teeth_it_makes
         .events
         .iter()
         .all(|e| e.lost_pair.is_some() && (e.impact_index.is_none() || e.impact_pair.is_some())));
+}
+
+/// The pinion tooth that carries the whole static load alone for the most
+/// mesh positions of one pinion turn, numbered from 1, with that count and
+/// the count of an ordinary tooth (the median); none when no tooth stands
+/// out. From the static force balance of every line at `positions`
+/// positions a cycle, apart from the time march. Where one tooth carries
+/// the mesh alone the mesh is at its softest; a proud tooth that stands
+/// out by more than the teeth deflect under the load takes the load early
+/// and keeps it late.
+fn tooth_carrying_the_load_alone_longest(d: &Design, positions: usize) -> Option<(u32, u32, u32)> {
+    let z1 = d.teeth().expect("numbered teeth").pinion();
+    let slices = d.mesh().slices();
+    let mut alone = vec![0u32; z1 as usize];
+    for p in static_transmission_error_of_teeth(d, positions, u64::from(z1)) {
+        let mut loaded = line_teeth_and_loads(&p, slices, z1).filter(|&(_, load)| load > 0.0);
+        if let (Some((tooth, _)), None) = (loaded.next(), loaded.next()) {
+            alone[tooth as usize - 1] += 1;
+        }
+    }
+    let mut sorted = alone.clone();
+    sorted.sort_unstable();
+    let (longest, median) = (sorted[sorted.len() - 1], sorted[sorted.len() / 2]);
+    let mut at_longest = (1..=z1).filter(|&t| alone[t as usize - 1] == longest);
+    match (at_longest.next(), at_longest.next()) {
+        (Some(t), None) => Some((t, longest, median)),
+        _ => None,
+    }
+}
+
+/// Each contact line's pinion tooth (numbered from 1, of `z1`) and static
+/// load (N) at a point of [`static_transmission_error_of_teeth`], whose
+/// cycles count from 0: tooth t is pair t − 1, on the line of offset o in
+/// cycle t − 1 + o, and lines 0..4 have offsets −2..1.
+fn line_teeth_and_loads(
+    p: &StaticPoint,
+    slices: usize,
+    z1: u32,
+) -> impl Iterator<Item = (u32, f64)> + '_ {
+    let cycle = (p.mesh_fraction - 1e-9).floor() as i64;
+    (-2i64..=1).enumerate().map(move |(line, o)| {
+        let tooth = (cycle - o).rem_euclid(i64::from(z1)) as u32 + 1;
+        let load_n: f64 = p.slice_load_n[line * slices..(line + 1) * slices]
+            .iter()
+            .sum();
+        (tooth, load_n)
+    })
+}
+
+#[test]
+fn a_proud_pinion_tooth_makes_the_book_case_bounce_below_its_band_and_strikes_itself() {
+    // At 500 to 540 Hz, just below the speeds where the book case's ideal
+    // teeth start to bounce (550 Hz), its mesh stays in contact. A pinion
+    // tooth 7 standing 20 µm proud (within the 25 µm tip relief; about the
+    // ISO 1328 grade 8 single-pitch tolerance of this pinion) stands out by
+    // more than the teeth deflect under the load, so it takes the load
+    // early and keeps it late: the static balance has it carry the mesh
+    // alone longer than any other tooth. Once or twice a pinion turn the
+    // pair comes apart at tooth 7 and strikes again on tooth 7, the hardest
+    // striker at every speed (at 540 Hz its follower, tooth 8, also strikes
+    // as tooth 7 leaves, softly). A tooth set back as far, which the load
+    // never reaches, makes no bounce.
+    let ideal = proud_tooth("configs/smith-helical.toml", 0.0, &["run.meshes=2223"]);
+    assert_eq!(
+        tooth_carrying_the_load_alone_longest(&ideal, 40),
+        None,
+        "ideal teeth are all alike"
+    );
+    let proud_m = 20e-6;
+    let d = proud_tooth("configs/smith-helical.toml", proud_m, &["run.meshes=2223"]);
+    let (alone, positions, ordinary) =
+        tooth_carrying_the_load_alone_longest(&d, 40).expect("one tooth stands out");
+    eprintln!(
+        "static balance: tooth {alone} carries the load alone at {positions} positions of a \
+         turn, an ordinary tooth at {ordinary} (40 a mesh cycle)"
+    );
+    for mesh_frequency_hz in [500, 520, 540] {
+        let f = format!("run.mesh_frequency_hz={mesh_frequency_hz}");
+        let more = ["run.meshes=2223", f.as_str()];
+        for error_m in [0.0, -proud_m] {
+            let d = proud_tooth("configs/smith-helical.toml", error_m, &more);
+            let rec = run_plain(&d);
+            let summary = rec.summary.as_ref().expect("summary");
+            assert_eq!(
+                summary.loss_of_contact_events, 0,
+                "{mesh_frequency_hz} Hz, tooth 7 at {error_m} m: in contact"
+            );
+        }
+        let d = proud_tooth("configs/smith-helical.toml", proud_m, &more);
+        let rec = run_plain(&d);
+        let summary = rec.summary.as_ref().expect("summary");
+        let per_tooth = &summary.teeth.as_ref().expect("teeth").per_tooth;
+        let hardest = per_tooth.hardest(Gear::Pinion).expect("it bounces");
+        let impacts: u32 = per_tooth.pinion.iter().map(|s| s.impacts).sum();
+        // Whole pinion turns after settling.
+        let sim = Simulation::new(&d);
+        let settled_meshes = (sim.total_steps() - d.settle_steps()) as f64 / sim.steps_per_mesh();
+        let z1 = d.teeth().expect("numbered teeth").pinion();
+        let turns = (settled_meshes / f64::from(z1)).floor() as u32;
+        eprintln!(
+            "{mesh_frequency_hz} Hz: {} loss-of-contact events; pinion tooth {} struck {} of \
+             {impacts} times after settling ({turns} turns), peak force after them {:.0} N",
+            summary.loss_of_contact_events, hardest.tooth, hardest.impacts, hardest.peak_force_n
+        );
+        assert_eq!(hardest.tooth, alone, "{:?}", per_tooth.pinion);
+        assert!(hardest.impacts >= turns, "at least once a turn");
+        assert!(2 * hardest.impacts > impacts, "most of the impacts");
+    }
 }
 
 /// The tooth that stands furthest back from the tooth before it, numbered

@@ -777,10 +777,10 @@ pub struct ToothStats {
     pub time_apart_s: f64,
     /// Largest peak force after the impacts that ended those times apart
     /// (N; 0 without them): what this tooth's release led to, whichever
-    /// pair struck. A proud tooth holds the mesh apart and its follower
-    /// strikes when it leaves: the proud tooth is the one whose release is
-    /// followed by the hardest impact. Absent in files written before it
-    /// was kept (read as 0).
+    /// pair struck. On a mesh that bounces every cycle a proud tooth holds
+    /// the mesh apart and its follower strikes when it leaves: the proud
+    /// tooth is the one whose release is followed by the hardest impact.
+    /// Absent in files written before it was kept (read as 0).
     #[serde(default)]
     pub release_peak_force_n: f64,
     /// The largest load the tooth itself carried (N): the force of the
