@@ -19,6 +19,7 @@ use gearbounce_core::linear::receptance::{
     force_per_te, mean_stiffness_and_te_harmonic, static_transmission_error,
     static_transmission_error_of_teeth, StaticPoint,
 };
+use gearbounce_core::model::{ContactModel, ToothMesh};
 use gearbounce_core::schema::{MemoryRecorder, TraceRow};
 use gearbounce_core::sim::shaft::Gear;
 use gearbounce_core::sim::Simulation;
@@ -343,12 +344,12 @@ fn each_tooth_carries_the_load_the_static_balance_gives_it() {
     let summary = rec.summary.as_ref().expect("summary");
     assert_eq!(summary.loss_of_contact_events, 0, "stays in contact");
     let per_tooth = &summary.teeth.as_ref().expect("teeth").per_tooth;
-    let slices = d.mesh().slices();
+    let (teeth, slices) = (tooth_mesh(&d), d.mesh().slices());
     let points = static_transmission_error_of_teeth(&d, 40, 37);
     for tooth in [7u32, 20] {
         let mut static_peak: f64 = 0.0;
         for p in &points {
-            for (t, load) in line_teeth_and_loads(p, slices, 37) {
+            for (t, load) in line_teeth_and_loads(&teeth, slices, p) {
                 if t == tooth {
                     static_peak = static_peak.max(load);
                 }
@@ -423,10 +424,10 @@ fn a_proud_pinion_tooth_in_the_bouncing_book_case_is_named_by_the_teeth_it_makes
 /// and keeps it late.
 fn tooth_carrying_the_load_alone_longest(d: &Design, positions: usize) -> Option<(u32, u32, u32)> {
     let z1 = d.teeth().expect("numbered teeth").pinion();
-    let slices = d.mesh().slices();
+    let (teeth, slices) = (tooth_mesh(d), d.mesh().slices());
     let mut alone = vec![0u32; z1 as usize];
     for p in static_transmission_error_of_teeth(d, positions, u64::from(z1)) {
-        let mut loaded = line_teeth_and_loads(&p, slices, z1).filter(|&(_, load)| load > 0.0);
+        let mut loaded = line_teeth_and_loads(&teeth, slices, &p).filter(|&(_, load)| load > 0.0);
         if let (Some((tooth, _)), None) = (loaded.next(), loaded.next()) {
             alone[tooth as usize - 1] += 1;
         }
@@ -441,23 +442,26 @@ fn tooth_carrying_the_load_alone_longest(d: &Design, positions: usize) -> Option
     }
 }
 
-/// Each contact line's pinion tooth (numbered from 1, of `z1`) and static
-/// load (N) at a point of [`static_transmission_error_of_teeth`], whose
-/// cycles count from 0: tooth t is pair t − 1, on the line of offset o in
-/// cycle t − 1 + o, and lines 0..4 have offsets −2..1.
-fn line_teeth_and_loads(
-    p: &StaticPoint,
+/// Each contact line's pinion tooth (numbered from 1) and static load (N)
+/// at a point of [`static_transmission_error_of_teeth`] (cycles counted
+/// from 0) of a design with `slices` slices and numbered `teeth`: the
+/// line's pair as the numbering convention gives it
+/// ([`ToothMesh::pair_on_line`]).
+fn line_teeth_and_loads<'a>(
+    teeth: &'a ToothMesh,
     slices: usize,
-    z1: u32,
-) -> impl Iterator<Item = (u32, f64)> + '_ {
-    let cycle = (p.mesh_fraction - 1e-9).floor() as i64;
-    (-2i64..=1).enumerate().map(move |(line, o)| {
-        let tooth = (cycle - o).rem_euclid(i64::from(z1)) as u32 + 1;
-        let load_n: f64 = p.slice_load_n[line * slices..(line + 1) * slices]
-            .iter()
-            .sum();
-        (tooth, load_n)
-    })
+    p: &'a StaticPoint,
+) -> impl Iterator<Item = (u32, f64)> + 'a {
+    let cycle = (p.mesh_fraction - 1e-9).floor() as u64;
+    p.slice_load_n
+        .chunks(slices)
+        .enumerate()
+        .map(move |(line, loads)| (teeth.pair_on_line(cycle, line).pinion, loads.iter().sum()))
+}
+
+/// The numbered teeth of `d`, which numbers them.
+fn tooth_mesh(d: &Design) -> ToothMesh {
+    ToothMesh::new(d, &ContactModel::new(d.mesh())).expect("numbered teeth")
 }
 
 #[test]
@@ -506,8 +510,7 @@ fn a_proud_pinion_tooth_makes_the_book_case_bounce_below_its_band_and_strikes_it
         let hardest = per_tooth.hardest(Gear::Pinion).expect("it bounces");
         let impacts: u32 = per_tooth.pinion.iter().map(|s| s.impacts).sum();
         // Whole pinion turns after settling.
-        let sim = Simulation::new(&d);
-        let settled_meshes = (sim.total_steps() - d.settle_steps()) as f64 / sim.steps_per_mesh();
+        let settled_meshes = (d.total_steps() - d.settle_steps()) as f64 / d.steps_per_mesh();
         let z1 = d.teeth().expect("numbered teeth").pinion();
         let turns = (settled_meshes / f64::from(z1)).floor() as u32;
         eprintln!(
